@@ -1,0 +1,245 @@
+"""Tests of the paper §7 safety prioritizer on hand-built scenes."""
+
+from __future__ import annotations
+
+import doctest
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mixedtraffic.safety as safety_module
+from mixedtraffic.safety import (
+    FASTER,
+    IDLE,
+    LANE_LEFT,
+    LANE_RIGHT,
+    SLOWER,
+    Intervention,
+    SafetyMask,
+    apply_safety,
+    select_action,
+)
+from mixedtraffic.safety_wrapper import SafeActions
+from mixedtraffic.scene import AV, HV, Scene, make_scene
+
+# lanes are 4 m apart: lane 0 at y = 0, lane 1 at y = 4, lane 2 at y = 8
+
+
+def closing_on_slow_leader() -> Scene:
+    """An AV at 30 m/s, 40 m (bumper to bumper) behind an HV at 20 m/s in the middle lane."""
+    return make_scene([[0.0, 4.0], [45.0, 4.0]], [30.0, 20.0], [AV, HV])
+
+
+def test_closing_fast_on_slow_leader_makes_faster_unsafe_and_slower_safe() -> None:
+    verdict = SafetyMask(threshold=1.5).evaluate(closing_on_slow_leader())
+    assert not verdict.mask[0, FASTER]
+    assert not verdict.mask[0, IDLE]
+    assert verdict.mask[0, SLOWER]
+    assert verdict.scores[0, FASTER] < verdict.scores[0, IDLE] < verdict.scores[0, SLOWER]
+
+
+def test_follower_closing_fast_makes_slower_unsafe() -> None:
+    scene = make_scene([[0.0, 4.0], [-45.0, 4.0]], [20.0, 30.0], [AV, HV])
+    verdict = SafetyMask().evaluate(scene)
+    assert not verdict.mask[0, SLOWER]
+    assert verdict.mask[0, FASTER]
+
+
+def test_car_alongside_makes_lane_change_unsafe_immediately() -> None:
+    # HV in the left lane, 1 m ahead: overlapping lengthwise
+    scene = make_scene([[0.0, 4.0], [1.0, 0.0]], [25.0, 25.0], [AV, HV])
+    verdict = SafetyMask().evaluate(scene)
+    assert verdict.scores[0, LANE_LEFT] == 0.0
+    assert not verdict.mask[0, LANE_LEFT]
+    assert verdict.mask[0, [IDLE, LANE_RIGHT, FASTER, SLOWER]].all()
+
+
+def test_car_entering_the_lane_counts() -> None:
+    # an HV in the right lane, just ahead, steering into the AV's lane
+    scene = make_scene(
+        [[0.0, 4.0], [8.0, 8.0]], [25.0, 20.0], [AV, HV], target_lane=[1, 1], lanes_count=3
+    )
+    assert not SafetyMask().evaluate(scene).mask[0, IDLE]
+    straight = make_scene([[0.0, 4.0], [8.0, 8.0]], [25.0, 20.0], [AV, HV])
+    assert SafetyMask().evaluate(straight).mask[0, IDLE]
+
+
+def test_empty_road_makes_everything_safe() -> None:
+    scene = make_scene([[0.0, 4.0]], [25.0], [AV])
+    verdict = SafetyMask().evaluate(scene)
+    assert verdict.mask.all()
+    assert np.isinf(verdict.scores).all()
+
+
+def test_unreachable_lane_change_scores_like_idle() -> None:
+    scene = make_scene([[0.0, 0.0], [45.0, 0.0]], [30.0, 20.0], [AV, HV])  # leftmost lane
+    verdict = SafetyMask().evaluate(scene)
+    assert verdict.scores[0, LANE_LEFT] == verdict.scores[0, IDLE]
+
+
+def test_threshold_zero_disables_the_mask() -> None:
+    scene = make_scene([[0.0, 4.0], [1.0, 0.0], [12.0, 4.0]], [30.0, 25.0, 10.0], [AV, HV, HV])
+    assert not SafetyMask(threshold=1.5).evaluate(scene).mask.all()
+    verdict = SafetyMask(threshold=0.0).evaluate(scene)
+    assert verdict.mask.all()
+    assert not SafetyMask(threshold=0.0).enabled
+
+
+def test_all_agents_and_idm_option_agree_on_a_free_leader() -> None:
+    scene = make_scene(
+        [[0.0, 4.0], [45.0, 4.0], [200.0, 0.0], [230.0, 0.0]], [30.0, 20.0, 25.0, 25.0],
+        [AV, HV, AV, HV],
+    )  # fmt: skip
+    constant = SafetyMask().evaluate(scene)
+    idm = SafetyMask(others="idm").evaluate(scene)
+    assert constant.scores.shape == constant.mask.shape == (2, 5)
+    np.testing.assert_allclose(constant.scores, idm.scores)
+    assert constant.mask[1].all()  # the second AV has a free lane at its own speed
+
+
+def test_idm_follower_brakes_for_a_slowing_av() -> None:
+    scene = make_scene([[0.0, 4.0], [-30.0, 4.0]], [25.0, 25.0], [AV, HV], target_speed=[25, 25])
+    constant = SafetyMask(threshold=2.0).evaluate(scene)
+    idm = SafetyMask(threshold=2.0, others="idm").evaluate(scene)
+    assert idm.scores[0, SLOWER] > constant.scores[0, SLOWER]
+
+
+def test_bad_parameters_name_the_parameter() -> None:
+    with pytest.raises(ValueError, match="threshold"):
+        SafetyMask(threshold=-1.0)
+    with pytest.raises(ValueError, match="others"):
+        SafetyMask(others="psychic")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="mode"):
+        select_action(np.zeros(5), np.ones(5, bool), np.zeros(5), mode="eval")  # type: ignore[arg-type]
+
+
+# -- Algorithm 3 --------------------------------------------------------------------------------
+
+Q = np.array([0.0, 1.0, 5.0, 3.0, 2.0])  # greedy: LANE_RIGHT, then FASTER, SLOWER
+
+
+def test_test_mode_is_greedy_among_safe_actions() -> None:
+    mask = np.array([True, True, False, True, True])
+    scores = np.array([9.0, 9.0, 0.5, 2.0, np.inf])
+    assert select_action(Q, mask, scores, mode="test") == FASTER
+
+
+def test_does_not_pick_the_safest_action_when_a_safe_greedy_one_exists() -> None:
+    mask = np.ones(5, bool)
+    scores = np.array([np.inf, np.inf, 1.6, 2.0, np.inf])  # LANE_RIGHT barely safe
+    assert select_action(Q, mask, scores, mode="test") == LANE_RIGHT
+
+
+def test_all_unsafe_falls_back_to_highest_score() -> None:
+    mask = np.zeros(5, bool)
+    scores = np.array([0.0, 0.4, 0.0, 0.2, 1.1])
+    assert select_action(Q, mask, scores, mode="test") == SLOWER
+    assert (
+        select_action(Q, mask, scores, mode="train", epsilon=1.0, rng=np.random.default_rng(0))
+        == SLOWER
+    )
+
+
+def test_all_unsafe_scene_falls_back_to_highest_score() -> None:
+    # boxed in: slow leader close ahead, fast follower close behind, cars alongside on both sides
+    scene = make_scene(
+        [[0.0, 4.0], [12.0, 4.0], [-12.0, 4.0], [0.0, 0.0], [0.0, 8.0]],
+        [25.0, 15.0, 32.0, 25.0, 25.0],
+        [AV, HV, HV, HV, HV],
+    )
+    verdict = SafetyMask().evaluate(scene)
+    assert verdict.all_unsafe[0]
+    chosen = select_action(np.zeros((1, 5)), verdict.mask, verdict.scores, mode="test")
+    assert verdict.scores[0, chosen[0]] == verdict.scores[0].max()
+
+
+def test_train_mode_explores_uniformly_among_safe_actions_only() -> None:
+    mask = np.array([True, False, False, True, True])
+    rng = np.random.default_rng(0)
+    picks = [
+        int(select_action(Q, mask, np.ones(5), mode="train", epsilon=1.0, rng=rng))
+        for _ in range(600)
+    ]
+    counts = np.bincount(picks, minlength=5)
+    assert counts[[IDLE, LANE_RIGHT]].sum() == 0
+    assert (counts[[LANE_LEFT, FASTER, SLOWER]] > 150).all()
+
+
+def test_train_mode_without_exploration_is_greedy_and_is_vectorised() -> None:
+    q = np.stack([Q, Q[::-1]])
+    mask = np.array([[True, True, False, True, True], [True] * 5])
+    chosen = select_action(q, mask, np.ones((2, 5)), mode="train", epsilon=0.0)
+    np.testing.assert_array_equal(chosen, [FASTER, LANE_RIGHT])
+    rng = np.random.default_rng(1)
+    mostly = [
+        select_action(q, mask, np.ones((2, 5)), mode="train", epsilon=0.1, rng=rng)[0]
+        for _ in range(300)
+    ]
+    assert 0.8 < np.mean(np.equal(mostly, FASTER)) < 1.0
+
+
+# -- interventions and the wrapper ---------------------------------------------------------------
+
+
+def test_intervention_records_original_score_and_replacement() -> None:
+    scene = make_scene([[0.0, 4.0], [45.0, 4.0], [500.0, 4.0]], [30.0, 20.0, 25.0], [AV, HV, AV])
+    verdict = SafetyMask().evaluate(scene)
+    executed, records = apply_safety((FASTER, FASTER), verdict)
+    assert executed[1] == FASTER  # the second AV is alone: no intervention
+    assert records == (
+        Intervention(
+            agent=0,
+            original=FASTER,
+            original_score=float(verdict.scores[0, FASTER]),
+            replacement=int(executed[0]),
+            replacement_score=float(verdict.scores[0, executed[0]]),
+        ),
+    )
+    assert executed[0] == SLOWER  # IDLE is unsafe too; SLOWER is next in the preference
+    assert "FASTER" in str(records[0]) and "SLOWER" in str(records[0])
+
+
+class FakeTrafficEnv(gym.Env[np.ndarray, tuple[int, ...]]):
+    """Two AVs and one slow HV, driven by nothing: just enough env for the wrapper."""
+
+    def __init__(self) -> None:
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(1,))
+        per_agent: list[gym.Space[Any]] = [gym.spaces.Discrete(5), gym.spaces.Discrete(5)]
+        self.action_space = gym.spaces.Tuple(per_agent)
+        self.received: list[tuple[int, ...]] = []
+
+    def scene(self) -> Scene:
+        return make_scene([[0.0, 4.0], [45.0, 4.0], [300.0, 4.0]], [30.0, 20.0, 25.0], [AV, HV, AV])
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        return np.zeros(1), {}
+
+    def step(self, action: tuple[int, ...]) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self.received.append(tuple(action))
+        return np.zeros(1), 0.0, False, False, {"crashed": False}
+
+
+def test_wrapper_replaces_unsafe_actions_and_reports_them() -> None:
+    fake = FakeTrafficEnv()
+    env = SafetyMask().wrap(fake)
+    assert isinstance(env, SafeActions)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step((FASTER, LANE_LEFT))
+    assert fake.received == [(SLOWER, LANE_LEFT)]
+    assert info["executed_action"] == (SLOWER, LANE_LEFT)
+    assert [(r.agent, r.original) for r in info["safety_interventions"]] == [(0, FASTER)]
+    assert info["safety_scores"].shape == info["safety_mask"].shape == (2, 5)
+    assert info["crashed"] is False
+    assert env.action_masks().shape == (2, 5)
+    disabled = SafeActions(FakeTrafficEnv(), SafetyMask(threshold=0.0))
+    _, _, _, _, info = disabled.step((FASTER, LANE_LEFT))
+    assert info["safety_interventions"] == ()
+
+
+def test_module_doctests() -> None:
+    assert doctest.testmod(safety_module).failed == 0
