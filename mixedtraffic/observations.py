@@ -28,11 +28,13 @@ import numpy as np
 from gymnasium import spaces
 
 from mixedtraffic.scene import AV, HV, MISSION, Scene
+from mixedtraffic.velocity_map import VelocityMap
 
 __all__ = [
     "KINEMATICS_FEATURES",
     "KinematicsObservation",
     "ObservationModel",
+    "VelocityMap",
     "observation_from_config",
     "register_observation",
 ]
@@ -118,7 +120,7 @@ class KinematicsObservation:
         return out
 
 
-_REGISTRY: dict[str, type] = {"kinematics": KinematicsObservation}
+_REGISTRY: dict[str, type] = {"kinematics": KinematicsObservation, "velocity_map": VelocityMap}
 
 
 def register_observation(name: str, cls: type) -> None:
