@@ -1,66 +1,312 @@
-"""Per-agent rewards, paper §5 (placeholder ego utility until the SVO terms land).
+"""Per-agent decentralised rewards, paper §5 (eq. decentralized reward), as composable terms.
+
+Each AV i gets::
+
+    R_i = cos φ · r_i + sin φ · [ Σ_j r^AV_ij + Σ_k r^HV_ik + Σ_v r^M_iv ]
+
+    r_i     = Σ_m ω_m x_m                        ego utility (speed, crash, lane change, mission)
+    r^HV_ik = W / d̂_ik^λ · u_k                   Sympathy, observed HVs k (mission HV included)
+    r^AV_ij = W / d̂_ij^λ · u_j                   Cooperation, the other observed AVs j
+    r^M_iv  = w / d̂_iv^μ  if v's mission was accomplished in the recent window, else 0
+    u_k     = Σ_m ω_m x_m of vehicle k           (default: speed - 5 · crash)
+    d̂       = max(d, d_0) / d_0                  distance in units of the floor d_0 = 5 m
+
+d is the centre-to-centre distance [m]. Only vehicles within ``perception_range`` (100 m) of
+the ego count. Flooring at d_0 keeps the weights finite and at most W (or w) when two vehicles
+touch; a vehicle at 2 d_0 weighs W / 2^λ. φ is the social value orientation in [0, π/2].
 
 The env builds one :class:`RewardContext` per policy step and calls ``reward(ctx, agent)`` for
-each AV ``agent`` (an index in agent order). Any callable with that signature may be passed as
-the env's ``reward`` config. The default here is the ego utility::
+each AV; ``reward.decompose(ctx, agent)`` gives every term's value for ``info["reward_terms"]``.
 
-    r_i = speed_weight * clip((v_i - v_low) / (v_high - v_low), 0, 1) + crash_weight * crashed_i
+A term of your own, here a comfort penalty on harsh braking, composes with the rest:
+
+>>> from dataclasses import dataclass
+>>> @dataclass(frozen=True, repr=False)
+... class HarshBraking(RewardTerm):
+...     threshold: float = 3.0  # [m/s²] deceleration above which the step is penalised
+...     name: str = "harsh_braking"
+...
+...     def __call__(self, ctx: RewardContext, agent: int) -> float:
+...         return float(-ctx.acceleration[ctx.agent_slot(agent)] > self.threshold)
+>>> reward = default_reward() - 0.5 * HarshBraking()
+>>> from mixedtraffic.scene import make_scene
+>>> before = make_scene([[0.0, 0.0], [30.0, 0.0]], [25.0, 25.0], [0, 1])
+>>> after = make_scene([[24.0, 0.0], [55.0, 0.0]], [20.0, 25.0], [0, 1])
+>>> ctx = RewardContext(scene=after, actions=np.array([4]), previous_scene=before)
+>>> reward.decompose(ctx, 0)["harsh_braking"]
+-0.5
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from mixedtraffic.scene import Scene
+from mixedtraffic.reward_terms import (
+    LANE_CHANGE_ACTIONS,
+    Crash,
+    LaneChange,
+    MissionAccomplished,
+    RewardContext,
+    RewardTerm,
+    Scaled,
+    Speed,
+    Sum,
+    VehicleMetric,
+    _check_window,
+    _number,
+    recent_mission_credit,
+)
+from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION
 
-__all__ = ["EgoUtility", "RewardContext", "default_reward"]
+__all__ = [
+    "DEFAULT_PHI",
+    "LANE_CHANGE_ACTIONS",
+    "Cooperation",
+    "Crash",
+    "LaneChange",
+    "MissionAccomplished",
+    "MissionBonus",
+    "RewardContext",
+    "RewardTerm",
+    "SVOReward",
+    "Scaled",
+    "Speed",
+    "Sum",
+    "Sympathy",
+    "VehicleMetric",
+    "default_ego_utility",
+    "default_reward",
+    "default_social",
+    "default_vehicle_utility",
+]
+
+DEFAULT_PHI = math.pi / 4  # [rad] 45°, between egoistic (0) and altruistic (π/2)
 
 
-@dataclass(frozen=True, eq=False)
-class RewardContext:
-    """What a reward term may look at for the current step.
+def default_vehicle_utility() -> RewardTerm:
+    """u_k, the utility of another vehicle in the social terms: ``speed - 5 · crash``."""
+    return Speed() - 5.0 * Crash()
 
-    :param scene: the traffic after the step
-    :param actions: (N,) meta-action index each AV executed this step
-    :param mission_accomplished_at: simulation time [s] at which the mission vehicle's mission
-        was accomplished, or None while it is pending or failed
-    :param new_crashes: (n,) vehicles whose crash happened during this step
-    :param dt: duration of a policy step [s]
+
+def default_ego_utility() -> RewardTerm:
+    """r_i: ``speed - 5 · crash - 0.05 · lane_change + 10 · mission``."""
+    return Speed() - 5.0 * Crash() - 0.05 * LaneChange() + 10.0 * MissionAccomplished()
+
+
+@dataclass(frozen=True, repr=False, kw_only=True)
+class _DistanceWeighted(RewardTerm):
+    """Shared geometry of the social terms: observed vehicles and floored distances.
+
+    :param perception_range: only vehicles within this distance of the ego count [m]
+    :param distance_floor: d_0; distances are floored at it and measured in its units [m]
+    :param kinds: vehicle kinds summed over (AV, HV, MISSION from :mod:`mixedtraffic.scene`)
     """
 
-    scene: Scene
-    actions: np.ndarray
-    mission_accomplished_at: float | None = None
-    new_crashes: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
-    dt: float = 1.0
+    perception_range: float = 100.0  # [m]
+    distance_floor: float = 5.0  # [m]
+    kinds: tuple[int, ...] = (AV, HV, MISSION)
+
+    def __post_init__(self) -> None:
+        for key in ("perception_range", "distance_floor"):
+            if not _number(key, getattr(self, key)) > 0:
+                raise ValueError(f"{key}={getattr(self, key)!r} must be positive [m]")
+        if not self.kinds or any(k not in (AV, HV, MISSION) for k in self.kinds):
+            raise ValueError(f"kinds={self.kinds!r} must list some of AV=0, HV=1, MISSION=2")
+
+    def observed(self, ctx: RewardContext, agent: int) -> tuple[np.ndarray, np.ndarray]:
+        """Slots of the observed vehicles of the wanted kinds (the ego excluded) and their
+        floored distances d̂ (in units of ``distance_floor``)."""
+        scene, ego = ctx.scene, ctx.agent_slot(agent)
+        offset = scene.position - scene.position[ego]
+        distance = np.hypot(offset[:, 0], offset[:, 1])
+        mask = (distance <= self.perception_range) & np.isin(scene.kind, self.kinds)
+        mask[ego] = False
+        slots = np.flatnonzero(mask)
+        return slots, np.maximum(distance[slots], self.distance_floor) / self.distance_floor
+
+    def _where(self) -> str:
+        kinds = (
+            "any"
+            if set(self.kinds) == {AV, HV, MISSION}
+            else ",".join(KIND_NAMES[k].upper() for k in self.kinds)
+        )
+        return f"{kinds}≤{self.perception_range:g}m"
 
 
-@dataclass(frozen=True)
-class EgoUtility:
-    """Normalised speed plus a crash penalty for the ego AV.
+@dataclass(frozen=True, repr=False, kw_only=True)
+class _SocialUtility(_DistanceWeighted):
+    """Σ_k W / d̂_k^λ · u_k over observed vehicles.
 
-    :param speed_range: speeds mapped to 0 and 1 [m/s]
-    :param speed_weight: weight of the normalised speed
-    :param crash_weight: reward added when the ego has crashed
+    :param utility: u_k, a per-vehicle metric (sums and multiples of Speed, Crash, ...)
+    :param importance: W, the weight of a vehicle
+    :param distance_exponent: λ (dimensionless)
     """
 
-    speed_range: tuple[float, float] = (20.0, 30.0)  # [m/s]
-    speed_weight: float = 1.0
-    crash_weight: float = -5.0
-    name: str = "ego_utility"
+    utility: RewardTerm = default_vehicle_utility()
+    importance: float = 1.0
+    distance_exponent: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _number("importance", self.importance)
+        if _number("distance_exponent", self.distance_exponent) < 0:
+            raise ValueError(f"distance_exponent={self.distance_exponent!r} must be >= 0")
+        if not isinstance(self.utility, RewardTerm) or not self.utility.per_vehicle:
+            raise ValueError(
+                f"utility={self.utility!r} must be built from per-vehicle metrics (Speed, Crash, "
+                "MissionAccomplished, or a VehicleMetric of your own); LaneChange is ego-only"
+            )
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
-        slot = ctx.scene.agents[agent]
-        low, high = self.speed_range
-        speed = float(np.clip((ctx.scene.speed[slot] - low) / (high - low), 0.0, 1.0))
-        return self.speed_weight * speed + self.crash_weight * float(ctx.scene.crashed[slot])
+        slots, d_hat = self.observed(ctx, agent)
+        if slots.size == 0:
+            return 0.0
+        u = self.utility.values(ctx)[slots]
+        return float(np.sum(self.importance / d_hat**self.distance_exponent * u))
+
+    def formula(self) -> str:
+        return (
+            f"{self.name}(Σ_{self._where()} {self.importance:g}/d̂^{self.distance_exponent:g}"
+            f"·({self.utility.formula()}); d₀={self.distance_floor:g} m)"
+        )
+
+
+@dataclass(frozen=True, repr=False, kw_only=True)
+class Sympathy(_SocialUtility):
+    """r^HV: Σ over observed HVs k (the mission HV included) of W / d̂_ik^λ · u_k."""
+
+    kinds: tuple[int, ...] = (HV, MISSION)
+    name: str = "sympathy"
+
+
+@dataclass(frozen=True, repr=False, kw_only=True)
+class Cooperation(_SocialUtility):
+    """r^AV: Σ over the other observed AVs j of W / d̂_ij^λ · u_j."""
+
+    kinds: tuple[int, ...] = (AV,)
+    name: str = "cooperation"
+
+
+@dataclass(frozen=True, repr=False, kw_only=True)
+class MissionBonus(_DistanceWeighted):
+    """r^M: Σ over observed vehicles v whose mission was accomplished in the recent window of
+    w / d̂_iv^μ, paid once per mission (see :func:`recent_mission_credit`).
+
+    :param weight: w, the importance of a mission
+    :param distance_exponent: μ (dimensionless)
+    :param window: [s]; None means one policy step (the step the mission is accomplished)
+    """
+
+    weight: float = 10.0
+    distance_exponent: float = 1.0
+    window: float | None = None  # [s]
+    name: str = "mission_bonus"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _number("weight", self.weight)
+        if _number("distance_exponent", self.distance_exponent) < 0:
+            raise ValueError(f"distance_exponent={self.distance_exponent!r} must be >= 0")
+        _check_window(self.window)
+
+    def __call__(self, ctx: RewardContext, agent: int) -> float:
+        if not ctx.mission_times():
+            return 0.0
+        slots, d_hat = self.observed(ctx, agent)
+        credit = recent_mission_credit(ctx, self.window)[slots]
+        return float(np.sum(self.weight / d_hat**self.distance_exponent * credit))
+
+    def formula(self) -> str:
+        window = "1 step" if self.window is None else f"{self.window:g} s"
+        return (
+            f"{self.name}(Σ_{self._where()} {self.weight:g}/d̂^{self.distance_exponent:g}"
+            f"·accomplished[{window}]; d₀={self.distance_floor:g} m)"
+        )
+
+
+def default_social() -> RewardTerm:
+    """The social sum: ``Cooperation() + Sympathy() + MissionBonus()``."""
+    return Cooperation() + Sympathy() + MissionBonus()
+
+
+@dataclass(frozen=True, repr=False)
+class SVOReward(RewardTerm):
+    """``R_i = cos φ · ego + sin φ · social``, the social value orientation combination.
+
+    :param phi: φ, the SVO angle [rad] in [0, π/2]: 0 egoistic, π/2 altruistic
+    :param ego: r_i, the ego utility
+    :param social: the social sum
+    """
+
+    phi: float = DEFAULT_PHI  # [rad]
+    ego: RewardTerm = default_ego_utility()
+    social: RewardTerm = default_social()
+    name: str = "svo"
+
+    def __post_init__(self) -> None:
+        phi = self.phi
+        if isinstance(phi, bool) or not isinstance(phi, int | float) or not 0 <= phi <= math.pi / 2:
+            raise ValueError(
+                f"phi={phi!r} must be an angle in radians in [0, π/2] = [0, {math.pi / 2:.6f}]; "
+                "use SVOReward.from_degrees for degrees in [0, 90]"
+            )
+        for key in ("ego", "social"):
+            if not isinstance(getattr(self, key), RewardTerm):
+                raise ValueError(f"{key}={getattr(self, key)!r} must be a RewardTerm")
+
+    @classmethod
+    def from_degrees(cls, degrees: float, **terms: RewardTerm) -> SVOReward:
+        """An SVOReward with φ given in degrees in [0, 90].
+
+        :param degrees: φ [°]
+        :param terms: ``ego=``, ``social=`` (and ``name=``) as for the constructor
+        """
+        if (
+            isinstance(degrees, bool)
+            or not isinstance(degrees, int | float)
+            or not 0 <= degrees <= 90
+        ):
+            raise ValueError(f"degrees={degrees!r} must be an angle in degrees in [0, 90]")
+        phi = math.pi / 2 if degrees == 90 else math.radians(degrees)
+        return cls(phi, **terms)  # type: ignore[arg-type]
+
+    @property
+    def phi_degrees(self) -> float:
+        """φ [°]."""
+        return math.degrees(self.phi)
+
+    @property
+    def weights(self) -> tuple[float, float]:
+        """(cos φ, sin φ), exactly (1, 0) at φ = 0 and (0, 1) at φ = π/2."""
+        if self.phi == 0:
+            return 1.0, 0.0
+        if self.phi == math.pi / 2:
+            return 0.0, 1.0
+        return math.cos(self.phi), math.sin(self.phi)
+
+    def __call__(self, ctx: RewardContext, agent: int) -> float:
+        c, s = self.weights
+        return c * self.ego(ctx, agent) + s * self.social(ctx, agent)
 
     def decompose(self, ctx: RewardContext, agent: int) -> dict[str, float]:
-        return {self.name: self(ctx, agent)}
+        """``ego/<term>`` and ``social/<term>`` (weighted values inside r_i and inside the social
+        sum), ``ego`` (r_i), ``social`` (the social sum) and ``<name>`` (R_i)."""
+        ego, social = self.ego.decompose(ctx, agent), self.social.decompose(ctx, agent)
+        parts = {f"ego/{key}": value for key, value in ego.items()}
+        parts.update({f"social/{key}": value for key, value in social.items()})
+        c, s = self.weights
+        r_ego, r_social = self.ego(ctx, agent), self.social(ctx, agent)
+        parts.update({"ego": r_ego, "social": r_social, self.name: c * r_ego + s * r_social})
+        return parts
+
+    def formula(self) -> str:
+        deg = f"{self.phi_degrees:.4g}°"
+        return f"cos({deg})·[{self.ego.formula()}] + sin({deg})·[{self.social.formula()}]"
 
 
-def default_reward() -> EgoUtility:
-    """The env's default reward."""
-    return EgoUtility()
+def default_reward() -> SVOReward:
+    """The env's default reward: ``SVOReward(π/4, default_ego_utility(), default_social())``."""
+    return SVOReward()
