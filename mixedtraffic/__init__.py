@@ -1,3 +1,52 @@
-"""mixedtraffic: multi-agent RL for cooperative autonomous driving in mixed-autonomy traffic."""
+"""mixedtraffic: multi-agent RL for cooperative autonomous driving in mixed-autonomy traffic.
+
+Importing the package registers the gymnasium ids ``mixedtraffic/merge-v0`` and
+``mixedtraffic/exit-v0``.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from mixedtraffic.behaviours import (
+    AGGRESSIVE,
+    CONSERVATIVE,
+    MODERATE,
+    DriverBehaviour,
+    HumanDriver,
+    graded,
+    preset,
+)
+from mixedtraffic.env import ACTIONS, MixedTrafficEnv
+from mixedtraffic.scene import Scene, make_scene
 
 __version__ = "0.1.0"
+
+SCENARIO_IDS = {"merge": "mixedtraffic/merge-v0", "exit": "mixedtraffic/exit-v0"}
+
+for _scenario, _env_id in SCENARIO_IDS.items():
+    if _env_id not in registry:
+        register(id=_env_id, entry_point="mixedtraffic.env:MixedTrafficEnv", kwargs={"scenario": _scenario})
+
+
+def parallel_env(scenario: str = "merge", config: dict | None = None, **kwargs):  # type: ignore[no-untyped-def]
+    """A PettingZoo ParallelEnv view of the scenario (see :mod:`mixedtraffic.views`)."""
+    from mixedtraffic.views import MixedTrafficParallelEnv
+
+    return MixedTrafficParallelEnv(scenario=scenario, config=config, **kwargs)
+
+
+__all__ = [
+    "ACTIONS",
+    "AGGRESSIVE",
+    "CONSERVATIVE",
+    "MODERATE",
+    "SCENARIO_IDS",
+    "DriverBehaviour",
+    "HumanDriver",
+    "MixedTrafficEnv",
+    "Scene",
+    "__version__",
+    "graded",
+    "make_scene",
+    "parallel_env",
+    "preset",
+]

@@ -1,0 +1,416 @@
+"""The mixed-traffic environment, paper §1-§2: N AVs, M HVs and one mission HV on highway-env.
+
+``MixedTrafficEnv`` is a highway-env :class:`~highway_env.envs.common.abstract.AbstractEnv`
+whose scenario (merge or exit) builds the road and the traffic. Unlike highway-env's own envs,
+which score only the first controlled vehicle, every per-agent quantity is computed here for
+each AV:
+
+- action: a tuple of N meta-actions (0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT, 3 FASTER, 4 SLOWER);
+- observation: a tuple of N per-AV observations (see :mod:`mixedtraffic.observations`);
+- ``info["agents_rewards"]``: the N rewards ``reward(ctx, i)``; the scalar reward returned by
+  ``step`` is their mean;
+- ``info["agents_terminated"]``, ``info["agents_crashed"]``, ``info["crashed"]`` (ids of every
+  crashed vehicle), ``info["mission"]`` (status and the step it changed).
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from highway_env.envs.common.abstract import AbstractEnv
+from highway_env.envs.common.action import MultiAgentAction
+
+from mixedtraffic.behaviours import HumanDriver, resolve_behaviour, sample_behaviours
+from mixedtraffic.observations import ObservationModel, observation_from_config
+from mixedtraffic.rewards import RewardContext, default_reward
+from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
+from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
+
+__all__ = ["ACTIONS", "MixedTrafficEnv", "TERMINATE_ON"]
+
+ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
+TERMINATE_ON = ("av_crash", "any_crash", "never")
+
+_RENDER_KEYS = (
+    "screen_width",
+    "screen_height",
+    "centering_position",
+    "scaling",
+    "show_trajectories",
+    "render_agent",
+    "offscreen_rendering",
+    "manual_control",
+    "real_time_rendering",
+)
+
+
+class _ObservationAdapter:
+    """Presents our observation model where highway-env expects an ObservationType."""
+
+    def __init__(self, env: MixedTrafficEnv, model: ObservationModel) -> None:
+        self.env, self.model = env, model
+
+    def space(self) -> spaces.Tuple:
+        return spaces.Tuple([self.model.space() for _ in range(self.env.config["controlled_vehicles"])])
+
+    def observe(self) -> tuple[np.ndarray, ...]:
+        return tuple(self.model.observe(self.env.scene()))
+
+
+class MixedTrafficEnv(AbstractEnv):
+    """N AVs help (or hinder) a human driver's merge or exit among M other HVs.
+
+    :param scenario: "merge" or "exit"
+    :param config: overrides of :meth:`default_config`; nested dicts are merged, unknown keys
+        raise ValueError
+    :param render_mode: None, "rgb_array" or "human"
+    """
+
+    def __init__(
+        self,
+        scenario: str = "merge",
+        config: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self._mission_status: MissionStatus = "pending"
+        self._mission_step: int | None = None
+        self._mission_time: float | None = None
+        self.agents_vehicles: list[Any] = []
+        self.mission_vehicle: MissionDriver | None = None
+        self._scene_cache: Scene | None = None
+        self._crash_step: dict[str, int] = {}
+        self._policy_steps = 0
+        self._last_rewards: tuple[float, ...] = ()
+        super().__init__(config={"scenario": scenario, **(config or {})}, render_mode=render_mode)
+
+    # ------------------------------------------------------------------ configuration
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        base = AbstractEnv.default_config()
+        config: dict[str, Any] = {key: base[key] for key in _RENDER_KEYS}
+        config.update(
+            {
+                "scenario": "merge",  # "merge" | "exit" (set by the gymnasium id)
+                "controlled_vehicles": 4,  # number of AVs N
+                "humans_count": 18,  # number of HVs M, the mission HV included
+                "behaviour": "mixed",  # preset name | "mixed" | DriverBehaviour | graded level
+                "lanes_count": 3,  # highway lanes
+                "speed_limit": 30.0,  # [m/s] every lane, ramp included
+                "av_target_speeds": [10.0, 15.0, 20.0, 25.0, 30.0],  # [m/s] FASTER/SLOWER set-points
+                "initial_speed": 25.0,  # [m/s] mean initial highway speed
+                "spawn_spacing": 25.0,  # [m] mean centre-to-centre distance at spawn
+                "duration": 20,  # [s] episode length (truncation)
+                "simulation_frequency": 15,  # [Hz]
+                "policy_frequency": 1,  # [Hz]
+                "terminate_on": "av_crash",  # "av_crash" | "any_crash" | "never"
+                "observation": {"type": "kinematics", "vehicles_count": 10, "perception_range": 100.0},
+                "reward": None,  # None = rewards.default_reward(); any callable(ctx, agent)
+                "screen_width": 900,  # [px]
+                "screen_height": 200,  # [px]
+                "centering_position": [0.3, 0.5],
+                "scaling": 4.0,
+            }
+        )
+        return config
+
+    def configure(self, config: dict[str, Any] | None) -> None:
+        """Merge ``config`` into the current configuration, after validating it."""
+        if not config:
+            return
+        if not isinstance(config, dict):
+            raise ValueError(f"config={config!r} must be a dict")
+        allowed = self.default_config()
+        unknown = sorted(set(config) - set(allowed))
+        if unknown:
+            raise ValueError(f"unknown config keys {unknown}; allowed keys: {sorted(allowed)}")
+        merged = copy.copy(self.config)
+        for key, value in config.items():
+            current = merged.get(key)
+            if (
+                isinstance(value, dict)
+                and isinstance(current, dict)
+                and value.get("type", current.get("type")) == current.get("type")
+            ):
+                merged[key] = {**current, **value}  # same type: merge, do not replace
+            else:
+                merged[key] = value
+        if merged["offscreen_rendering"] is None:
+            merged["offscreen_rendering"] = self.render_mode != "human"
+        self._validate(merged)
+        self.config = merged
+
+    def _validate(self, config: dict[str, Any]) -> None:
+        scenario = config["scenario"]
+        if scenario not in ("merge", "exit"):
+            raise ValueError(f"scenario={scenario!r} is unknown; choose one of ['exit', 'merge']")
+
+        def integer(key: str, low: int, high: int | None = None) -> None:
+            value = config[key]
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise ValueError(f"{key}={value!r} must be an integer")
+            if value < low or (high is not None and value > high):
+                allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
+                raise ValueError(f"{key}={value!r} must be {allowed}")
+
+        def positive(key: str) -> None:
+            value = config[key]
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                raise ValueError(f"{key}={value!r} must be a positive number")
+
+        integer("controlled_vehicles", 1)
+        integer("humans_count", 1)
+        integer("lanes_count", 2, 6)
+        integer("simulation_frequency", 1)
+        integer("policy_frequency", 1)
+        for key in ("speed_limit", "initial_speed", "spawn_spacing", "duration"):
+            positive(key)
+        if config["simulation_frequency"] % config["policy_frequency"]:
+            raise ValueError(
+                f"simulation_frequency={config['simulation_frequency']} must be a multiple of "
+                f"policy_frequency={config['policy_frequency']}"
+            )
+        if config["spawn_spacing"] < 12:
+            raise ValueError(f"spawn_spacing={config['spawn_spacing']!r} must be >= 12 m")
+        speeds = np.asarray(config["av_target_speeds"], dtype=float)
+        if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
+            raise ValueError(
+                f"av_target_speeds={config['av_target_speeds']!r} must list at least two "
+                "increasing speeds [m/s]"
+            )
+        if config["terminate_on"] not in TERMINATE_ON:
+            raise ValueError(
+                f"terminate_on={config['terminate_on']!r} is unknown; choose one of {list(TERMINATE_ON)}"
+            )
+        resolve_behaviour(config["behaviour"])
+        observation_from_config(config["observation"])
+        reward = config["reward"]
+        if reward is not None and not callable(reward):
+            raise ValueError(f"reward={reward!r} must be a callable reward(ctx, agent) or None")
+
+    # ------------------------------------------------------------------ spaces
+
+    def define_spaces(self) -> None:
+        self._observation_model = observation_from_config(self.config["observation"])
+        self.observation_type = _ObservationAdapter(self, self._observation_model)  # type: ignore[assignment]
+        self.action_type = MultiAgentAction(
+            self,
+            {"type": "DiscreteMetaAction", "target_speeds": list(self.config["av_target_speeds"])},
+        )
+        self.observation_space = self.observation_type.space()
+        self.action_space = spaces.Tuple(
+            [spaces.Discrete(len(ACTIONS)) for _ in range(self.config["controlled_vehicles"])]
+        )
+
+    # ------------------------------------------------------------------ episode
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[tuple[np.ndarray, ...], dict[str, Any]]:
+        gym.Env.reset(self, seed=seed)
+        if options:
+            unknown = sorted(set(options) - {"config"})
+            if unknown:
+                raise ValueError(f"unknown reset options {unknown}; allowed: ['config']")
+            self.configure(options.get("config"))
+        self.update_metadata()
+        self.time = self.steps = 0
+        self._policy_steps = 0
+        self.done = False
+        self._reset()
+        self.define_spaces()
+        scene = self.scene()
+        self._observation_model.reset(scene)
+        obs = tuple(self._observation_model.observe(scene))
+        info = self._info(obs, action=None)
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def _reset(self) -> None:
+        config = self.config
+        self.scenario: Scenario = scenario_from_name(
+            config["scenario"], config["lanes_count"], config["speed_limit"]
+        )
+        self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
+        self.road = self.scenario.make_road(self)
+        behaviours = sample_behaviours(
+            resolve_behaviour(config["behaviour"]), config["humans_count"], self.np_random
+        )
+        avs, humans, mission = self.scenario.make_vehicles(self, behaviours)
+        for i, av in enumerate(avs):
+            av.vid = f"av_{i}"
+        for i, human in enumerate(humans):
+            human.vid = f"hv_{i}"
+        mission.vid = "mission"
+        self.controlled_vehicles = list(avs)
+        self.agents_vehicles = list(avs)
+        self.mission_vehicle = mission
+        self._mission_status, self._mission_step, self._mission_time = "pending", None, None
+        self._crash_step = {}
+        self._scene_cache = None
+        self._last_rewards = (0.0,) * len(avs)
+        self._layout = self._road_layout()
+
+    def _road_layout(self) -> RoadLayout:
+        centrelines, widths, slots = [], [], []
+        for _from, to_dict in self.road.network.graph.items():
+            for _to, lanes in to_dict.items():
+                for _id, lane in enumerate(lanes):
+                    s = np.linspace(0.0, lane.length, max(2, int(lane.length // 10) + 1))
+                    centrelines.append(np.array([lane.position(si, 0.0) for si in s]))
+                    widths.append(float(lane.width_at(0.0)))
+                    slots.append(self.scenario.lane_slot((_from, _to, _id)))
+        return RoadLayout(tuple(centrelines), tuple(widths), tuple(slots), self.config["lanes_count"])
+
+    def step(
+        self, action: Any
+    ) -> tuple[tuple[np.ndarray, ...], float, bool, bool, dict[str, Any]]:
+        if self.road is None or not self.controlled_vehicles:
+            raise RuntimeError("call reset() before step()")
+        actions = self._check_action(action)
+        self.time += 1 / self.config["policy_frequency"]
+        self._policy_steps += 1
+        crashed_before = self._crashed_mask()
+        self._simulate(actions)
+        self._scene_cache = None
+        scene = self.scene()
+        self._update_events()
+        obs = tuple(self._observation_model.observe(scene))
+        ctx = RewardContext(
+            scene=scene,
+            actions=np.asarray(actions, dtype=int),
+            mission_accomplished_at=self._mission_time if self._mission_status == "accomplished" else None,
+            new_crashes=scene.crashed & ~crashed_before,
+            dt=1 / self.config["policy_frequency"],
+        )
+        self._last_rewards = tuple(float(self.reward_function(ctx, i)) for i in range(len(actions)))
+        terminated = self._is_terminated()
+        truncated = self._is_truncated()
+        if (terminated or truncated) and self._mission_status == "pending":
+            self._set_mission("failed")
+        info = self._info(obs, action=actions)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(np.mean(self._last_rewards)), terminated, truncated, info
+
+    def _check_action(self, action: Any) -> tuple[int, ...]:
+        n = self.config["controlled_vehicles"]
+        if isinstance(action, int | np.integer) and n == 1:
+            action = (action,)
+        try:
+            values = tuple(action)
+        except TypeError:
+            raise ValueError(
+                f"action={action!r} must be a tuple of {n} meta-actions in 0..{len(ACTIONS) - 1}"
+            ) from None
+        if len(values) != n:
+            raise ValueError(f"action={action!r} has {len(values)} entries; expected {n} (one per AV)")
+        checked = []
+        for i, value in enumerate(values):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 0 <= value < len(ACTIONS):
+                raise ValueError(
+                    f"action[{i}]={value!r} must be an integer in 0..{len(ACTIONS) - 1} {ACTIONS}"
+                )
+            checked.append(int(value))
+        return tuple(checked)
+
+    def _crashed_mask(self) -> np.ndarray:
+        return np.array([v.crashed for v in self.road.vehicles], dtype=bool)
+
+    def _update_events(self) -> None:
+        for vehicle in self.road.vehicles:
+            if vehicle.crashed and vehicle.vid not in self._crash_step:
+                self._crash_step[vehicle.vid] = self._policy_steps
+        if self._mission_status == "pending" and self.mission_vehicle is not None:
+            status = self.scenario.mission_status(self.mission_vehicle)
+            if status != "pending":
+                self._set_mission(status)
+
+    def _set_mission(self, status: MissionStatus) -> None:
+        self._mission_status, self._mission_step, self._mission_time = (
+            status,
+            self._policy_steps,
+            float(self.time),
+        )
+
+    def _is_terminated(self) -> bool:
+        rule = self.config["terminate_on"]
+        if rule == "av_crash":
+            return any(v.crashed for v in self.agents_vehicles)
+        if rule == "any_crash":
+            return any(v.crashed for v in self.road.vehicles)
+        return False
+
+    def _is_truncated(self) -> bool:
+        return bool(self.time >= self.config["duration"])
+
+    def _info(self, obs: Any, action: Any = None) -> dict[str, Any]:
+        crashed_avs = tuple(bool(v.crashed) for v in self.agents_vehicles)
+        terminated = self._is_terminated()
+        return {
+            "agents_rewards": self._last_rewards,
+            "agents_terminated": tuple(c or terminated for c in crashed_avs),
+            "agents_crashed": crashed_avs,
+            "crashed": tuple(sorted(self._crash_step, key=lambda vid: (self._crash_step[vid], vid))),
+            "mission": {
+                "status": self._mission_status,
+                "step": self._mission_step,
+                "time": self._mission_time,
+            },
+            "speeds": tuple(float(v.speed) for v in self.agents_vehicles),
+            "action": action,
+        }
+
+    # ------------------------------------------------------------------ snapshot
+
+    def scene(self) -> Scene:
+        """The current traffic as arrays (cached until the next step)."""
+        if self._scene_cache is not None:
+            return self._scene_cache
+        vehicles = self.road.vehicles
+        network, restricted = self.road.network, getattr(self.road, "restricted_lanes", set())
+        slot = self.scenario.lane_slot
+        kind, left, right = [], [], []
+        for v in vehicles:
+            kind.append(AV if v in self.agents_vehicles else MISSION if v is self.mission_vehicle else HV)
+            lane_index = v.lane_index
+            lanes = network.graph[lane_index[0]][lane_index[1]]
+            can_left = can_right = False
+            if lane_index[2] > 0:
+                can_left = lanes[lane_index[2] - 1].is_reachable_from(v.position)
+            if lane_index[2] + 1 < len(lanes):
+                target = (lane_index[0], lane_index[1], lane_index[2] + 1)
+                can_right = target not in restricted and lanes[lane_index[2] + 1].is_reachable_from(v.position)
+            left.append(can_left)
+            right.append(can_right)
+        index = {id(v): i for i, v in enumerate(vehicles)}
+        self._scene_cache = Scene(
+            position=np.array([v.position for v in vehicles], dtype=float),
+            velocity=np.array([v.velocity for v in vehicles], dtype=float),
+            heading=np.array([v.heading for v in vehicles], dtype=float),
+            speed=np.array([v.speed for v in vehicles], dtype=float),
+            length=np.array([v.LENGTH for v in vehicles], dtype=float),
+            width=np.array([v.WIDTH for v in vehicles], dtype=float),
+            kind=np.array(kind, dtype=np.int8),
+            crashed=np.array([v.crashed for v in vehicles], dtype=bool),
+            lane=np.array([slot(v.lane_index) for v in vehicles], dtype=int),
+            target_lane=np.array([slot(v.target_lane_index) for v in vehicles], dtype=int),
+            target_speed=np.array([v.target_speed for v in vehicles], dtype=float),
+            agents=np.array([index[id(v)] for v in self.agents_vehicles], dtype=int),
+            ids=tuple(v.vid for v in vehicles),
+            can_change_left=np.array(left, dtype=bool),
+            can_change_right=np.array(right, dtype=bool),
+            time=float(self.time),
+            road=self._layout,
+        )
+        return self._scene_cache
+
+    @property
+    def humans(self) -> list[HumanDriver]:
+        """The HVs, the mission HV included."""
+        return [v for v in self.road.vehicles if isinstance(v, HumanDriver)]

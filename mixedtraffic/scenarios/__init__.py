@@ -1,0 +1,271 @@
+"""Scenarios, paper §2: road geometry, spawning and the mission rule, one file per scenario.
+
+A scenario builds its road, places the vehicles and judges the mission vehicle. What both
+scenarios share lives here: the AV vehicle class, the mission driver, and the interleaved,
+jittered spawning of traffic around the mission vehicle.
+
+Spawning (both scenarios). Traffic is placed in one platoon per highway lane, centred on the
+mission vehicle's starting abscissa ``x_m`` so that the platoons reach the conflict zone
+together with it. In the rightmost highway lane the AVs are interleaved with HVs
+(HV, AV, HV, AV, ..., HV); the remaining HVs are spread evenly over the other lanes.
+Each vehicle starts ``clip(g, spacing, 3 spacing) * U(0.9, 1.1)`` metres (centre to centre)
+behind its leader, where g is the follower's IDM equilibrium gap ``d0 + v T + length`` (the
+``spawn_spacing`` for an AV), so that no driver brakes hard at t = 0. Each
+platoon is shifted by ``U(-10, 10)`` m, and initial speeds are ``initial_speed + U(-1, 1)`` m/s.
+All draws come from the env's seeded generator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+import numpy as np
+from highway_env.road.road import LaneIndex, Road
+from highway_env.vehicle.controller import MDPVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
+
+if TYPE_CHECKING:
+    from mixedtraffic.env import MixedTrafficEnv
+
+__all__ = [
+    "AutonomousVehicle",
+    "MissionDriver",
+    "MissionStatus",
+    "Scenario",
+    "SpawnPlan",
+    "plan_platoons",
+    "scenario_from_name",
+]
+
+MissionStatus = Literal["pending", "accomplished", "failed"]
+
+AV_COLOUR = (50, 200, 0)
+MISSION_COLOUR = (200, 0, 150)
+BEHAVIOUR_COLOURS = {
+    "aggressive": (220, 60, 60),
+    "moderate": (230, 170, 40),
+    "conservative": (60, 120, 220),
+}
+
+
+class AutonomousVehicle(MDPVehicle):
+    """An AV: highway-env's MDPVehicle, kept off the ramp and exit lanes.
+
+    A LANE_RIGHT into a lane listed in ``road.restricted_lanes`` does nothing, exactly as a
+    lane change beyond the edge of the road does nothing in highway-env.
+    """
+
+    def act(self, action: dict | str | None = None) -> None:
+        if action == "LANE_RIGHT":
+            _from, _to, _id = self.target_lane_index
+            lanes = self.road.network.graph[_from][_to]
+            candidate = (_from, _to, min(_id + 1, len(lanes) - 1))
+            if candidate in getattr(self.road, "restricted_lanes", ()):
+                action = None
+        super().act(action)
+
+
+class MissionDriver(HumanDriver):
+    """The HV with a mission (merge onto, or exit, the highway).
+
+    It drives with its :class:`DriverBehaviour` like every HV, but its route names the lane it
+    must reach, which turns MOBIL's incentive test off: toward that lane it changes lane as soon
+    as the safety test passes (new follower's braking and its own below b_safe).
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.missed_route: list[LaneIndex] | None = None
+        self.failed_lanes: set[LaneIndex] = set()
+
+    def follow_road(self) -> None:
+        """At the end of a lane from which the mission can no longer succeed, drive on."""
+        lane = self.road.network.get_lane(self.target_lane_index)
+        if (
+            self.missed_route is not None
+            and self.target_lane_index in self.failed_lanes
+            and lane.after_end(self.position)
+        ):
+            self.route = list(self.missed_route)
+            self.missed_route = None
+        super().follow_road()
+
+
+@dataclass(frozen=True)
+class SpawnPlan:
+    """Where traffic starts: one entry per vehicle.
+
+    :param lane: highway lane id (0 = leftmost)
+    :param x: longitudinal position [m]
+    :param speed: initial speed [m/s]
+    :param is_av: whether the vehicle is an AV
+    :param behaviour: the HV's behaviour (None for an AV)
+    """
+
+    lane: np.ndarray
+    x: np.ndarray
+    speed: np.ndarray
+    is_av: np.ndarray
+    behaviour: tuple[DriverBehaviour | None, ...]
+
+    def without(self, index: int) -> SpawnPlan:
+        """The same plan minus entry ``index``."""
+        keep = np.arange(self.x.size) != index
+        return SpawnPlan(
+            self.lane[keep],
+            self.x[keep],
+            self.speed[keep],
+            self.is_av[keep],
+            tuple(b for i, b in enumerate(self.behaviour) if i != index),
+        )
+
+
+def plan_platoons(
+    rng: np.random.Generator,
+    *,
+    avs: int,
+    humans: list[DriverBehaviour],
+    lanes: int,
+    centre: float,
+    spacing: float,
+    speed: float,
+    x_min: float,
+) -> SpawnPlan:
+    """Interleaved, jittered platoons centred on ``centre`` (see module docstring).
+
+    :param avs: number of AVs (all in the rightmost lane)
+    :param humans: the behaviour of each HV to place, the mission vehicle excluded
+    :param lanes: number of highway lanes
+    :param centre: abscissa the platoons are centred on [m]
+    :param spacing: mean centre-to-centre distance [m]
+    :param speed: mean initial speed [m/s]
+    :param x_min: no vehicle may start behind this abscissa [m]
+    :raises ValueError: if the platoons do not fit on the road
+    """
+    right_humans = min(len(humans), avs + 1)
+    others = len(humans) - right_humans
+    side_lanes = lanes - 1
+    kinds: list[list[bool]] = [
+        [False] * (others // side_lanes + (k < others % side_lanes)) for k in range(side_lanes)
+    ]
+    right_kinds: list[bool] = []  # front to back: HV, AV, HV, AV, ..., then any HVs left
+    humans_left = right_humans
+    for _ in range(avs):
+        if humans_left:
+            right_kinds.append(False)
+            humans_left -= 1
+        right_kinds.append(True)
+    right_kinds += [False] * humans_left
+    kinds.append(right_kinds)
+    behaviours = iter(humans)
+    lane_ids, xs, speeds, is_av, assigned = [], [], [], [], []
+    for lane, lane_kinds in enumerate(kinds):
+        count = len(lane_kinds)
+        if count == 0:
+            continue
+        lane_behaviours = [None if av else next(behaviours) for av in lane_kinds]
+        lane_speeds = speed + rng.uniform(-1.0, 1.0, size=count)
+        # each follower starts near its own equilibrium gap, so nobody brakes hard at t = 0
+        wanted = np.array(
+            [
+                spacing if b is None else b.min_gap + v * b.time_gap + Vehicle.LENGTH
+                for b, v in zip(lane_behaviours, lane_speeds, strict=True)
+            ]
+        )
+        gaps = np.clip(wanted, spacing, 3 * spacing) * rng.uniform(0.9, 1.1, size=count)
+        offsets = np.concatenate([[0.0], np.cumsum(gaps[1:])])
+        front = centre + offsets[-1] / 2 + rng.uniform(-10.0, 10.0)
+        positions = front - offsets
+        if positions[-1] < x_min:
+            raise ValueError(
+                f"too many vehicles for the road: lane {lane} would need {offsets[-1]:.0f} m "
+                f"for its {count} vehicles but {2 * (centre - x_min):.0f} m are available; "
+                "lower humans_count or controlled_vehicles, raise lanes_count, or lower "
+                "spawn_spacing"
+            )
+        lane_ids += [lane] * count
+        xs += list(positions)
+        speeds += list(lane_speeds)
+        is_av += lane_kinds
+        assigned += lane_behaviours
+    return SpawnPlan(
+        lane=np.array(lane_ids, dtype=int),
+        x=np.array(xs),
+        speed=np.array(speeds),
+        is_av=np.array(is_av, dtype=bool),
+        behaviour=tuple(assigned),
+    )
+
+
+class Scenario(Protocol):
+    """What :class:`~mixedtraffic.env.MixedTrafficEnv` needs from a scenario."""
+
+    name: str
+
+    def make_road(self, env: MixedTrafficEnv) -> Road:
+        """Build the road network, with ``road.restricted_lanes`` set."""
+        ...
+
+    def make_vehicles(
+        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+    ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
+        """Place the AVs, the HVs (one behaviour each, the last for the mission HV)."""
+        ...
+
+    def lane_slot(self, lane_index: LaneIndex) -> int:
+        """Lateral slot of a lane: 0 = leftmost highway lane, lanes_count = ramp or exit lane."""
+        ...
+
+    def mission_status(self, mission: MissionDriver) -> MissionStatus:
+        """Judge the mission vehicle now (``pending`` until it succeeds or can no longer)."""
+        ...
+
+
+def scenario_from_name(name: str, lanes_count: int, speed_limit: float) -> Scenario:
+    """The scenario called ``name`` ("merge" or "exit")."""
+    from mixedtraffic.scenarios.exit import ExitScenario
+    from mixedtraffic.scenarios.merge import MergeScenario
+
+    scenarios: dict[str, type] = {"merge": MergeScenario, "exit": ExitScenario}
+    if name not in scenarios:
+        raise ValueError(f"scenario={name!r} is unknown; choose one of {sorted(scenarios)}")
+    scenario: Scenario = scenarios[name](lanes_count=lanes_count, speed_limit=speed_limit)
+    return scenario
+
+
+def colour_for(behaviour: DriverBehaviour) -> tuple[int, int, int]:
+    """Display colour of an HV by behaviour (graded and custom ones in grey)."""
+    return BEHAVIOUR_COLOURS.get(behaviour.name, (150, 150, 150))
+
+
+def place_traffic(
+    env: MixedTrafficEnv, road: Road, plan: SpawnPlan, lane_of: Any
+) -> tuple[list[AutonomousVehicle], list[HumanDriver]]:
+    """Create the AVs and HVs of ``plan`` on ``road``.
+
+    :param lane_of: ``lane_of(lane_id, x) -> LaneIndex`` of the highway lane at abscissa x
+    """
+    avs: list[AutonomousVehicle] = []
+    humans: list[HumanDriver] = []
+    target_speeds = np.asarray(env.config["av_target_speeds"], dtype=float)
+    for lane_id, x, speed, behaviour in zip(plan.lane, plan.x, plan.speed, plan.behaviour, strict=True):
+        lane_index = lane_of(int(lane_id), float(x))
+        lane = road.network.get_lane(lane_index)
+        position = lane.position(float(x) - lane.start[0], 0.0)
+        heading = lane.heading_at(float(x) - lane.start[0])
+        vehicle: AutonomousVehicle | HumanDriver
+        if behaviour is None:
+            vehicle = AutonomousVehicle(
+                road, position, heading, float(speed), target_speeds=target_speeds
+            )
+            vehicle.color = AV_COLOUR
+            avs.append(vehicle)
+        else:
+            vehicle = HumanDriver(road, position, heading, float(speed), behaviour=behaviour)
+            vehicle.color = colour_for(behaviour)
+            humans.append(vehicle)
+        road.vehicles.append(vehicle)
+    return avs, humans

@@ -1,0 +1,164 @@
+"""Merge scenario f_m, paper §2: a highway with an on-ramp on the right.
+
+Road (x along the highway, lanes 0..n-1 from the left, 4 m wide)::
+
+    a ──────────────── b ═══ merge lane (slot n) ═══ c ──────────────── d
+                      /                               ▮ obstacle (ramp end)
+    j ───── ramp ── k
+
+- highway a→b [0, 430] m, b→c [430, 530] m (plus the merge lane, slot n), c→d [530, 1200] m;
+- ramp j→k [150, 350] m, converging sine k→b [350, 430] m, then the 100 m merge lane.
+
+The mission HV starts on the ramp at x = 250 + U(-10, 10) m, at 20 + U(-1, 1) m/s. Its route
+names the rightmost highway lane, so it merges as soon as MOBIL's safety test allows.
+
+Mission: *accomplished* once its current lane is a highway lane; *failed* if it crashes, or if it
+halts on the merge lane (speed < 1 m/s: MOBIL never changes lane that slowly, so it is stuck
+before the ramp's end), or if the episode ends first.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from highway_env.road.lane import LineType, SineLane, StraightLane
+from highway_env.road.road import LaneIndex, Road, RoadNetwork
+from highway_env.vehicle.objects import Obstacle
+
+from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
+from mixedtraffic.scenarios import (
+    MISSION_COLOUR,
+    AutonomousVehicle,
+    MissionDriver,
+    MissionStatus,
+    place_traffic,
+    plan_platoons,
+)
+
+if TYPE_CHECKING:
+    from mixedtraffic.env import MixedTrafficEnv
+
+__all__ = ["MergeScenario"]
+
+LANE_WIDTH = StraightLane.DEFAULT_WIDTH  # [m]
+
+
+class MergeScenario:
+    """Highway with an on-ramp; the mission HV must merge before the merge lane ends.
+
+    :param lanes_count: number of highway lanes
+    :param speed_limit: speed limit of every lane [m/s]
+    """
+
+    name = "merge"
+    MERGE_START = 430.0  # [m] node b: the merge lane begins
+    MERGE_LENGTH = 100.0  # [m] length of the merge lane b→c
+    CONVERGING_LENGTH = 80.0  # [m] sine section k→b
+    RAMP_START = 150.0  # [m] node j
+    ROAD_LENGTH = 1200.0  # [m] node d
+    MISSION_START = 250.0  # [m] mean starting abscissa of the mission HV
+    MISSION_SPEED = 20.0  # [m/s] mean initial speed of the mission HV
+    AMPLITUDE = 3.25  # [m] half the lateral offset of the converging section
+
+    def __init__(self, lanes_count: int, speed_limit: float) -> None:
+        self.lanes_count = lanes_count
+        self.speed_limit = speed_limit
+
+    @property
+    def merge_lane(self) -> LaneIndex:
+        return ("b", "c", self.lanes_count)
+
+    def make_road(self, env: MixedTrafficEnv) -> Road:
+        n, limit = self.lanes_count, self.speed_limit
+        b, c = self.MERGE_START, self.MERGE_START + self.MERGE_LENGTH
+        solid, striped, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
+        net = RoadNetwork()
+        for k in range(n):
+            y = k * LANE_WIDTH
+            left = solid if k == 0 else striped
+            right = solid if k == n - 1 else none
+            for _from, _to, x0, x1, right_line in (
+                ("a", "b", 0.0, b, right),
+                ("b", "c", b, c, none if k == n - 1 else right),
+                ("c", "d", c, self.ROAD_LENGTH, right),
+            ):
+                lane = StraightLane([x0, y], [x1, y], line_types=(left, right_line), speed_limit=limit)
+                net.add_lane(_from, _to, lane)
+        y_merge = n * LANE_WIDTH
+        y_ramp = y_merge + 2 * self.AMPLITUDE
+        k_x = b - self.CONVERGING_LENGTH
+        ramp = StraightLane(
+            [self.RAMP_START, y_ramp], [k_x, y_ramp], line_types=(solid, solid), speed_limit=limit
+        )
+        converging = SineLane(
+            ramp.position(k_x - self.RAMP_START, -self.AMPLITUDE),
+            ramp.position(b - self.RAMP_START, -self.AMPLITUDE),
+            self.AMPLITUDE,
+            2 * np.pi / (2 * self.CONVERGING_LENGTH),
+            np.pi / 2,
+            line_types=(solid, solid),
+            speed_limit=limit,
+        )
+        merge_lane = StraightLane(
+            [b, y_merge], [c, y_merge], line_types=(striped, solid), speed_limit=limit
+        )
+        net.add_lane("j", "k", ramp)
+        net.add_lane("k", "b", converging)
+        net.add_lane("b", "c", merge_lane)
+        road = Road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
+        road.objects.append(Obstacle(road, merge_lane.position(self.MERGE_LENGTH, 0)))
+        road.restricted_lanes = {self.merge_lane}  # type: ignore[attr-defined]
+        return road
+
+    def _highway_lane(self, lane_id: int, x: float) -> LaneIndex:
+        if x < self.MERGE_START:
+            return ("a", "b", lane_id)
+        if x < self.MERGE_START + self.MERGE_LENGTH:
+            return ("b", "c", lane_id)
+        return ("c", "d", lane_id)
+
+    def make_vehicles(
+        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+    ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
+        road, rng, n = env.road, env.np_random, self.lanes_count
+        x_mission = self.MISSION_START + rng.uniform(-10.0, 10.0)
+        plan = plan_platoons(
+            rng,
+            avs=env.config["controlled_vehicles"],
+            humans=behaviours[:-1],
+            lanes=n,
+            centre=x_mission,
+            spacing=env.config["spawn_spacing"],
+            speed=env.config["initial_speed"],
+            x_min=0.0,
+        )
+        avs, humans = place_traffic(env, road, plan, self._highway_lane)
+        ramp = road.network.get_lane(("j", "k", 0))
+        mission = MissionDriver(
+            road,
+            ramp.position(x_mission - self.RAMP_START, 0.0),
+            ramp.heading_at(0.0),
+            self.MISSION_SPEED + rng.uniform(-1.0, 1.0),
+            behaviour=behaviours[-1],
+            route=[("j", "k", 0), ("k", "b", 0), ("b", "c", n - 1), ("c", "d", n - 1)],
+        )
+        mission.color = MISSION_COLOUR
+        road.vehicles.append(mission)
+        return avs, humans, mission
+
+    def lane_slot(self, lane_index: LaneIndex) -> int:
+        if lane_index[:2] in (("j", "k"), ("k", "b")):
+            return self.lanes_count
+        return int(lane_index[2])
+
+    def mission_status(self, mission: MissionDriver) -> MissionStatus:
+        if mission.crashed:
+            return "failed"
+        if mission.lane_index[:2] == ("c", "d") or (
+            mission.lane_index[:2] == ("b", "c") and mission.lane_index[2] < self.lanes_count
+        ):
+            return "accomplished"
+        if mission.lane_index == self.merge_lane and mission.speed < 1.0:
+            return "failed"
+        return "pending"
