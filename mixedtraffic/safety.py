@@ -30,13 +30,18 @@ safe greedy one exists; if every action is unsafe, the one with the highest scor
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from highway_env.vehicle.controller import ControlledVehicle
 
 from mixedtraffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.scene import AV, Scene
+
+if TYPE_CHECKING:
+    import gymnasium as gym
+
+    from mixedtraffic.safety_wrapper import SafeActions
 
 __all__ = [
     "ACTION_NAMES",
@@ -156,11 +161,15 @@ class SafetyMask:
         """False when ``threshold = 0`` (no prioritizer: every action is safe)."""
         return self.threshold > 0
 
-    def wrap(self, env: object) -> object:
-        """Wrap a multi-agent env so that every policy's actions pass through this mask."""
+    def wrap(self, env: gym.Env[Any, Any]) -> SafeActions:
+        """Wrap a multi-agent env so that every policy's actions pass through this mask.
+
+        :param env: an env whose unwrapped form has ``scene()`` and takes a tuple of N ints
+        :return: the env wrapped in :class:`~mixedtraffic.safety_wrapper.SafeActions`
+        """
         from mixedtraffic.safety_wrapper import SafeActions
 
-        return SafeActions(env, self)  # type: ignore[arg-type]
+        return SafeActions(env, self)
 
     # -- Algorithm 2 ---------------------------------------------------------------------------
 
