@@ -22,7 +22,7 @@ harsh-braking example).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -70,6 +70,33 @@ class RewardContext:
     dt: float = 1.0
     previous_scene: Scene | None = None
     missions_accomplished_at: Mapping[int, float] = field(default_factory=dict)
+    _cache: dict[Any, Any] = field(default_factory=dict, init=False, repr=False)
+
+    def cached(self, key: Any, compute: Callable[[], Any]) -> Any:
+        """``compute()``, computed once per context (the N agents of a step share it)."""
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+    def per_vehicle_values(self, term: RewardTerm) -> np.ndarray:
+        """(n,) ``term.values(self)``, computed once per context for hashable terms (terms
+        equal by value share the entry)."""
+        try:
+            hash(term)
+        except TypeError:  # a term of your own with an unhashable field: no caching
+            return term.values(self)
+        values: np.ndarray = self.cached(("values", term), lambda: term.values(self))
+        return values
+
+    def distances(self, agent: int) -> np.ndarray:
+        """(n,) centre-to-centre distance of every vehicle to AV ``agent`` [m]."""
+
+        def compute() -> np.ndarray:
+            offset = self.scene.position - self.scene.position[self.agent_slot(agent)]
+            return np.hypot(offset[:, 0], offset[:, 1])
+
+        distance: np.ndarray = self.cached(("distances", agent), compute)
+        return distance
 
     def agent_slot(self, agent: int) -> int:
         """Vehicle slot of AV ``agent``."""
@@ -199,7 +226,10 @@ class Sum(RewardTerm):
         return all(term.per_vehicle for term in self.terms)
 
     def values(self, ctx: RewardContext) -> np.ndarray:
-        return np.sum([term.values(ctx) for term in self.terms], axis=0)
+        total = ctx.per_vehicle_values(self.terms[0])
+        for term in self.terms[1:]:
+            total = total + ctx.per_vehicle_values(term)
+        return total
 
     def formula(self) -> str:
         text = ""
@@ -244,7 +274,7 @@ class Scaled(RewardTerm):
         return self.term.per_vehicle
 
     def values(self, ctx: RewardContext) -> np.ndarray:
-        return self.weight * self.term.values(ctx)
+        return self.weight * ctx.per_vehicle_values(self.term)
 
     def formula(self) -> str:
         inner = self.term.formula()
@@ -264,7 +294,7 @@ class VehicleMetric(RewardTerm):
         raise NotImplementedError
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
-        return float(self.values(ctx)[ctx.agent_slot(agent)])
+        return float(ctx.per_vehicle_values(self)[ctx.agent_slot(agent)])
 
 
 def _number(name: str, value: Any) -> float:

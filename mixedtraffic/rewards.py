@@ -119,11 +119,11 @@ class _DistanceWeighted(RewardTerm):
     def observed(self, ctx: RewardContext, agent: int) -> tuple[np.ndarray, np.ndarray]:
         """Slots of the observed vehicles of the wanted kinds (the ego excluded) and their
         floored distances d̂ (in units of ``distance_floor``)."""
-        scene, ego = ctx.scene, ctx.agent_slot(agent)
-        offset = scene.position - scene.position[ego]
-        distance = np.hypot(offset[:, 0], offset[:, 1])
-        mask = (distance <= self.perception_range) & np.isin(scene.kind, self.kinds)
-        mask[ego] = False
+        distance = ctx.distances(agent)
+        wanted = np.zeros(3, dtype=bool)
+        wanted[list(self.kinds)] = True
+        mask = (distance <= self.perception_range) & wanted[ctx.scene.kind]
+        mask[ctx.agent_slot(agent)] = False
         slots = np.flatnonzero(mask)
         return slots, np.maximum(distance[slots], self.distance_floor) / self.distance_floor
 
@@ -164,7 +164,7 @@ class _SocialUtility(_DistanceWeighted):
         slots, d_hat = self.observed(ctx, agent)
         if slots.size == 0:
             return 0.0
-        u = self.utility.values(ctx)[slots]
+        u = ctx.per_vehicle_values(self.utility)[slots]
         return float(np.sum(self.importance / d_hat**self.distance_exponent * u))
 
     def formula(self) -> str:
@@ -216,7 +216,10 @@ class MissionBonus(_DistanceWeighted):
         if not ctx.mission_times():
             return 0.0
         slots, d_hat = self.observed(ctx, agent)
-        credit = recent_mission_credit(ctx, self.window)[slots]
+        credit = ctx.cached(
+            ("mission", self.window), lambda: recent_mission_credit(ctx, self.window)
+        )
+        credit = credit[slots]
         return float(np.sum(self.weight / d_hat**self.distance_exponent * credit))
 
     def formula(self) -> str:
@@ -293,12 +296,13 @@ class SVOReward(RewardTerm):
 
     def decompose(self, ctx: RewardContext, agent: int) -> dict[str, float]:
         """``ego/<term>`` and ``social/<term>`` (weighted values inside r_i and inside the social
-        sum), ``ego`` (r_i), ``social`` (the social sum) and ``<name>`` (R_i)."""
+        sum), ``ego`` (r_i, their sum), ``social`` (the social sum) and ``<name>`` (R_i; equal to
+        ``self(ctx, agent)`` up to rounding)."""
         ego, social = self.ego.decompose(ctx, agent), self.social.decompose(ctx, agent)
         parts = {f"ego/{key}": value for key, value in ego.items()}
         parts.update({f"social/{key}": value for key, value in social.items()})
         c, s = self.weights
-        r_ego, r_social = self.ego(ctx, agent), self.social(ctx, agent)
+        r_ego, r_social = sum(ego.values()), sum(social.values())
         parts.update({"ego": r_ego, "social": r_social, self.name: c * r_ego + s * r_social})
         return parts
 
