@@ -197,8 +197,9 @@ class VelocityMap:
             self._history[:, :, :-1] = self._history[:, :, 1:]
             self._history[:, :, -1] = frame
         self._fresh = False
-        self._last_scene, self._last_output = scene, self._history.copy()
-        return self._history.copy()
+        output = self._history.copy()
+        self._last_scene, self._last_output = scene, output
+        return output
 
     # ------------------------------------------------------------------ one frame
 
