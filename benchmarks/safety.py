@@ -14,6 +14,7 @@ Run: ``python benchmarks/safety.py`` (``--episodes 200`` by default; ``--micro-o
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -175,6 +176,7 @@ def main() -> None:
     parser.add_argument("--others", choices=("constant", "idm"), default="constant")
     parser.add_argument("--micro-only", action="store_true")
     args = parser.parse_args()
+    sys.stdout.reconfigure(line_buffering=True)  # type: ignore[attr-defined]  # rows appear as done
     micro_benchmark()
     if not args.micro_only:
         mask = SafetyMask(threshold=args.threshold, horizon=args.horizon, others=args.others)
