@@ -176,7 +176,7 @@ def main() -> None:
     parser.add_argument("--others", choices=("constant", "idm"), default="constant")
     parser.add_argument("--micro-only", action="store_true")
     args = parser.parse_args()
-    sys.stdout.reconfigure(line_buffering=True)  # type: ignore[attr-defined]  # rows appear as done
+    sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]  # rows appear as done
     micro_benchmark()
     if not args.micro_only:
         mask = SafetyMask(threshold=args.threshold, horizon=args.horizon, others=args.others)
