@@ -35,6 +35,7 @@ __all__ = [
     "MissionDriver",
     "MissionStatus",
     "Scenario",
+    "SimulationClasses",
     "SpawnPlan",
     "plan_platoons",
     "scenario_from_name",
@@ -92,6 +93,28 @@ class MissionDriver(HumanDriver):
             self.route = list(self.missed_route)
             self.missed_route = None
         super().follow_road()
+
+
+@dataclass(frozen=True)
+class SimulationClasses:
+    """The highway-env classes a scenario builds its road and traffic from.
+
+    The defaults are the plain classes; :data:`mixedtraffic.fastsim.FAST_CLASSES` holds their
+    fast subclasses (the env's ``fast`` switch picks one or the other).
+
+    :param road: the Road class
+    :param av: the AV class
+    :param human: the HV class
+    :param mission: the mission HV class
+    """
+
+    road: type[Road] = Road
+    av: type[AutonomousVehicle] = AutonomousVehicle
+    human: type[HumanDriver] = HumanDriver
+    mission: type[MissionDriver] = MissionDriver
+
+
+PLAIN_CLASSES = SimulationClasses()
 
 
 @dataclass(frozen=True)
@@ -224,15 +247,19 @@ class Scenario(Protocol):
         ...
 
 
-def scenario_from_name(name: str, lanes_count: int, speed_limit: float) -> Scenario:
-    """The scenario called ``name`` ("merge" or "exit")."""
+def scenario_from_name(
+    name: str, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
+) -> Scenario:
+    """The scenario called ``name`` ("merge" or "exit"), building with ``classes``."""
     from mixedtraffic.scenarios.exit import ExitScenario
     from mixedtraffic.scenarios.merge import MergeScenario
 
     scenarios: dict[str, type] = {"merge": MergeScenario, "exit": ExitScenario}
     if name not in scenarios:
         raise ValueError(f"scenario={name!r} is unknown; choose one of {sorted(scenarios)}")
-    scenario: Scenario = scenarios[name](lanes_count=lanes_count, speed_limit=speed_limit)
+    scenario: Scenario = scenarios[name](
+        lanes_count=lanes_count, speed_limit=speed_limit, classes=classes
+    )
     return scenario
 
 
@@ -242,11 +269,16 @@ def colour_for(behaviour: DriverBehaviour) -> tuple[int, int, int]:
 
 
 def place_traffic(
-    env: MixedTrafficEnv, road: Road, plan: SpawnPlan, lane_of: Any
+    env: MixedTrafficEnv,
+    road: Road,
+    plan: SpawnPlan,
+    lane_of: Any,
+    classes: SimulationClasses = PLAIN_CLASSES,
 ) -> tuple[list[AutonomousVehicle], list[HumanDriver]]:
     """Create the AVs and HVs of ``plan`` on ``road``.
 
     :param lane_of: ``lane_of(lane_id, x) -> LaneIndex`` of the highway lane at abscissa x
+    :param classes: the AV and HV classes to create
     """
     avs: list[AutonomousVehicle] = []
     humans: list[HumanDriver] = []
@@ -258,13 +290,13 @@ def place_traffic(
         heading = lane.heading_at(float(x) - lane.start[0])
         vehicle: AutonomousVehicle | HumanDriver
         if behaviour is None:
-            vehicle = AutonomousVehicle(
+            vehicle = classes.av(
                 road, position, heading, float(speed), target_speeds=target_speeds
             )
             vehicle.color = AV_COLOUR
             avs.append(vehicle)
         else:
-            vehicle = HumanDriver(road, position, heading, float(speed), behaviour=behaviour)
+            vehicle = classes.human(road, position, heading, float(speed), behaviour=behaviour)
             vehicle.color = colour_for(behaviour)
             humans.append(vehicle)
         road.vehicles.append(vehicle)

@@ -30,9 +30,11 @@ from highway_env.road.road import LaneIndex, Road, RoadNetwork
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.scenarios import (
     MISSION_COLOUR,
+    PLAIN_CLASSES,
     AutonomousVehicle,
     MissionDriver,
     MissionStatus,
+    SimulationClasses,
     place_traffic,
     plan_platoons,
 )
@@ -50,6 +52,7 @@ class ExitScenario:
 
     :param lanes_count: number of highway lanes
     :param speed_limit: speed limit of every lane [m/s]
+    :param classes: the road and vehicle classes to build with
     """
 
     name = "exit"
@@ -59,9 +62,12 @@ class ExitScenario:
     RAMP_RADIUS = 150.0  # [m] radius of the off-ramp
     MISSION_START = 250.0  # [m] mean starting abscissa of the mission HV
 
-    def __init__(self, lanes_count: int, speed_limit: float) -> None:
+    def __init__(
+        self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
+    ) -> None:
         self.lanes_count = lanes_count
         self.speed_limit = speed_limit
+        self.classes = classes
 
     @property
     def exit_lane(self) -> LaneIndex:
@@ -96,7 +102,7 @@ class ExitScenario:
                 speed_limit=limit,
             ),
         )
-        road = Road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
+        road = self.classes.road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
         road.restricted_lanes = {self.exit_lane}  # type: ignore[attr-defined]
         return road
 
@@ -130,9 +136,9 @@ class ExitScenario:
         mission_behaviour = plan.behaviour[slot]
         assert mission_behaviour is not None
         x_mission, speed = float(plan.x[slot]), float(plan.speed[slot])
-        avs, humans = place_traffic(env, road, plan.without(slot), self._highway_lane)
+        avs, humans = place_traffic(env, road, plan.without(slot), self._highway_lane, self.classes)
         lane = road.network.get_lane(("0", "1", 0))
-        mission = MissionDriver(
+        mission = self.classes.mission(
             road,
             lane.position(x_mission, 0.0),
             0.0,

@@ -29,9 +29,11 @@ from highway_env.vehicle.objects import Obstacle
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.scenarios import (
     MISSION_COLOUR,
+    PLAIN_CLASSES,
     AutonomousVehicle,
     MissionDriver,
     MissionStatus,
+    SimulationClasses,
     place_traffic,
     plan_platoons,
 )
@@ -49,6 +51,7 @@ class MergeScenario:
 
     :param lanes_count: number of highway lanes
     :param speed_limit: speed limit of every lane [m/s]
+    :param classes: the road and vehicle classes to build with
     """
 
     name = "merge"
@@ -61,9 +64,12 @@ class MergeScenario:
     MISSION_SPEED = 20.0  # [m/s] mean initial speed of the mission HV
     AMPLITUDE = 3.25  # [m] half the lateral offset of the converging section
 
-    def __init__(self, lanes_count: int, speed_limit: float) -> None:
+    def __init__(
+        self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
+    ) -> None:
         self.lanes_count = lanes_count
         self.speed_limit = speed_limit
+        self.classes = classes
 
     @property
     def merge_lane(self) -> LaneIndex:
@@ -106,7 +112,7 @@ class MergeScenario:
         net.add_lane("j", "k", ramp)
         net.add_lane("k", "b", converging)
         net.add_lane("b", "c", merge_lane)
-        road = Road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
+        road = self.classes.road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
         road.objects.append(Obstacle(road, merge_lane.position(self.MERGE_LENGTH, 0)))
         road.restricted_lanes = {self.merge_lane}  # type: ignore[attr-defined]
         return road
@@ -133,9 +139,9 @@ class MergeScenario:
             speed=env.config["initial_speed"],
             x_min=0.0,
         )
-        avs, humans = place_traffic(env, road, plan, self._highway_lane)
+        avs, humans = place_traffic(env, road, plan, self._highway_lane, self.classes)
         ramp = road.network.get_lane(("j", "k", 0))
-        mission = MissionDriver(
+        mission = self.classes.mission(
             road,
             ramp.position(x_mission - self.RAMP_START, 0.0),
             ramp.heading_at(0.0),
