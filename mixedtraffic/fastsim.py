@@ -1,0 +1,732 @@
+"""Exact speed-ups of highway-env's simulation frame loop, behind the env's ``fast`` switch.
+
+One simulation frame of highway-env 1.12.1 is ``Road.act()`` (every vehicle decides: IDM and
+MOBIL for the HVs, the lane and speed controllers for the AVs) then ``Road.step(dt)`` (every
+vehicle integrates its bicycle model, looks up its closest lane, then all pairs are tested for
+collisions). This module accelerates exactly those hot paths:
+
+- **lane projections**: every vehicle and object is projected onto every lane once per frame, as
+  one array operation (:class:`LaneTable`); steering, the end-of-lane test, IDM gaps, the
+  neighbour index and the closest-lane look-up all read that one projection, which the step
+  computes at the new positions and the next ``act`` reuses;
+- **neighbour index**: one sorted index per lane, ordered by longitudinal coordinate, built once
+  per frame (all vehicles act on the same frozen positions); front and rear neighbours are a
+  binary search instead of a scan of every vehicle;
+- **closest lane**: the argmin of highway-env's distance-with-heading over all lanes, for all
+  vehicles at once;
+- **IDM, steering, kinematics**: computed as arrays and written back to the vehicle objects;
+- **collisions**: a sort-and-sweep distance pre-filter finds the pairs within highway-env's own
+  pre-check radius; only those get the exact polygon test (``handle_collisions``), in the
+  original pair order.
+
+What stays per vehicle, in Python, with highway-env's own methods: the rare decisions
+(MOBIL every ``LANE_CHANGE_DELAY`` seconds, aborting a lane change, switching to the next lane
+at a lane's end), the AVs' meta-actions, and the polygon tests.
+
+Exactness: every float operation is highway-env's, in the same order, applied elementwise to
+arrays (numpy's ufuncs give an array the same result as a scalar), so trajectories are identical,
+not merely close. ``tests/test_fastsim.py`` checks it. A frame falls back to highway-env's own
+``Road.act``/``Road.step`` whenever it holds something this module does not reproduce: a vehicle
+class other than the three below, a lane type other than straight, sine and circular lanes,
+``record_history`` or ``neighbour_vehicles_connected_lanes``.
+
+The IDM/MOBIL constants of a vehicle are read once per set of vehicles (change them with
+``set_behaviour``, which refreshes them).
+"""
+
+from __future__ import annotations
+
+import bisect
+from itertools import count
+from typing import Any
+
+import numpy as np
+from highway_env.road.lane import CircularLane, SineLane, StraightLane
+from highway_env.road.road import LaneIndex, Road, RoadNetwork
+from highway_env.vehicle.objects import Landmark
+
+from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
+from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver, SimulationClasses
+
+__all__ = [
+    "FAST_CLASSES",
+    "FastAutonomousVehicle",
+    "FastHumanDriver",
+    "FastMissionDriver",
+    "FastRoad",
+    "LaneTable",
+    "reachable_side_lanes",
+]
+
+_PARAMS_VERSION = count()
+_params_version = next(_PARAMS_VERSION)
+_STRAIGHT, _SINE, _CIRCULAR = 0, 1, 2
+
+
+def _wrap_to_pi(x: np.ndarray) -> np.ndarray:
+    """highway_env.utils.wrap_to_pi, elementwise [rad]."""
+    return ((x + np.pi) % (2 * np.pi)) - np.pi
+
+
+def _not_zero(x: np.ndarray, eps: float = 1e-2) -> np.ndarray:
+    """highway_env.utils.not_zero, elementwise."""
+    return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
+
+
+class _PrecomputedCollisions:
+    """Reads the polygon test of a pair from the frame's batch, when FastRoad computed it."""
+
+    road: Any
+    lane: Any
+
+    def lane_distance_to(self, other: Any, lane: Any = None) -> float:
+        road = self.road
+        if other and isinstance(road, FastRoad):
+            distance = road.frame_lane_distance(self, other, lane or self.lane)
+            if distance is not None:
+                return distance
+        return super().lane_distance_to(other, lane)  # type: ignore[misc]
+
+    def _is_colliding(self, other: Any, dt: float) -> Any:
+        results = getattr(self.road, "_collision_results", None)
+        if results is not None:
+            result = results.get((id(self), id(other)))
+            if result is not None:
+                return result
+        return super()._is_colliding(other, dt)  # type: ignore[misc]
+
+
+class FastAutonomousVehicle(_PrecomputedCollisions, AutonomousVehicle):
+    """:class:`~mixedtraffic.scenarios.AutonomousVehicle` whose frame loop :class:`FastRoad` batches."""
+
+
+class FastHumanDriver(_PrecomputedCollisions, HumanDriver):
+    """:class:`~mixedtraffic.behaviours.HumanDriver` whose IDM :class:`FastRoad` batches."""
+
+    def set_behaviour(self, behaviour: DriverBehaviour) -> None:
+        global _params_version
+        super().set_behaviour(behaviour)
+        _params_version = next(_PARAMS_VERSION)
+
+
+class FastMissionDriver(_PrecomputedCollisions, MissionDriver):
+    """:class:`~mixedtraffic.scenarios.MissionDriver` whose IDM :class:`FastRoad` batches."""
+
+    def set_behaviour(self, behaviour: DriverBehaviour) -> None:
+        global _params_version
+        super().set_behaviour(behaviour)
+        _params_version = next(_PARAMS_VERSION)
+
+
+_BATCHED = {FastAutonomousVehicle: False, FastHumanDriver: True, FastMissionDriver: True}
+"""The vehicle classes FastRoad batches, and whether each drives with IDM/MOBIL."""
+
+
+class LaneTable:
+    """The lanes of a road network as arrays, in the network's iteration order.
+
+    ``project`` gives every point's (longitudinal, lateral) coordinates [m] on every lane with
+    the same float operations as each lane's ``local_coordinates``.
+    """
+
+    def __init__(self, network: RoadNetwork) -> None:
+        self.indices: list[LaneIndex] = []
+        self.lanes: list[Any] = []
+        for _from, to_dict in network.graph.items():
+            for _to, lanes in to_dict.items():
+                for _id, lane in enumerate(lanes):
+                    self.indices.append((_from, _to, _id))
+                    self.lanes.append(lane)
+        self.id_of: dict[LaneIndex, int] = {index: k for k, index in enumerate(self.indices)}
+        self.id_of_lane: dict[int, int] = {id(lane): k for k, lane in enumerate(self.lanes)}
+        kinds = []
+        for lane in self.lanes:
+            kinds.append({StraightLane: _STRAIGHT, SineLane: _SINE, CircularLane: _CIRCULAR}.get(type(lane), -1))
+        self.kind = np.array(kinds, dtype=int)
+        self.supported = bool(np.all(self.kind >= 0))
+        n = len(self.lanes)
+        self.start, self.direction, self.lateral = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+        self.heading, self.amplitude, self.pulsation, self.phase = (np.zeros(n) for _ in range(4))
+        self.center, self.radius = np.zeros((n, 2)), np.ones(n)
+        self.start_phase, self.turn = np.zeros(n), np.ones(n, dtype=int)
+        for k, lane in enumerate(self.lanes):
+            if self.kind[k] in (_STRAIGHT, _SINE):
+                self.start[k], self.direction[k] = lane.start, lane.direction
+                self.lateral[k], self.heading[k] = lane.direction_lateral, lane.heading
+            if self.kind[k] == _SINE:
+                self.amplitude[k], self.pulsation[k], self.phase[k] = lane.amplitude, lane.pulsation, lane.phase
+            if self.kind[k] == _CIRCULAR:
+                self.center[k], self.radius[k] = lane.center, lane.radius
+                self.start_phase[k], self.turn[k] = lane.start_phase, lane.direction
+        self.linear = np.flatnonzero((self.kind == _STRAIGHT) | (self.kind == _SINE))
+        self.sine = np.flatnonzero(self.kind == _SINE)
+        self.circular = np.flatnonzero(self.kind == _CIRCULAR)
+        self.length = np.array([float(lane.length) for lane in self.lanes])
+        self.width = np.array([float(lane.width_at(0.0)) for lane in self.lanes]) if n else np.zeros(0)
+        self.vehicle_length = np.array([float(lane.VEHICLE_LENGTH) for lane in self.lanes])
+        self.forbidden = np.array([bool(getattr(lane, "forbidden", False)) for lane in self.lanes])
+        self.speed_limit = np.array(
+            [np.nan if lane.speed_limit is None else float(lane.speed_limit) for lane in self.lanes]
+        )
+        self.left = np.array([self.id_of.get((f, t, i - 1), -1) for f, t, i in self.indices], dtype=int)
+        self.right = np.array([self.id_of.get((f, t, i + 1), -1) for f, t, i in self.indices], dtype=int)
+        self.lane_count = sum(len(lanes) for to_dict in network.graph.values() for lanes in to_dict.values())
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Longitudinal and lateral coordinates [m] of ``points`` (m, 2) on every lane: (L, m) each."""
+        m, lanes = points.shape[0], len(self.lanes)
+        s, r = np.empty((lanes, m)), np.empty((lanes, m))
+        x, y = points[:, 0], points[:, 1]
+        lin = self.linear
+        if lin.size:
+            dx = x[None, :] - self.start[lin, 0, None]
+            dy = y[None, :] - self.start[lin, 1, None]
+            s[lin] = dx * self.direction[lin, 0, None] + dy * self.direction[lin, 1, None]
+            r[lin] = dx * self.lateral[lin, 0, None] + dy * self.lateral[lin, 1, None]
+        sine = self.sine
+        if sine.size:
+            wave = self.pulsation[sine, None] * s[sine] + self.phase[sine, None]
+            r[sine] = r[sine] - self.amplitude[sine, None] * np.sin(wave)
+        circ = self.circular
+        if circ.size:
+            dx = x[None, :] - self.center[circ, 0, None]
+            dy = y[None, :] - self.center[circ, 1, None]
+            start = self.start_phase[circ, None]
+            phi = start + _wrap_to_pi(np.arctan2(dy, dx) - start)
+            distance = np.sqrt(dx * dx + dy * dy)
+            s[circ] = self.turn[circ, None] * (phi - start) * self.radius[circ, None]
+            r[circ] = self.turn[circ, None] * (self.radius[circ, None] - distance)
+        return s, r
+
+    def heading_at(self, lane_ids: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Each lane's ``heading_at(s)`` [rad], elementwise over ``lane_ids`` and ``s``."""
+        kind = self.kind[lane_ids]
+        out = self.heading[lane_ids].astype(float)
+        if self.sine.size:
+            sine = kind == _SINE
+            ids = lane_ids[sine]
+            slope = self.amplitude[ids] * self.pulsation[ids]
+            out[sine] = out[sine] + np.arctan(slope * np.cos(self.pulsation[ids] * s[sine] + self.phase[ids]))
+        if self.circular.size:
+            circ = kind == _CIRCULAR
+            ids = lane_ids[circ]
+            phi = self.turn[ids] * s[circ] / self.radius[ids] + self.start_phase[ids]
+            out[circ] = phi + np.pi / 2 * self.turn[ids]
+        return out
+
+    def closest(self, s: np.ndarray, r: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """``RoadNetwork.get_closest_lane_index`` for every column: the lane ids (n,).
+
+        :param s: (L, n) longitudinal coordinates [m]
+        :param r: (L, n) lateral coordinates [m]
+        :param heading: (n,) headings [rad]
+        """
+        lanes, n = s.shape
+        ids = np.broadcast_to(np.arange(lanes)[:, None], (lanes, n)).ravel()
+        lane_heading = self.heading_at(ids, s.ravel()).reshape(lanes, n)
+        angle = np.abs(_wrap_to_pi(heading[None, :] - lane_heading))
+        length = self.length[:, None]
+        distance = np.abs(r) + np.maximum(s - length, 0) + np.maximum(0 - s, 0) + 1.0 * angle
+        return np.argmin(distance, axis=0)
+
+
+class _Frame:
+    """The projection of all vehicles and objects at one set of positions, and its lane index."""
+
+    def __init__(self, table: LaneTable, points: np.ndarray, members: np.ndarray) -> None:
+        self.points = points.copy()
+        self.s, self.r = table.project(points)
+        on = (np.abs(self.r) <= (table.width / 2 + 1)[:, None]) & (
+            (self.s >= -table.vehicle_length[:, None])
+            & (self.s < (table.length + table.vehicle_length)[:, None])
+        )
+        on &= members[None, :]
+        lane, who = np.nonzero(on)
+        s = self.s[lane, who]
+        order = np.lexsort((-who, s, lane))  # per lane by s; ties: later vehicle first
+        self.member_lane, self.member_s, self.member_who = lane[order], s[order], who[order]
+        self._lists: tuple[list[float], list[int], np.ndarray] | None = None
+
+    def fronts(self, lanes: np.ndarray, egos: np.ndarray) -> np.ndarray:
+        """Front neighbour (column index, -1 if none) of each ego on each lane, as Road.neighbour_vehicles."""
+        q = lanes.size
+        if q == 0:
+            return np.zeros(0, dtype=int)
+        n_members = self.member_lane.size
+        lane = np.concatenate([self.member_lane, lanes])
+        s = np.concatenate([self.member_s, self.s[lanes, egos]])
+        is_member = np.concatenate([np.ones(n_members, dtype=int), np.zeros(q, dtype=int)])
+        tie = np.concatenate([-self.member_who, np.zeros(q, dtype=int)])
+        who = np.concatenate([self.member_who, egos])
+        order = np.lexsort((tie, is_member, s, lane))  # a query sorts before members at equal s
+        total = order.size
+        sorted_member = np.append(is_member[order] == 1, True)
+        sorted_lane = np.append(lane[order], -1)
+        sorted_who = np.append(who[order], -1)
+        positions = np.where(sorted_member, np.arange(total + 1), total)
+        first_member_from = np.minimum.accumulate(positions[::-1])[::-1]
+        next_member = np.append(first_member_from[1:], total)  # first member strictly after
+        query_position = np.empty(q, dtype=int)
+        at = np.flatnonzero(order >= n_members)
+        query_position[order[at] - n_members] = at
+        candidate = next_member[query_position]
+        candidate = np.where(sorted_who[candidate] == egos, next_member[candidate], candidate)
+        return np.where(sorted_lane[candidate] == lanes, sorted_who[candidate], -1)
+
+    def neighbours(self, lane: int, s: float, ego: int) -> tuple[int, int]:
+        """Front and rear (column indices, -1 if none) of a point at ``s`` on ``lane``."""
+        if self._lists is None:
+            bounds = np.searchsorted(self.member_lane, np.arange(len(self.s) + 1))
+            self._lists = (self.member_s.tolist(), self.member_who.tolist(), bounds)
+        keys, who, bounds = self._lists
+        lo, hi = int(bounds[lane]), int(bounds[lane + 1])
+        at = bisect.bisect_left(keys, s, lo, hi)
+        front = at
+        if front < hi and who[front] == ego:
+            front += 1
+        return (who[front] if front < hi else -1), (who[at - 1] if at > lo else -1)
+
+
+class FastRoad(Road):
+    """highway-env's Road with the frame loop batched over arrays (see the module docstring)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._table: LaneTable | None = None
+        self._frame: _Frame | None = None
+        self._acting = False
+        self._pending: tuple[list[Any], np.ndarray, np.ndarray] | None = None
+        self._params_key: tuple[Any, ...] | None = None
+        self._params: dict[str, np.ndarray] = {}
+        self._index: dict[int, int] = {}
+        self._collision_results: dict[tuple[int, int], Any] | None = None
+
+    # ------------------------------------------------------------------ set-up
+
+    def lane_table(self) -> LaneTable:
+        """The network's :class:`LaneTable` (rebuilt if lanes were added)."""
+        total = sum(len(lanes) for to_dict in self.network.graph.values() for lanes in to_dict.values())
+        if self._table is None or self._table.lane_count != total:
+            self._table = LaneTable(self.network)
+            self._frame = None
+        return self._table
+
+    def _batchable(self) -> bool:
+        if self.record_history or self.neighbour_vehicles_connected_lanes:
+            return False
+        if not all(type(v) in _BATCHED for v in self.vehicles):
+            return False
+        return self.lane_table().supported
+
+    def _vehicle_params(self) -> dict[str, np.ndarray]:
+        key = (_params_version, *map(id, self.vehicles))
+        if key == self._params_key:
+            return self._params
+        vehicles = self.vehicles
+        is_idm = np.array([_BATCHED[type(v)] for v in vehicles], dtype=bool)
+
+        def attr(name: str, default: float = 0.0) -> np.ndarray:
+            return np.array([float(getattr(v, name, default)) for v in vehicles])
+
+        self._params = {
+            "is_idm": is_idm,
+            "idm": np.flatnonzero(is_idm),
+            "length": attr("LENGTH"),
+            "kp_a": attr("KP_A"),
+            "kp_lateral": attr("KP_LATERAL"),
+            "kp_heading": attr("KP_HEADING"),
+            "tau_pursuit": attr("TAU_PURSUIT"),
+            "max_steering": attr("MAX_STEERING_ANGLE"),
+            "max_speed": attr("MAX_SPEED"),
+            "min_speed": attr("MIN_SPEED"),
+            "acc_comfort": attr("COMFORT_ACC_MAX"),
+            "dec_comfort": attr("COMFORT_ACC_MIN"),
+            "acc_max": attr("ACC_MAX"),
+            "distance_wanted": attr("DISTANCE_WANTED"),
+            "time_wanted": attr("TIME_WANTED"),
+            "delta": attr("DELTA", 4.0),
+            "diagonal": attr("diagonal"),
+        }
+        self._params_key = key
+        return self._params
+
+    def _frame_at(self, table: LaneTable, points: np.ndarray) -> _Frame:
+        frame = self._frame
+        if frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
+            members = np.array([not isinstance(o, Landmark) for o in [*self.vehicles, *self.objects]])
+            frame = self._frame = _Frame(table, points, members)
+        return frame
+
+    def _points(self) -> np.ndarray:
+        return np.array([o.position for o in [*self.vehicles, *self.objects]], dtype=float).reshape(-1, 2)
+
+    # ------------------------------------------------------------------ act
+
+    def act(self) -> None:
+        """Every vehicle decides, as ``Road.act``, on one frozen projection of all positions."""
+        self._pending = None
+        if not self._batchable():
+            super().act()
+            return
+        table, params = self.lane_table(), self._vehicle_params()
+        vehicles = self.vehicles
+        try:
+            targets = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=int)
+        except KeyError:
+            super().act()
+            return
+        frame = self._frame_at(table, self._points())
+        columns = np.arange(len(vehicles))
+        after_end = frame.s[targets, columns] > table.length[targets] - table.vehicle_length[targets] / 2
+        self._index = {id(v): k for k, v in enumerate([*vehicles, *self.objects])}
+        self._acting = True
+        try:  # the rare decisions, in vehicle order, with highway-env's own methods
+            for k, vehicle in enumerate(vehicles):
+                if params["is_idm"][k]:
+                    if vehicle.crashed:
+                        continue
+                    if after_end[k]:
+                        vehicle.follow_road()
+                    if vehicle.enable_lane_change and (
+                        vehicle.lane_index != vehicle.target_lane_index
+                        or vehicle.timer > vehicle.LANE_CHANGE_DELAY
+                    ):
+                        vehicle.change_lane_policy()
+                elif after_end[k]:
+                    vehicle.follow_road()
+        finally:
+            self._acting = False
+        try:
+            targets = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=int)
+            current = np.array([table.id_of[v.lane_index] for v in vehicles], dtype=int)
+            own_lane = np.array([table.id_of_lane[id(v.lane)] for v in vehicles], dtype=int)
+        except KeyError as error:  # next_lane always resolves a lane id, so this is a bug
+            raise RuntimeError(f"lane {error} is not in the road network") from None
+        speed = np.array([float(v.speed) for v in vehicles])
+        heading = np.array([v.heading for v in vehicles], dtype=float)
+        target_speed = np.array([float(getattr(v, "target_speed", 0)) for v in vehicles])
+        steering = self._steering(table, frame, params, targets, speed, heading)
+        acceleration = params["kp_a"] * (target_speed - speed)
+        idm = params["idm"]
+        crashed = np.array([v.crashed for v in vehicles], dtype=bool)
+        drivers = idm[~crashed[idm]]
+        if drivers.size:
+            acceleration[drivers] = self._idm(
+                table, frame, params, drivers, current, targets, own_lane, speed, heading, target_speed
+            )
+        self._pending = (list(vehicles), steering, acceleration)
+
+    def _steering(
+        self,
+        table: LaneTable,
+        frame: _Frame,
+        params: dict[str, np.ndarray],
+        targets: np.ndarray,
+        speed: np.ndarray,
+        heading: np.ndarray,
+    ) -> np.ndarray:
+        """ControlledVehicle.steering_control for all vehicles [rad]."""
+        columns = np.arange(targets.size)
+        s, r = frame.s[targets, columns], frame.r[targets, columns]
+        future_heading = table.heading_at(targets, s + speed * params["tau_pursuit"])
+        lateral_speed_command = -params["kp_lateral"] * r
+        heading_command = np.arcsin(np.clip(lateral_speed_command / _not_zero(speed), -1, 1))
+        heading_ref = future_heading + np.clip(heading_command, -np.pi / 4, np.pi / 4)
+        heading_rate_command = params["kp_heading"] * _wrap_to_pi(heading_ref - heading)
+        slip_angle = np.arcsin(
+            np.clip(params["length"] / 2 / _not_zero(speed) * heading_rate_command, -1, 1)
+        )
+        limit = params["max_steering"]
+        steering = np.clip(np.arctan(2 * np.tan(slip_angle)), -limit, limit)
+        return np.clip(steering, -limit, limit)
+
+    def _idm(
+        self,
+        table: LaneTable,
+        frame: _Frame,
+        params: dict[str, np.ndarray],
+        drivers: np.ndarray,
+        current: np.ndarray,
+        targets: np.ndarray,
+        own_lane: np.ndarray,
+        speed: np.ndarray,
+        heading: np.ndarray,
+        target_speed: np.ndarray,
+    ) -> np.ndarray:
+        """IDMVehicle.act's longitudinal command for ``drivers`` [m/s²]."""
+        changing = drivers[current[drivers] != targets[drivers]]
+        fronts = frame.fronts(
+            np.concatenate([current[drivers], targets[changing]]), np.concatenate([drivers, changing])
+        )
+        everyone_speed = np.concatenate([speed, [float(o.speed) for o in self.objects]])
+        everyone_heading = np.concatenate([heading, [float(o.heading) for o in self.objects]])
+        cos, sin = np.cos(everyone_heading), np.sin(everyone_heading)
+        vx, vy = everyone_speed * cos, everyone_speed * sin
+
+        def idm(ego: np.ndarray, front: np.ndarray) -> np.ndarray:
+            acc_comfort = params["acc_comfort"][ego]
+            lane = own_lane[ego]
+            limit = table.speed_limit[lane]
+            wanted = target_speed[ego]
+            limited = ~np.isnan(limit)
+            wanted = np.where(limited, np.clip(wanted, 0, np.where(limited, limit, np.inf)), wanted)
+            v = speed[ego]
+            free = acc_comfort * (
+                1 - np.power(np.where(v < 0, 0, v) / np.abs(_not_zero(wanted)), params["delta"][ego])
+            )
+            has_front = front >= 0
+            f = np.where(has_front, front, 0)
+            gap = frame.s[lane, f] - frame.s[lane, ego]
+            dv = (vx[ego] - vx[f]) * cos[ego] + (vy[ego] - vy[f]) * sin[ego]
+            ab = -acc_comfort * params["dec_comfort"][ego]
+            d_star = (
+                params["distance_wanted"][ego]
+                + v * params["time_wanted"][ego]
+                + v * dv / (2 * np.sqrt(ab))
+            )
+            interaction = acc_comfort * np.power(d_star / _not_zero(gap), 2)
+            return np.where(has_front, free - interaction, free)
+
+        acceleration = idm(drivers, fronts[: drivers.size])
+        if changing.size:
+            rows = np.searchsorted(drivers, changing)
+            on_target = idm(changing, fronts[drivers.size :])
+            acceleration[rows] = np.where(on_target < acceleration[rows], on_target, acceleration[rows])
+        limit = params["acc_max"][drivers]
+        return np.clip(acceleration, -limit, limit)
+
+    def frame_lane_distance(self, vehicle: Any, other: Any, lane: Any) -> float | None:
+        """``vehicle.lane_distance_to(other, lane)`` [m] from the frame's projection (during ``act``)."""
+        frame, table = self._frame, self._table
+        if not self._acting or frame is None or table is None:
+            return None
+        lane_id = table.id_of_lane.get(id(lane))
+        ego, target = self._index.get(id(vehicle)), self._index.get(id(other))
+        if lane_id is None or ego is None or target is None:
+            return None
+        row = frame.s[lane_id]
+        return float(row[target]) - float(row[ego])
+
+    def neighbour_vehicles(
+        self, vehicle: Any, lane_index: LaneIndex | None = None
+    ) -> tuple[Any | None, Any | None]:
+        """Road.neighbour_vehicles from the frame's sorted lane index (during ``act``)."""
+        frame = self._frame
+        if not self._acting or frame is None or self._table is None:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        lane_index = lane_index or vehicle.lane_index
+        if not lane_index:
+            return None, None
+        lane = self._table.id_of.get(lane_index)
+        ego = self._index.get(id(vehicle), -1)
+        if lane is None or ego < 0:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        front, rear = frame.neighbours(lane, float(frame.s[lane, ego]), ego)
+        everyone = [*self.vehicles, *self.objects]
+        return (everyone[front] if front >= 0 else None), (everyone[rear] if rear >= 0 else None)
+
+    # ------------------------------------------------------------------ step
+
+    def step(self, dt: float) -> None:
+        """Every vehicle moves, as ``Road.step``: kinematics, closest lane, collisions."""
+        pending, self._pending = self._pending, None
+        if not self._batchable():
+            super().step(dt)
+            return
+        vehicles, params, table = self.vehicles, self._vehicle_params(), self.lane_table()
+        if pending is not None and pending[0] == vehicles:
+            steering, acceleration = pending[1].copy(), pending[2].copy()
+        else:
+            steering = np.array([float(v.action["steering"]) for v in vehicles])
+            acceleration = np.array([float(v.action["acceleration"]) for v in vehicles])
+        n = len(vehicles)
+        speed = np.array([float(v.speed) for v in vehicles])
+        heading = np.array([v.heading for v in vehicles], dtype=float)
+        position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
+        crashed = np.array([v.crashed for v in vehicles], dtype=bool)
+        # Vehicle.clip_actions
+        steering = np.where(crashed, 0.0, steering)
+        acceleration = np.where(crashed, -1.0 * speed, acceleration)
+        over, under = speed > params["max_speed"], speed < params["min_speed"]
+        cap = 1.0 * (params["max_speed"] - speed)
+        acceleration = np.where(over & (cap < acceleration), cap, acceleration)
+        floor = 1.0 * (params["min_speed"] - speed)
+        acceleration = np.where(~over & under & (floor > acceleration), floor, acceleration)
+        # Vehicle.step: bicycle model
+        beta = np.arctan(1 / 2 * np.tan(steering))
+        position = np.stack(
+            [
+                position[:, 0] + speed * np.cos(heading + beta) * dt,
+                position[:, 1] + speed * np.sin(heading + beta) * dt,
+            ],
+            axis=1,
+        )
+        hit = [k for k, v in enumerate(vehicles) if v.impact is not None]
+        for k in hit:
+            position[k] = position[k] + vehicles[k].impact
+        new_heading = heading + speed * np.sin(beta) / (params["length"] / 2) * dt
+        new_speed = (speed + acceleration * dt).tolist()
+        steering_list, acceleration_list = steering.tolist(), acceleration.tolist()
+        for k in hit:
+            vehicles[k].crashed, vehicles[k].impact = True, None
+        # on_state_update: closest lane, from the projection the next act reuses
+        points = np.concatenate(
+            [position, np.array([o.position for o in self.objects], dtype=float).reshape(-1, 2)]
+        )
+        frame = self._frame_at(table, points)
+        lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading).tolist()
+        is_idm = params["is_idm"]
+        for k, vehicle in enumerate(vehicles):
+            if is_idm[k]:
+                vehicle.timer += dt
+            vehicle.position = frame.points[k].copy()
+            vehicle.heading = new_heading[k]
+            vehicle.speed = new_speed[k]
+            vehicle.action = {"steering": steering_list[k], "acceleration": acceleration_list[k]}
+            vehicle.lane_index = table.indices[lanes[k]]
+            vehicle.lane = table.lanes[lanes[k]]
+        self._collisions(frame, params, np.asarray(new_speed), dt)
+
+    def _collisions(self, frame: _Frame, params: dict[str, np.ndarray], speed: np.ndarray, dt: float) -> None:
+        """Road.step's pairwise collision checks, pre-filtered by highway-env's own radius test."""
+        vehicles, objects = self.vehicles, self.objects
+        n, m = len(vehicles), len(vehicles) + len(objects)
+        if m < 2:
+            return
+        points = frame.points
+        diagonal = np.concatenate([params["diagonal"], [float(o.diagonal) for o in objects]])
+        reach = float(np.max(diagonal)) + max(float(np.max(speed, initial=0.0)), 0.0) * dt
+        reach = reach * (1 + 1e-9) + 1e-9
+        order = np.argsort(points[:, 0], kind="stable")
+        xs = points[order, 0]
+        ends = np.searchsorted(xs, xs + reach, side="right")
+        counts = ends - np.arange(m) - 1
+        first = np.repeat(np.arange(m), counts)
+        offsets = np.arange(first.size) - np.repeat(np.cumsum(counts) - counts, counts)
+        a, b = order[first], order[first + 1 + offsets]
+        i, j = np.minimum(a, b), np.maximum(a, b)
+        keep = i < n  # objects never test each other
+        i, j = i[keep], j[keep]
+        dx, dy = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1]
+        threshold = (diagonal[i] + diagonal[j]) / 2 + speed[i] * dt
+        close = ~(np.sqrt(dx * dx + dy * dy) > threshold)
+        pairs = np.unique(i[close] * m + j[close])  # Road.step's order: by first, then second
+        if pairs.size == 0:
+            return
+        everyone = [*vehicles, *objects]
+        first, second = pairs // m, pairs % m
+        intersecting, will_intersect, translation = _polygons_intersecting(
+            everyone, points, np.concatenate([speed, [float(o.speed) for o in objects]]), first, second, dt
+        )
+        touching = np.flatnonzero(intersecting | will_intersect)  # others: handle_collisions does nothing
+        if touching.size == 0:
+            return
+        self._collision_results = {
+            (id(everyone[first[k]]), id(everyone[second[k]])): (
+                bool(intersecting[k]),
+                bool(will_intersect[k]),
+                translation[k] if will_intersect[k] else None,
+            )
+            for k in touching.tolist()
+        }
+        try:
+            for k in touching.tolist():
+                vehicles[first[k]].handle_collisions(everyone[second[k]], dt)
+        finally:
+            self._collision_results = None
+
+
+def _polygons_intersecting(
+    everyone: list[Any], points: np.ndarray, speed: np.ndarray, first: np.ndarray, second: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """highway_env.utils.are_polygons_intersecting for the pairs (first, second), as arrays.
+
+    The same separating-axis test on the 8 edge normals of the two rectangles, with the same
+    operations: whether they intersect, whether they will within ``dt`` at constant velocity,
+    and the translation (K, 2) [m] that separates them.
+    """
+    involved, local = np.unique(np.concatenate([first, second]), return_inverse=True)
+    first, second = local[: first.size], local[first.size :]
+    objects = [everyone[k] for k in involved.tolist()]
+    heading = np.array([float(o.heading) for o in objects])
+    size = np.array([[o.LENGTH, o.WIDTH] for o in objects], dtype=float)
+    corner_x = np.stack([-size[:, 0] / 2, -size[:, 0] / 2, +size[:, 0] / 2, +size[:, 0] / 2], axis=1)
+    corner_y = np.stack([-size[:, 1] / 2, +size[:, 1] / 2, +size[:, 1] / 2, -size[:, 1] / 2], axis=1)
+    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
+    x = c * corner_x + (-s) * corner_y + points[involved, 0, None]  # RoadObject.polygon, (k, 4)
+    y = s * corner_x + c * corner_y + points[involved, 1, None]
+    speed = speed[involved]
+    vx, vy = speed * c[:, 0] * dt, speed * s[:, 0] * dt  # velocity * dt
+    ax, ay, bx, by = x[first], y[first], x[second], y[second]  # (K, 4)
+    normals_x, normals_y = [], []
+    following = np.array([1, 2, 3, 0])
+    for px, py in ((ax, ay), (bx, by)):
+        nx = -py[:, following] + py
+        ny = px[:, following] - px
+        norm = np.sqrt(nx * nx + ny * ny)
+        normals_x.append(nx / norm)
+        normals_y.append(ny / norm)
+    nx, ny = np.concatenate(normals_x, axis=1), np.concatenate(normals_y, axis=1)  # (K, 8)
+    proj_a = ax[:, None, :] * nx[:, :, None] + ay[:, None, :] * ny[:, :, None]  # (K, 8, 4)
+    proj_b = bx[:, None, :] * nx[:, :, None] + by[:, None, :] * ny[:, :, None]
+    min_a, max_a = proj_a.min(axis=2), proj_a.max(axis=2)
+    min_b, max_b = proj_b.min(axis=2), proj_b.max(axis=2)
+
+    def interval_distance(lo_a: np.ndarray, hi_a: np.ndarray) -> np.ndarray:
+        return np.where(lo_a < min_b, min_b - hi_a, lo_a - max_b)
+
+    intersecting = ~np.any(interval_distance(min_a, max_a) > 0, axis=1)
+    projection = nx * (vx[first] - vx[second])[:, None] + ny * (vy[first] - vy[second])[:, None]
+    min_a = np.where(projection < 0, min_a + projection, min_a)
+    max_a = np.where(projection < 0, max_a, max_a + projection)
+    distance = interval_distance(min_a, max_a)
+    will_intersect = ~np.any(distance > 0, axis=1)
+    best = np.argmin(np.abs(distance), axis=1)  # first minimum, as the strict '<' update
+    rows = np.arange(first.size)
+    min_distance = np.abs(distance)[rows, best]
+    centre_x = (((ax[:, 0] + ax[:, 1]) + ax[:, 2]) + ax[:, 3]) / 4 - (((bx[:, 0] + bx[:, 1]) + bx[:, 2]) + bx[:, 3]) / 4
+    centre_y = (((ay[:, 0] + ay[:, 1]) + ay[:, 2]) + ay[:, 3]) / 4 - (((by[:, 0] + by[:, 1]) + by[:, 2]) + by[:, 3]) / 4
+    axis_x, axis_y = nx[rows, best], ny[rows, best]
+    sign = np.where(centre_x * axis_x + centre_y * axis_y > 0, 1.0, -1.0)
+    translation = np.stack([min_distance * (sign * axis_x), min_distance * (sign * axis_y)], axis=1)
+    return intersecting, will_intersect, translation
+
+
+FAST_CLASSES = SimulationClasses(
+    road=FastRoad, av=FastAutonomousVehicle, human=FastHumanDriver, mission=FastMissionDriver
+)
+"""The classes a scenario builds with ``fast=True``."""
+
+
+def reachable_side_lanes(road: Road, restricted: set[LaneIndex]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Whether each vehicle's left and right lanes exist and are reachable (None if not FastRoad).
+
+    Same test as ``lane.is_reachable_from(position)`` on the side lanes; a right lane in
+    ``restricted`` counts as unreachable.
+    """
+    if not isinstance(road, FastRoad):
+        return None
+    table = road.lane_table()
+    if not table.supported:
+        return None
+    vehicles = road.vehicles
+    n = len(vehicles)
+    try:
+        current = np.array([table.id_of[v.lane_index] for v in vehicles], dtype=int)
+    except KeyError:
+        return None
+    frame = road._frame_at(table, road._points())
+    columns = np.arange(n)
+
+    def reachable(side: np.ndarray) -> np.ndarray:
+        lane = np.where(side >= 0, side, 0)
+        s, r = frame.s[lane, columns], frame.r[lane, columns]
+        ok = (np.abs(r) <= 2 * table.width[lane]) & (s >= 0) & (s < table.length[lane] + table.vehicle_length[lane])
+        return (side >= 0) & ~table.forbidden[lane] & ok
+
+    left, right = reachable(table.left[current]), reachable(table.right[current])
+    if restricted:
+        blocked = np.array([i in restricted for i in table.indices] + [False])
+        right &= ~blocked[table.right[current]]
+    return left, right
+
