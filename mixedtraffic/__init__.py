@@ -27,7 +27,7 @@ for _scenario, _env_id in SCENARIO_IDS.items():
         register(id=_env_id, entry_point="mixedtraffic.env:MixedTrafficEnv", kwargs={"scenario": _scenario})
 
 
-def parallel_env(scenario: str = "merge", config: dict | None = None, **kwargs):  # type: ignore[no-untyped-def]
+def parallel_env(scenario: str = "merge", config: dict | None = None, **kwargs):
     """A PettingZoo ParallelEnv view of the scenario (see :mod:`mixedtraffic.views`)."""
     from mixedtraffic.views import MixedTrafficParallelEnv
 

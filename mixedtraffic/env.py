@@ -27,6 +27,7 @@ from highway_env.envs.common.action import MultiAgentAction
 from mixedtraffic.behaviours import HumanDriver, resolve_behaviour, sample_behaviours
 from mixedtraffic.observations import ObservationModel, observation_from_config
 from mixedtraffic.rewards import RewardContext, default_reward
+from mixedtraffic.safety import SafetyAssessment, SafetyMask
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
 
@@ -70,6 +71,8 @@ class MixedTrafficEnv(AbstractEnv):
     :param render_mode: None, "rgb_array" or "human"
     """
 
+    config: dict[str, Any]
+
     def __init__(
         self,
         scenario: str = "merge",
@@ -99,7 +102,7 @@ class MixedTrafficEnv(AbstractEnv):
                 "controlled_vehicles": 4,  # number of AVs N
                 "humans_count": 18,  # number of HVs M, the mission HV included
                 "behaviour": "mixed",  # preset name | "mixed" | DriverBehaviour | graded level
-                "lanes_count": 3,  # highway lanes
+                "lanes_count": 2,  # highway lanes
                 "speed_limit": 30.0,  # [m/s] every lane, ramp included
                 "av_target_speeds": [10.0, 15.0, 20.0, 25.0, 30.0],  # [m/s] FASTER/SLOWER set-points
                 "initial_speed": 25.0,  # [m/s] mean initial highway speed
@@ -110,10 +113,12 @@ class MixedTrafficEnv(AbstractEnv):
                 "terminate_on": "av_crash",  # "av_crash" | "any_crash" | "never"
                 "observation": {"type": "kinematics", "vehicles_count": 10, "perception_range": 100.0},
                 "reward": None,  # None = rewards.default_reward(); any callable(ctx, agent)
+                "safety": {"threshold": 1.5, "horizon": 3.0},  # SafetyMask params | SafetyMask | None
                 "screen_width": 900,  # [px]
                 "screen_height": 200,  # [px]
                 "centering_position": [0.3, 0.5],
                 "scaling": 4.0,
+                "fast": True,  # exact speed-ups, see fastsim.py
             }
         )
         return config
@@ -187,16 +192,32 @@ class MixedTrafficEnv(AbstractEnv):
                 f"terminate_on={config['terminate_on']!r} is unknown; choose one of {list(TERMINATE_ON)}"
             )
         resolve_behaviour(config["behaviour"])
+        if not isinstance(config["fast"], bool):
+            raise ValueError(f"fast={config['fast']!r} must be True or False")
         observation_from_config(config["observation"])
         reward = config["reward"]
         if reward is not None and not callable(reward):
             raise ValueError(f"reward={reward!r} must be a callable reward(ctx, agent) or None")
+        self._safety_from_config(config)
+
+    @staticmethod
+    def _safety_from_config(config: dict[str, Any]) -> SafetyMask | None:
+        spec = config["safety"]
+        if spec is None or isinstance(spec, SafetyMask):
+            return spec
+        if not isinstance(spec, dict):
+            raise ValueError(f"safety={spec!r} must be a dict of SafetyMask parameters, a SafetyMask or None")
+        allowed = {f for f in SafetyMask.__dataclass_fields__ if f != "target_speeds"}
+        unknown = sorted(set(spec) - allowed)
+        if unknown:
+            raise ValueError(f"safety got unknown keys {unknown}; allowed: {sorted(allowed)}")
+        return SafetyMask(**spec, target_speeds=tuple(float(v) for v in config["av_target_speeds"]))
 
     # ------------------------------------------------------------------ spaces
 
     def define_spaces(self) -> None:
         self._observation_model = observation_from_config(self.config["observation"])
-        self.observation_type = _ObservationAdapter(self, self._observation_model)  # type: ignore[assignment]
+        self.observation_type = _ObservationAdapter(self, self._observation_model)
         self.action_type = MultiAgentAction(
             self,
             {"type": "DiscreteMetaAction", "target_speeds": list(self.config["av_target_speeds"])},
@@ -233,8 +254,12 @@ class MixedTrafficEnv(AbstractEnv):
 
     def _reset(self) -> None:
         config = self.config
+        from mixedtraffic.fastsim import FAST_CLASSES  # exact fast subclasses
+        from mixedtraffic.scenarios import PLAIN_CLASSES  # highway-env's own paths
+
+        classes = FAST_CLASSES if config["fast"] else PLAIN_CLASSES
         self.scenario: Scenario = scenario_from_name(
-            config["scenario"], config["lanes_count"], config["speed_limit"]
+            config["scenario"], config["lanes_count"], config["speed_limit"], classes
         )
         self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
         self.road = self.scenario.make_road(self)
@@ -254,6 +279,9 @@ class MixedTrafficEnv(AbstractEnv):
         self._crash_step = {}
         self._scene_cache = None
         self._last_rewards = (0.0,) * len(avs)
+        self._last_terms: tuple[dict[str, float], ...] = ()
+        self._safety: SafetyMask | None = self._safety_from_config(config)
+        self._safety_cache: SafetyAssessment | None = None
         self._layout = self._road_layout()
 
     def _road_layout(self) -> RoadLayout:
@@ -276,10 +304,11 @@ class MixedTrafficEnv(AbstractEnv):
         self.time += 1 / self.config["policy_frequency"]
         self._policy_steps += 1
         crashed_before = self._crashed_mask()
+        previous_scene = self.scene()
         self._simulate(actions)
+        self._update_events()
         self._scene_cache = None
         scene = self.scene()
-        self._update_events()
         obs = tuple(self._observation_model.observe(scene))
         ctx = RewardContext(
             scene=scene,
@@ -287,8 +316,14 @@ class MixedTrafficEnv(AbstractEnv):
             mission_accomplished_at=self._mission_time if self._mission_status == "accomplished" else None,
             new_crashes=scene.crashed & ~crashed_before,
             dt=1 / self.config["policy_frequency"],
+            previous_scene=previous_scene,
         )
         self._last_rewards = tuple(float(self.reward_function(ctx, i)) for i in range(len(actions)))
+        decompose = getattr(self.reward_function, "decompose", None)
+        self._last_terms = (
+            tuple(decompose(ctx, i) for i in range(len(actions))) if decompose is not None else ()
+        )
+        self._safety_cache = None
         terminated = self._is_terminated()
         truncated = self._is_truncated()
         if (terminated or truncated) and self._mission_status == "pending":
@@ -364,7 +399,32 @@ class MixedTrafficEnv(AbstractEnv):
             },
             "speeds": tuple(float(v.speed) for v in self.agents_vehicles),
             "action": action,
+            "reward_terms": self._last_terms,
+            "safety": self._safety_info(),
         }
+
+    # ------------------------------------------------------------------ safety (paper §7)
+
+    def safety_assessment(self) -> SafetyAssessment | None:
+        """The safety mask's scores and mask for the current scene (None if disabled)."""
+        if self._safety is None:
+            return None
+        if self._safety_cache is None:
+            self._safety_cache = self._safety.evaluate(self.scene())
+        return self._safety_cache
+
+    def action_masks(self) -> np.ndarray:
+        """(N, 5) bool, True = safe (sb3-contrib's convention); all True without a mask."""
+        assessment = self.safety_assessment()
+        if assessment is None:
+            return np.ones((len(self.agents_vehicles), len(ACTIONS)), dtype=bool)
+        return assessment.mask
+
+    def _safety_info(self) -> dict[str, np.ndarray] | None:
+        assessment = self.safety_assessment()
+        if assessment is None:
+            return None
+        return {"scores": assessment.scores, "mask": assessment.mask}
 
     # ------------------------------------------------------------------ snapshot
 
@@ -373,11 +433,20 @@ class MixedTrafficEnv(AbstractEnv):
         if self._scene_cache is not None:
             return self._scene_cache
         vehicles = self.road.vehicles
-        network, restricted = self.road.network, getattr(self.road, "restricted_lanes", set())
+        network = self.road.network
+        restricted: set[tuple[str, str, int]] = getattr(self.road, "restricted_lanes", set())
         slot = self.scenario.lane_slot
-        kind, left, right = [], [], []
+        from mixedtraffic.fastsim import reachable_side_lanes  # one array test for all vehicles
+
+        sides = reachable_side_lanes(self.road, restricted) if self.config["fast"] else None
+        agents = {id(v) for v in self.agents_vehicles}
+        kind: list[int] = []
+        left: Any = []
+        right: Any = []
         for v in vehicles:
-            kind.append(AV if v in self.agents_vehicles else MISSION if v is self.mission_vehicle else HV)
+            kind.append(AV if id(v) in agents else MISSION if v is self.mission_vehicle else HV)
+            if sides is not None:
+                continue
             lane_index = v.lane_index
             lanes = network.graph[lane_index[0]][lane_index[1]]
             can_left = can_right = False
@@ -388,6 +457,8 @@ class MixedTrafficEnv(AbstractEnv):
                 can_right = target not in restricted and lanes[lane_index[2] + 1].is_reachable_from(v.position)
             left.append(can_left)
             right.append(can_right)
+        if sides is not None:
+            left, right = sides
         index = {id(v): i for i, v in enumerate(vehicles)}
         self._scene_cache = Scene(
             position=np.array([v.position for v in vehicles], dtype=float),
@@ -407,6 +478,7 @@ class MixedTrafficEnv(AbstractEnv):
             can_change_right=np.array(right, dtype=bool),
             time=float(self.time),
             road=self._layout,
+            mission_status=self._mission_status,
         )
         return self._scene_cache
 

@@ -16,7 +16,8 @@ it holds:
 
 with positions relative to the ego divided by ``perception_range`` and velocities relative to
 the ego divided by ``speed_scale``. The ego row holds its own absolute velocity instead
-(``vx / speed_scale``, ``vy / speed_scale``) and its own type (AV). Missing rows are zeros.
+(``vx / speed_scale``, ``vy / speed_scale``) and its own type (AV). Missing rows are zeros, and
+every value is clipped to [-3, 3] (the Box bounds).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ __all__ = [
     "register_observation",
 ]
 
+CLIP = 3.0  # every kinematic feature is clipped to [-3, 3]
 KINEMATICS_FEATURES = ("presence", "dx", "dy", "dvx", "dvy", "is_av", "is_hv", "is_mission")
 
 
@@ -80,7 +82,7 @@ class KinematicsObservation:
         return (self.vehicles_count + 1, len(KINEMATICS_FEATURES))
 
     def space(self) -> spaces.Box:
-        return spaces.Box(low=-np.inf, high=np.inf, shape=self.shape, dtype=np.float32)
+        return spaces.Box(low=-CLIP, high=CLIP, shape=self.shape, dtype=np.float32)
 
     def reset(self, scene: Scene) -> None:
         """Stateless: nothing to clear."""
@@ -117,6 +119,7 @@ class KinematicsObservation:
         out[:, 0, 0] = 1.0
         out[:, 0, 3:5] = ego_vel / self.speed_scale
         out[:, 0, 5] = 1.0
+        np.clip(out, -CLIP, CLIP, out=out)
         return out
 
 

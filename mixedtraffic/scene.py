@@ -61,6 +61,7 @@ class Scene:
     :param can_change_right: (n,) whether a lane to the right exists and is reachable
     :param time: simulation time [s]
     :param road: the lane geometry
+    :param mission_status: "pending", "accomplished" or "failed"
     """
 
     position: np.ndarray
@@ -80,6 +81,7 @@ class Scene:
     can_change_right: np.ndarray
     time: float = 0.0
     road: RoadLayout | None = field(default=None)
+    mission_status: str = "pending"
 
     @property
     def count(self) -> int:

@@ -7,8 +7,9 @@ jittered spawning of traffic around the mission vehicle.
 Spawning (both scenarios). Traffic is placed in one platoon per highway lane, centred on the
 mission vehicle's starting abscissa ``x_m`` so that the platoons reach the conflict zone
 together with it. In the rightmost highway lane the AVs are interleaved with HVs
-(HV, AV, HV, AV, ..., HV); the remaining HVs are spread evenly over the other lanes.
-Each vehicle starts ``clip(g, spacing, 3 spacing) * U(0.9, 1.1)`` metres (centre to centre)
+(HV, AV, HV, AV, ..., HV), with more HVs ahead of and behind that block so that every lane holds
+about as many vehicles; the remaining HVs are spread evenly over the other lanes.
+Each vehicle starts ``clip(g, spacing, 2.5 spacing) * U(0.9, 1.1)`` metres (centre to centre)
 behind its leader, where g is the follower's IDM equilibrium gap ``d0 + v T + length`` (the
 ``spawn_spacing`` for an AV), so that no driver brakes hard at t = 0. Each
 platoon is shifted by ``U(-10, 10)`` m, and initial speeds are ``initial_speed + U(-1, 1)`` m/s.
@@ -168,20 +169,25 @@ def plan_platoons(
     :param x_min: no vehicle may start behind this abscissa [m]
     :raises ValueError: if the platoons do not fit on the road
     """
-    right_humans = min(len(humans), avs + 1)
+    total = avs + len(humans)
+    right_humans = min(len(humans), max(avs + 1, -(-total // lanes) - avs))
     others = len(humans) - right_humans
     side_lanes = lanes - 1
     kinds: list[list[bool]] = [
         [False] * (others // side_lanes + (k < others % side_lanes)) for k in range(side_lanes)
     ]
-    right_kinds: list[bool] = []  # front to back: HV, AV, HV, AV, ..., then any HVs left
-    humans_left = right_humans
-    for _ in range(avs):
-        if humans_left:
+    # right lane, front to back: the AV block HV, AV, HV, ..., AV, HV in the middle, and the
+    # remaining HVs shared between its front and its back
+    block_humans = min(right_humans, avs + 1)
+    right_kinds: list[bool] = []
+    for i in range(avs):
+        if i < block_humans:
             right_kinds.append(False)
-            humans_left -= 1
         right_kinds.append(True)
-    right_kinds += [False] * humans_left
+    if block_humans > avs:
+        right_kinds.append(False)
+    extra = right_humans - block_humans
+    right_kinds = [False] * (extra // 2) + right_kinds + [False] * (extra - extra // 2)
     kinds.append(right_kinds)
     behaviours = iter(humans)
     lane_ids, xs, speeds, is_av, assigned = [], [], [], [], []
@@ -198,7 +204,7 @@ def plan_platoons(
                 for b, v in zip(lane_behaviours, lane_speeds, strict=True)
             ]
         )
-        gaps = np.clip(wanted, spacing, 3 * spacing) * rng.uniform(0.9, 1.1, size=count)
+        gaps = np.clip(wanted, spacing, 2.5 * spacing) * rng.uniform(0.9, 1.1, size=count)
         offsets = np.concatenate([[0.0], np.cumsum(gaps[1:])])
         front = centre + offsets[-1] / 2 + rng.uniform(-10.0, 10.0)
         positions = front - offsets

@@ -5,10 +5,10 @@ Road (x along the highway, lanes 0..n-1 from the left, 4 m wide)::
     0 ─────────────── 1 ═══ exit lane (slot n) ═══ 2 ──────────────── 3
                                                     ╲ off-ramp ("2" → "exit")
 
-- highway 0→1 [0, 450] m, 1→2 [450, 550] m (plus the exit lane, slot n), 2→3 [550, 1200] m;
+- highway 0→1 [0, 500] m, 1→2 [500, 600] m (plus the exit lane, slot n), 2→3 [600, 1200] m;
 - the off-ramp is a quarter circle of radius 150 m leaving from the end of the exit lane.
 
-The mission HV takes the leftmost-lane slot nearest to x = 250 + U(-10, 10) m (or, with no HV
+The mission HV takes the leftmost-lane slot nearest to x = 300 + U(-10, 10) m (or, with no HV
 planned there, the HV slot nearest to it).
 Its route names the rightmost highway lane, then the exit lane, so each lane change toward the
 exit is made as soon as MOBIL's safety test allows. The other HVs change lanes with MOBIL but
@@ -56,11 +56,11 @@ class ExitScenario:
     """
 
     name = "exit"
-    EXIT_START = 450.0  # [m] node 1: the exit lane begins
+    EXIT_START = 500.0  # [m] node 1: the exit lane begins
     EXIT_LENGTH = 100.0  # [m] length of the exit lane 1→2
     ROAD_LENGTH = 1200.0  # [m] node 3
     RAMP_RADIUS = 150.0  # [m] radius of the off-ramp
-    MISSION_START = 250.0  # [m] mean starting abscissa of the mission HV
+    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
 
     def __init__(
         self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
@@ -103,7 +103,7 @@ class ExitScenario:
             ),
         )
         road = self.classes.road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
-        road.restricted_lanes = {self.exit_lane}  # type: ignore[attr-defined]
+        road.restricted_lanes = {self.exit_lane}
         return road
 
     def _highway_lane(self, lane_id: int, x: float) -> LaneIndex:
@@ -146,7 +146,7 @@ class ExitScenario:
             behaviour=mission_behaviour,
             route=[("0", "1", n - 1), ("1", "2", n), ("2", "exit", 0)],
         )
-        mission.missed_route = [("1", "2", None), ("2", "3", None)]  # type: ignore[list-item]
+        mission.missed_route = [("1", "2", None), ("2", "3", None)]
         mission.failed_lanes = {("1", "2", k) for k in range(n)}
         mission.mission_lanes = {self.exit_lane}
         mission.color = MISSION_COLOUR

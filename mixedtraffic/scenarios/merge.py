@@ -6,10 +6,11 @@ Road (x along the highway, lanes 0..n-1 from the left, 4 m wide)::
                       /                               ▮ obstacle (ramp end)
     j ───── ramp ── k
 
-- highway a→b [0, 430] m, b→c [430, 530] m (plus the merge lane, slot n), c→d [530, 1200] m;
-- ramp j→k [150, 350] m, converging sine k→b [350, 430] m, then the 100 m merge lane.
+- highway a→b [0, 480] m, b→c [480, 630] m (plus the merge lane, slot n), c→d [630, 1200] m;
+- ramp j→k [200, 400] m, converging sine k→b [400, 480] m, then the 150 m merge lane;
+- the ramp and the merge lane are limited to 25 m/s, the highway to ``speed_limit``.
 
-The mission HV starts on the ramp at x = 250 + U(-10, 10) m, at 20 + U(-1, 1) m/s. Its route
+The mission HV starts on the ramp at x = 300 + U(-10, 10) m, at 20 + U(-1, 1) m/s. Its route
 names the rightmost highway lane, so it merges as soon as MOBIL's safety test allows.
 
 Mission: *accomplished* once its current lane is a highway lane; *failed* if it crashes, or if it
@@ -55,12 +56,13 @@ class MergeScenario:
     """
 
     name = "merge"
-    MERGE_START = 430.0  # [m] node b: the merge lane begins
-    MERGE_LENGTH = 100.0  # [m] length of the merge lane b→c
+    MERGE_START = 480.0  # [m] node b: the merge lane begins
+    MERGE_LENGTH = 150.0  # [m] length of the merge lane b→c
+    RAMP_SPEED_LIMIT = 25.0  # [m/s] ramp and merge lane (capped by speed_limit)
     CONVERGING_LENGTH = 80.0  # [m] sine section k→b
-    RAMP_START = 150.0  # [m] node j
+    RAMP_START = 200.0  # [m] node j
     ROAD_LENGTH = 1200.0  # [m] node d
-    MISSION_START = 250.0  # [m] mean starting abscissa of the mission HV
+    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
     MISSION_SPEED = 20.0  # [m/s] mean initial speed of the mission HV
     AMPLITUDE = 3.25  # [m] half the lateral offset of the converging section
 
@@ -79,6 +81,7 @@ class MergeScenario:
         n, limit = self.lanes_count, self.speed_limit
         b, c = self.MERGE_START, self.MERGE_START + self.MERGE_LENGTH
         solid, striped, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
+        ramp_limit = min(self.RAMP_SPEED_LIMIT, limit)
         net = RoadNetwork()
         for k in range(n):
             y = k * LANE_WIDTH
@@ -95,7 +98,7 @@ class MergeScenario:
         y_ramp = y_merge + 2 * self.AMPLITUDE
         k_x = b - self.CONVERGING_LENGTH
         ramp = StraightLane(
-            [self.RAMP_START, y_ramp], [k_x, y_ramp], line_types=(solid, solid), speed_limit=limit
+            [self.RAMP_START, y_ramp], [k_x, y_ramp], line_types=(solid, solid), speed_limit=ramp_limit
         )
         converging = SineLane(
             ramp.position(k_x - self.RAMP_START, -self.AMPLITUDE),
@@ -104,17 +107,17 @@ class MergeScenario:
             2 * np.pi / (2 * self.CONVERGING_LENGTH),
             np.pi / 2,
             line_types=(solid, solid),
-            speed_limit=limit,
+            speed_limit=ramp_limit,
         )
         merge_lane = StraightLane(
-            [b, y_merge], [c, y_merge], line_types=(striped, solid), speed_limit=limit
+            [b, y_merge], [c, y_merge], line_types=(striped, solid), speed_limit=ramp_limit
         )
         net.add_lane("j", "k", ramp)
         net.add_lane("k", "b", converging)
         net.add_lane("b", "c", merge_lane)
         road = self.classes.road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
         road.objects.append(Obstacle(road, merge_lane.position(self.MERGE_LENGTH, 0)))
-        road.restricted_lanes = {self.merge_lane}  # type: ignore[attr-defined]
+        road.restricted_lanes = {self.merge_lane}
         return road
 
     def _highway_lane(self, lane_id: int, x: float) -> LaneIndex:

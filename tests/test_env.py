@@ -1,0 +1,270 @@
+"""MixedTrafficEnv: spaces, per-agent outputs, scenarios, missions, validation and seeding."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import mixedtraffic  # noqa: F401  (registers the ids)
+from mixedtraffic.behaviours import HumanDriver
+from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver
+from mixedtraffic.scene import AV, HV, MISSION
+from mixedtraffic.views import LearnerView
+
+SCENARIOS = ("merge", "exit")
+
+
+def make(scenario: str, **config: Any) -> gym.Env:
+    return gym.make(f"mixedtraffic/{scenario}-v0", config=config)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_defaults_spaces_and_vehicle_mix(scenario: str) -> None:
+    env = make(scenario)
+    obs, info = env.reset(seed=0)
+    unwrapped = env.unwrapped
+    assert len(obs) == 4 and env.observation_space.contains(obs)
+    assert env.action_space == gym.spaces.Tuple([gym.spaces.Discrete(5)] * 4)
+    vehicles = unwrapped.road.vehicles
+    assert sum(isinstance(v, AutonomousVehicle) for v in vehicles) == 4
+    assert sum(isinstance(v, HumanDriver) for v in vehicles) == 18
+    assert sum(isinstance(v, MissionDriver) for v in vehicles) == 1
+    for lane in unwrapped.road.network.lanes_list():
+        assert lane.speed_limit is not None  # set explicitly, never highway-env's default
+    assert {round(lane.speed_limit) for lane in unwrapped.road.network.lanes_list()} <= {25, 30}
+    assert all(h.target_speed == 30.0 for h in unwrapped.humans)  # v0
+    assert info["mission"] == {"status": "pending", "step": None, "time": None}
+
+
+def test_merge_mission_vehicle_starts_on_the_ramp_and_exit_one_in_the_left_lane() -> None:
+    merge = make("merge").unwrapped
+    merge.reset(seed=1)
+    assert merge.mission_vehicle.lane_index[:2] == ("j", "k")
+    exit_env = make("exit").unwrapped
+    exit_env.reset(seed=1)
+    assert exit_env.mission_vehicle.lane_index == ("0", "1", 0)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_avs_are_interleaved_with_humans_near_the_mission_vehicle(scenario: str) -> None:
+    env = make(scenario).unwrapped
+    env.reset(seed=2)
+    scene = env.scene()
+    right = scene.lane == env.config["lanes_count"] - 1
+    order = np.argsort(-scene.position[:, 0])
+    kinds = [int(k) for k in scene.kind[order][right[order]]]
+    first, last = kinds.index(AV), len(kinds) - 1 - kinds[::-1].index(AV)
+    assert HV in kinds[first:last]  # an HV between two AVs
+    mission_x = scene.position[scene.mission_slot, 0]
+    assert np.min(np.abs(scene.position[scene.agents, 0] - mission_x)) < 60.0
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_per_agent_outputs(scenario: str) -> None:
+    env = make(scenario, terminate_on="never")
+    env.reset(seed=3)
+    obs, reward, terminated, truncated, info = env.step((1, 1, 1, 1))
+    assert len(info["agents_rewards"]) == 4 and len(info["agents_terminated"]) == 4
+    assert reward == pytest.approx(np.mean(info["agents_rewards"]))
+    assert len(info["reward_terms"]) == 4 and "svo" in info["reward_terms"][0]
+    assert info["safety"]["mask"].shape == (4, 5)
+    assert env.unwrapped.action_masks().shape == (4, 5)
+    assert not terminated and not truncated
+    assert isinstance(info["crashed"], tuple)
+
+
+def test_rewards_differ_between_agents() -> None:
+    env = make("merge")
+    env.reset(seed=4)
+    _, _, _, _, info = env.step((3, 4, 1, 1))
+    assert len(set(np.round(info["agents_rewards"], 9))) > 1
+
+
+def test_episode_is_truncated_at_duration() -> None:
+    env = make("merge", duration=3, terminate_on="never", safety=None)
+    env.reset(seed=0)
+    flags = [env.step((4, 4, 4, 4))[3] for _ in range(3)]
+    assert flags == [False, False, True]
+
+
+def test_a_crash_terminates_as_configured() -> None:
+    def run(rule: str) -> tuple[bool, dict[str, Any]]:
+        env = make("merge", terminate_on=rule, safety=None)
+        env.reset(seed=5)
+        for _ in range(20):
+            _, _, terminated, truncated, info = env.step((3, 3, 3, 3))  # all AVs speed up
+            if terminated or truncated:
+                break
+        return terminated, info
+
+    terminated, info = run("av_crash")
+    assert terminated and any(info["agents_crashed"])
+    assert any(vid.startswith("av_") for vid in info["crashed"])
+    assert all(t for t, c in zip(info["agents_terminated"], info["agents_crashed"], strict=True) if c)
+    terminated, info = run("never")
+    assert not terminated and info["crashed"]
+
+
+def _mission_outcomes(scenario: str, policy: Any, seeds: range) -> list[str]:
+    env = make(scenario, behaviour="moderate", safety=None)
+    outcomes = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = env.step(policy(env.unwrapped.scene()))
+            done = terminated or truncated
+        outcomes.append(info["mission"]["status"])
+    return outcomes
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_mission_succeeds_when_avs_yield_and_fails_when_they_block(scenario: str) -> None:
+    seeds = range(8)
+    yielding = _mission_outcomes(scenario, Yielding(), seeds)
+    blocking = _mission_outcomes(scenario, Blocking(), seeds)
+    assert yielding.count("accomplished") >= 6, yielding
+    assert blocking.count("failed") >= 6, blocking
+    assert "pending" not in yielding + blocking  # always resolved by the end
+
+
+def test_mission_event_records_when_it_happened() -> None:
+    env = make("merge", behaviour="moderate", safety=None)
+    env.reset(seed=0)
+    policy, step = Yielding(), 0
+    while True:
+        step += 1
+        _, _, terminated, truncated, info = env.step(policy(env.unwrapped.scene()))
+        if info["mission"]["status"] != "pending" or terminated or truncated:
+            break
+    assert info["mission"]["status"] == "accomplished"
+    assert info["mission"]["step"] == step and info["mission"]["time"] == pytest.approx(step)
+    assert env.unwrapped.scene().kind[env.unwrapped.scene().mission_slot] == MISSION
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_same_seed_same_trajectory(scenario: str) -> None:
+    def rollout(seed: int) -> np.ndarray:
+        env = make(scenario, terminate_on="never", safety=None)
+        env.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        states = []
+        for _ in range(6):
+            env.step(tuple(int(a) for a in rng.integers(5, size=4)))
+            scene = env.unwrapped.scene()
+            states.append(np.concatenate([scene.position.ravel(), scene.speed]))
+        return np.array(states)
+
+    np.testing.assert_array_equal(rollout(7), rollout(7))
+    assert not np.array_equal(rollout(7), rollout(8))
+
+
+def test_kinematics_observation_is_relative_to_each_agent() -> None:
+    env = make("merge")
+    obs, _ = env.reset(seed=0)
+    scene = env.unwrapped.scene()
+    model = env.unwrapped._observation_model
+    for i, slot in enumerate(scene.agents):
+        rows = obs[i][1:][obs[i][1:, 0] == 1]
+        assert rows.shape[0] > 0
+        distances = np.hypot(rows[:, 1], rows[:, 2]) * model.perception_range
+        assert np.all(np.diff(distances) >= -1e-6)  # nearest first
+        assert np.all(distances <= model.perception_range)
+        assert obs[i][0, 3] == pytest.approx(scene.velocity[slot, 0] / model.speed_scale)
+        assert rows[:, 5:].sum(axis=1) == pytest.approx(1.0)  # exactly one vehicle type
+
+
+@pytest.mark.parametrize(
+    ("config", "match"),
+    [
+        ({"controlled_vehicles": -1}, "controlled_vehicles=-1"),
+        ({"humans_count": 0}, "humans_count=0"),
+        ({"humans_count": 400}, "too many vehicles"),
+        ({"behaviour": "reckless"}, "behaviour='reckless'"),
+        ({"behaviour": {"lateral": 2.0, "longitudinal": 0.5}}, "lateral=2.0"),
+        ({"colour": "red"}, "unknown config keys \\['colour'\\]"),
+        ({"terminate_on": "sometimes"}, "terminate_on='sometimes'"),
+        ({"observation": {"type": "lidar"}}, "type='lidar'"),
+        ({"observation": {"vehicles_count": 0}}, "vehicles_count=0"),
+        ({"lanes_count": 1}, "lanes_count=1"),
+        ({"policy_frequency": 4}, "simulation_frequency=15 must be a multiple"),
+        ({"safety": {"threshold": -1}}, "threshold=-1"),
+        ({"safety": {"ttc": 2}}, "unknown keys \\['ttc'\\]"),
+        ({"reward": 3}, "reward=3"),
+    ],
+)
+def test_bad_config_names_the_key_and_what_is_allowed(config: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        make("merge", **config)
+
+
+def test_unknown_scenario_is_rejected() -> None:
+    with pytest.raises(ValueError, match="scenario='roundabout'"):
+        mixedtraffic.MixedTrafficEnv(scenario="roundabout")
+
+
+def test_nested_config_is_merged_not_replaced() -> None:
+    env = make("merge", observation={"vehicles_count": 4})
+    obs, _ = env.reset(seed=0)
+    assert obs[0].shape == (5, 8)
+    assert env.unwrapped.config["observation"]["perception_range"] == 100.0
+
+
+@pytest.mark.parametrize("action", [(1, 1, 1), (1, 1, 1, 1, 1), (1, 1, 1, 7), (1, 1, 1, 1.5), 3])
+def test_bad_actions_are_rejected_not_ignored(action: Any) -> None:
+    env = make("merge")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+
+
+def test_graded_behaviour_and_custom_counts() -> None:
+    env = make("exit", behaviour=0.7, controlled_vehicles=2, humans_count=10, lanes_count=3)
+    obs, _ = env.reset(seed=0)
+    assert len(obs) == 2
+    assert {h.behaviour.name for h in env.unwrapped.humans} == {
+        "graded(lateral=0.7, longitudinal=0.7)"
+    }
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_gymnasium_env_checker_passes_on_the_learner_view(scenario: str) -> None:
+    view = LearnerView(make(scenario, duration=5), learner=1)
+    check_env(view, skip_render_check=True)
+
+
+def test_learner_view_returns_the_learners_reward_and_drives_partners() -> None:
+    seen: list[list[int]] = []
+
+    def partners(observations: Any, agents: Any) -> list[int]:
+        seen.append(list(agents))
+        return [4] * len(agents)
+
+    view = LearnerView(make("merge"), learner=2, partner_policy=partners)
+    view.reset(seed=0)
+    _, reward, _, _, info = view.step(3)
+    assert seen == [[0, 1, 3]]
+    assert info["action"] == (4, 4, 3, 4)
+    assert reward == info["agents_rewards"][2]
+    with pytest.raises(ValueError, match="learner=4"):
+        view.learner = 4
+
+
+def test_keep_headway_policy_is_safer_than_always_faster() -> None:
+    env = make("merge", behaviour="aggressive", safety=None)
+    crashes = {"keep": 0, "faster": 0}
+    for seed in range(4):
+        for name in crashes:
+            env.reset(seed=seed)
+            done = False
+            while not done:
+                action = KeepHeadway()(env.unwrapped.scene()) if name == "keep" else (3,) * 4
+                _, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+            crashes[name] += any(info["agents_crashed"])
+    assert crashes["keep"] < crashes["faster"]

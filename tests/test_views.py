@@ -1,0 +1,29 @@
+"""The PettingZoo view passes PettingZoo's own parallel API test."""
+
+from __future__ import annotations
+
+import numpy as np
+from pettingzoo.test import parallel_api_test
+
+import mixedtraffic
+
+
+def test_pettingzoo_parallel_api() -> None:
+    env = mixedtraffic.parallel_env("merge", {"duration": 6})
+    parallel_api_test(env, num_cycles=20)
+
+
+def test_parallel_env_steps_alive_agents_and_drops_crashed_ones() -> None:
+    env = mixedtraffic.parallel_env("exit", {"terminate_on": "never", "safety": None})
+    observations, infos = env.reset(seed=0)
+    assert env.agents == ["av_0", "av_1", "av_2", "av_3"]
+    for _ in range(20):
+        actions = {agent: 3 for agent in env.agents}  # everybody speeds up: someone crashes
+        observations, rewards, terminations, truncations, infos = env.step(actions)
+        for agent, done in terminations.items():
+            assert done == infos[agent]["crashed"]
+        if not env.agents:
+            break
+    assert set(rewards) <= set(env.possible_agents)
+    assert all(isinstance(value, float) for value in rewards.values())
+    assert env.state().shape[1] == 4 and np.isfinite(env.state()).all()
