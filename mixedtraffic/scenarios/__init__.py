@@ -11,7 +11,8 @@ together with it. In the rightmost highway lane the AVs are interleaved with HVs
 about as many vehicles; the remaining HVs are spread evenly over the other lanes.
 Each vehicle starts ``clip(g, spacing, 2.5 spacing) * U(0.9, 1.1)`` metres (centre to centre)
 behind its leader, where g is the follower's IDM equilibrium gap ``d0 + v T + length`` (the
-``spawn_spacing`` for an AV), so that no driver brakes hard at t = 0. Each
+``spawn_spacing`` for an AV), so that no driver brakes hard at t = 0; if a lane's platoon would not
+fit on the road, its gaps are squeezed proportionally (never below ``0.9 spawn_spacing``). Each
 platoon is shifted by ``U(-10, 10)`` m, and initial speeds are ``initial_speed + U(-1, 1)`` m/s.
 All draws come from the env's seeded generator.
 """
@@ -205,16 +206,23 @@ def plan_platoons(
             ]
         )
         gaps = np.clip(wanted, spacing, 2.5 * spacing) * rng.uniform(0.9, 1.1, size=count)
-        offsets = np.concatenate([[0.0], np.cumsum(gaps[1:])])
+        gaps[0] = 0.0  # the platoon's leader
+        available = 2 * (centre - x_min) - 20.0  # [m] both halves, minus the jitter
+        if gaps.sum() > available:  # dense traffic: squeeze the gaps, never below 0.9 spacing
+            squeezable = gaps - 0.9 * spacing
+            squeezable[0] = 0.0
+            excess = gaps.sum() - available
+            if squeezable.sum() < excess:
+                capacity = int(available // (0.9 * spacing)) + 1
+                raise ValueError(
+                    f"too many vehicles for the road: lane {lane} would hold {count} vehicles but "
+                    f"at most {capacity} fit at spawn_spacing={spacing} m; lower humans_count or "
+                    "controlled_vehicles, raise lanes_count, or lower spawn_spacing"
+                )
+            gaps -= squeezable * (excess / squeezable.sum())
+        offsets = np.cumsum(gaps)
         front = centre + offsets[-1] / 2 + rng.uniform(-10.0, 10.0)
         positions = front - offsets
-        if positions[-1] < x_min:
-            raise ValueError(
-                f"too many vehicles for the road: lane {lane} would need {offsets[-1]:.0f} m "
-                f"for its {count} vehicles but {2 * (centre - x_min):.0f} m are available; "
-                "lower humans_count or controlled_vehicles, raise lanes_count, or lower "
-                "spawn_spacing"
-            )
         lane_ids += [lane] * count
         xs += list(positions)
         speeds += list(lane_speeds)
