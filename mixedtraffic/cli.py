@@ -164,8 +164,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _register_learning(commands: Any) -> None:
     """The learning commands (``train``, ``evaluate``) live with the learner."""
+    if importlib.util.find_spec("mixedtraffic.learning") is None:
+        return  # the learner is not part of this version yet
     if importlib.util.find_spec("mixedtraffic.learning.commands") is None:
-        return  # not written yet
+        return
     learning_commands = importlib.import_module("mixedtraffic.learning.commands")
     learning_commands.add_train_parser(commands)
     learning_commands.add_evaluate_parser(commands)
