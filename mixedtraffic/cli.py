@@ -158,6 +158,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo_parser.add_argument("--threshold", type=float, default=1.5, help="TTC threshold [s]; 0 = off")
     demo_parser.add_argument("--out", default=None, help="folder for the episode records (JSON)")
     demo_parser.set_defaults(func=demo)
+    replay_parser = commands.add_parser("replay", help="open a recorded rollout (.rrd) in rerun's viewer")
+    replay_parser.add_argument("file", help="a .rrd written by mixedtraffic.viz.rerun.record_rollout")
+    replay_parser.add_argument("--dry-run", action="store_true", help="print the viewer command only")
+    replay_parser.set_defaults(
+        func=lambda args: importlib.import_module("mixedtraffic.viz.rerun").replay_main(args)
+    )
     _register_learning(commands)
     return parser
 

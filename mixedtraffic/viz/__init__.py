@@ -1,0 +1,25 @@
+"""Seeing the method at work: recorded rollouts, rerun replays, widgets and plots.
+
+- :mod:`mixedtraffic.viz.rollout`: :func:`run_rollout` records one seeded episode (every frame,
+  actions, mask interventions, reward terms); :func:`as_policy` accepts scripted and learned
+  policies.
+- :mod:`mixedtraffic.viz.rerun`: ``record_rollout(env, policy, path, seed)`` writes a ``.rrd``;
+  ``show(path)`` replays it in a notebook.
+- :mod:`mixedtraffic.viz.plots`: matplotlib figures (road snapshots and animations, reward
+  decompositions, learning curves, metric bars with confidence intervals, heatmaps).
+- :mod:`mixedtraffic.viz.widgets`: ipywidgets panels to turn the knobs (φ, aggressiveness,
+  safety threshold, scenario, policy) and run a rollout.
+
+The submodules are imported on demand, so that ``import mixedtraffic`` stays light.
+"""
+
+from mixedtraffic.viz.rollout import (
+    PolicyInput,
+    PredictPolicy,
+    Rollout,
+    RolloutPolicy,
+    as_policy,
+    run_rollout,
+)
+
+__all__ = ["PolicyInput", "PredictPolicy", "Rollout", "RolloutPolicy", "as_policy", "run_rollout"]

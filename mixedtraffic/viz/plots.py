@@ -1,0 +1,484 @@
+"""Matplotlib figures for the notebooks: the road, a rollout's animation and reward terms, and
+the figures of the experiments (learning curves, metric bars with confidence intervals,
+heatmaps of the adaptation matrix and of the 2D sensitivity grid, the VelocityMap channels).
+
+Every function returns the matplotlib ``Figure`` (or ``FuncAnimation``) it drew; pass ``ax``
+to draw into an existing axes instead. Road views keep the road frame of highway-env: x along
+the highway [m], y to the right [m] (lane 0 on top); the lateral scale is exaggerated
+(``aspect``) so that a 250 m window stays readable.
+
+Confidence intervals: a share (crash %, mission failure %) uses the Wilson score interval,
+``(p + z²/2n ± z sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n)``; a mean uses the normal
+approximation ``mean ± z s / sqrt(n)``; z = 1.96 for 95 %.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.animation import FuncAnimation
+from matplotlib.axes import Axes
+from matplotlib.colors import LogNorm, Normalize
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from mixedtraffic.viz.rollout import Rollout
+
+__all__ = [
+    "adaptation_matrix",
+    "animate_rollout",
+    "animation_html",
+    "heatmap",
+    "learning_curves",
+    "mean_interval",
+    "metric_bars",
+    "plot_frame",
+    "reward_decomposition",
+    "safety_scores",
+    "sensitivity_grid",
+    "velocity_map_channels",
+    "wilson_interval",
+]
+
+Interval = tuple[float, float, float]
+"""(estimate, low, high)."""
+
+
+# ---------------------------------------------------------------------- intervals
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> Interval:
+    """Share of ``successes`` in ``trials`` with its Wilson score interval, all in [0, 1]."""
+    if trials <= 0:
+        raise ValueError(f"trials={trials!r} must be positive")
+    p = successes / trials
+    denominator = 1 + z**2 / trials
+    centre = (p + z**2 / (2 * trials)) / denominator
+    half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denominator
+    return p, max(0.0, centre - half), min(1.0, centre + half)
+
+
+def mean_interval(values: Sequence[float] | np.ndarray, z: float = 1.96) -> Interval:
+    """Mean of ``values`` with its normal-approximation interval (zero width for one value)."""
+    data = np.asarray(values, dtype=float)
+    if data.size == 0:
+        raise ValueError("values must not be empty")
+    mean = float(data.mean())
+    half = z * float(data.std(ddof=1)) / np.sqrt(data.size) if data.size > 1 else 0.0
+    return mean, mean - half, mean + half
+
+
+def _axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
+    if ax is not None:
+        return ax.figure, ax  # type: ignore[return-value]
+    fig, new_ax = plt.subplots(figsize=figsize)
+    return fig, new_ax
+
+
+# ---------------------------------------------------------------------- road and rollout
+
+
+def _window(
+    rollout: Rollout, index: int, follow: str, span: tuple[float, float]
+) -> tuple[float, float]:
+    position = rollout.frames[index].position
+    if follow == "mission" and "mission" in rollout.ids:
+        x = position[rollout.ids.index("mission"), 0]
+    else:
+        x = float(position[rollout.agents, 0].mean())
+    return x + span[0], x + span[1]
+
+
+def _draw_road(ax: Axes, rollout: Rollout) -> None:
+    road = rollout.road
+    if road is not None:
+        for line, width in zip(road.centrelines, road.widths, strict=True):
+            tangent = np.gradient(line, axis=0)
+            tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+            normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+            for side in (-0.5, 0.5):
+                edge = line + side * width * normal
+                ax.plot(edge[:, 0], edge[:, 1], color="0.6", lw=0.8, zorder=1)
+    for x, y, length, width in rollout.obstacles:
+        ax.add_patch(
+            Rectangle((x - length / 2, y - width / 2), length, width, color="0.35", zorder=2)
+        )
+
+
+def _road_axes(ax: Axes, rollout: Rollout, aspect: float) -> None:
+    ys = (
+        np.concatenate([line[:, 1] for line in rollout.road.centrelines])
+        if rollout.road
+        else np.zeros(1)
+    )
+    lane_width = rollout.road.lane_width if rollout.road else 4.0
+    ax.set_ylim(float(ys.max()) + lane_width, float(ys.min()) - lane_width)  # lane 0 on top
+    ax.set_aspect(aspect)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+
+
+def _vehicle_patches(ax: Axes, rollout: Rollout) -> list[Rectangle]:
+    patches = []
+    for length, width, colour in zip(
+        rollout.length, rollout.width, rollout.colours / 255, strict=True
+    ):
+        patch = Rectangle(
+            (0, 0), length, width, facecolor=colour, edgecolor="black", lw=0.5, zorder=3
+        )
+        ax.add_patch(patch)
+        patches.append(patch)
+    return patches
+
+
+def _update(patches: list[Rectangle], rollout: Rollout, index: int) -> None:
+    frame = rollout.frames[index]
+    for k, patch in enumerate(patches):
+        patch.set_xy(
+            (
+                frame.position[k, 0] - rollout.length[k] / 2,
+                frame.position[k, 1] - rollout.width[k] / 2,
+            )
+        )
+        patch.set_edgecolor("black" if not frame.crashed[k] else "red")
+        patch.set_linewidth(0.5 if not frame.crashed[k] else 2.0)
+
+
+def _caption(rollout: Rollout, index: int) -> str:
+    frame = rollout.frames[index]
+    status = "pending"
+    for record in rollout.steps:
+        if record.mission["step"] is not None and record.mission["time"] <= frame.time + 1e-9:
+            status = record.mission["status"]
+            break
+    crashed = int(frame.crashed.sum())
+    return f"{rollout.scenario}, seed {rollout.seed}: t = {frame.time:4.1f} s, mission {status}, {crashed} crashed"
+
+
+def plot_frame(
+    rollout: Rollout,
+    index: int = -1,
+    ax: Axes | None = None,
+    follow: str = "mission",
+    span: tuple[float, float] = (-120.0, 130.0),
+    aspect: float = 2.0,
+) -> Figure:
+    """The road and every vehicle at one recorded frame (crashed vehicles outlined in red).
+
+    :param rollout: a recorded rollout
+    :param index: frame index (-1: the last)
+    :param follow: centre the window on the "mission" vehicle or on the "agents"
+    :param span: window around that centre [m]
+    :param aspect: lateral exaggeration (a y metre drawn this many times an x metre)
+    """
+    fig, ax = _axes(ax, (10, 2.6))
+    _draw_road(ax, rollout)
+    patches = _vehicle_patches(ax, rollout)
+    index = index % len(rollout.frames)
+    _update(patches, rollout, index)
+    ax.set_xlim(*_window(rollout, index, follow, span))
+    _road_axes(ax, rollout, aspect)
+    ax.set_title(_caption(rollout, index), fontsize=9)
+    return fig
+
+
+def animate_rollout(
+    rollout: Rollout,
+    every: int = 5,
+    follow: str = "mission",
+    span: tuple[float, float] = (-120.0, 130.0),
+    aspect: float = 2.0,
+    speed_up: float = 2.0,
+    dpi: float = 60.0,
+) -> FuncAnimation:
+    """A matplotlib animation of a rollout, the window following a vehicle.
+
+    Render it with :func:`animation_html` (``to_jshtml``, no ffmpeg needed).
+
+    :param rollout: a recorded rollout (``substeps=True`` gives smooth motion)
+    :param every: keep one frame in ``every``
+    :param follow: "mission" or "agents"
+    :param span: window around the followed vehicle [m]
+    :param aspect: lateral exaggeration
+    :param speed_up: playback speed relative to real time
+    :param dpi: resolution of the frames (the HTML grows with its square)
+    """
+    fig, ax = plt.subplots(figsize=(10, 2.6), dpi=dpi)
+    _draw_road(ax, rollout)
+    patches = _vehicle_patches(ax, rollout)
+    _road_axes(ax, rollout, aspect)
+    indices = list(range(0, len(rollout.frames), max(1, every)))
+    if indices[-1] != len(rollout.frames) - 1:
+        indices.append(len(rollout.frames) - 1)
+    title = ax.set_title("", fontsize=9)
+    fig.tight_layout()
+
+    def draw(index: int) -> list[Any]:
+        _update(patches, rollout, index)
+        ax.set_xlim(*_window(rollout, index, follow, span))
+        title.set_text(_caption(rollout, index))
+        return [*patches, title]
+
+    times = [rollout.frames[i].time for i in indices]
+    interval = 1000 * float(np.median(np.diff(times))) / speed_up if len(times) > 1 else 200.0
+    animation = FuncAnimation(fig, draw, frames=indices, interval=interval, blit=False)
+    plt.close(fig)  # shown through its HTML, not as a static figure
+    return animation
+
+
+def animation_html(animation: FuncAnimation) -> str:
+    """The animation as self-contained HTML/JavaScript (``FuncAnimation.to_jshtml``)."""
+    return str(animation.to_jshtml(default_mode="once"))
+
+
+def reward_decomposition(rollout: Rollout, agent: int = 0) -> Figure:
+    """Left: one AV's reward terms over the episode. Right: each term summed over the episode,
+    averaged over the AVs.
+
+    Terms are the keys of ``info["reward_terms"]`` (``ego/<term>``, ``social/<term>``,
+    ``ego``, ``social``, ``svo``; see :meth:`mixedtraffic.rewards.SVOReward.decompose`).
+    """
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.4), width_ratios=[3, 2])
+    series = rollout.term_series(agent)
+    time = np.array([r.time + rollout.policy_period for r in rollout.steps])
+    for name, values in series.items():
+        style = "-" if "/" in name else "--"
+        left.plot(time, values, style, label=name, lw=1.8 if name == "svo" else 1.0)
+    left.set_xlabel("t [s]")
+    left.set_ylabel("reward")
+    left.set_title(f"{rollout.agent_ids[agent]}: reward terms per step", fontsize=9)
+    left.legend(fontsize=7, ncol=2)
+    names = list(series)
+    totals = np.array(
+        [[np.nansum(rollout.term_series(i)[n]) if n in rollout.term_series(i) else 0.0 for n in names]
+         for i in range(len(rollout.agents))]
+    )  # fmt: skip
+    mean = totals.mean(axis=0) if totals.size else np.zeros(len(names))
+    colours = [
+        "C0" if n.startswith("ego") else "C1" if n.startswith("social") else "C2" for n in names
+    ]
+    right.barh(names, mean, color=colours)
+    right.axvline(0, color="black", lw=0.5)
+    right.invert_yaxis()
+    right.set_xlabel("episode sum (mean over AVs)")
+    right.set_title("decomposition of the return", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def safety_scores(
+    rollout: Rollout, agent: int = 0, ax: Axes | None = None, cap: float | None = None
+) -> Figure:
+    """One AV's TTC safety score per meta-action over the episode, with the mask's threshold.
+
+    Scores above ``cap`` (default: the mask's horizon), inf included, are drawn at ``cap``.
+    """
+    from mixedtraffic.safety import ACTION_NAMES
+
+    fig, ax = _axes(ax, (8, 3))
+    records = [r for r in rollout.steps if r.safety_scores is not None]
+    top = cap or rollout.safety_horizon or 10.0
+    time = np.array([r.time for r in records])
+    scores = np.array(
+        [np.minimum(r.safety_scores[agent], top) for r in records if r.safety_scores is not None]
+    )
+    for a, name in enumerate(ACTION_NAMES):
+        if scores.size:
+            ax.plot(time, scores[:, a], marker=".", label=name)
+    if rollout.safety_threshold is not None:
+        ax.axhline(rollout.safety_threshold, color="red", ls="--", lw=1, label="threshold")
+    for record in rollout.steps:
+        for intervention in record.interventions:
+            if intervention.agent == agent:
+                ax.axvline(record.time, color="0.7", lw=3, alpha=0.5, zorder=0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("TTC score [s]")
+    ax.set_ylim(-0.2, top + 0.5)
+    ax.set_title(
+        f"{rollout.agent_ids[agent]}: safety score per action (grey: mask intervened)", fontsize=9
+    )
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------- experiments
+
+
+def learning_curves(
+    curves: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    ax: Axes | None = None,
+    smooth: int = 1,
+    xlabel: str = "episode",
+    ylabel: str = "return",
+) -> Figure:
+    """Learning curves, one line per label; ``smooth`` > 1 adds a moving average over the
+    raw values (drawn faint).
+
+    :param curves: ``{label: (x, y)}``
+    """
+    fig, ax = _axes(ax, (7, 3.5))
+    for k, (label, (x, y)) in enumerate(curves.items()):
+        xs, ys = np.asarray(x, float), np.asarray(y, float)
+        colour = f"C{k % 10}"
+        if smooth > 1 and ys.size >= smooth:
+            ax.plot(xs, ys, color=colour, alpha=0.25, lw=0.8)
+            kernel = np.ones(smooth) / smooth
+            ax.plot(
+                xs[smooth - 1 :], np.convolve(ys, kernel, mode="valid"), color=colour, label=label
+            )
+        else:
+            ax.plot(xs, ys, color=colour, label=label)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def metric_bars(
+    table: Mapping[str, Mapping[str, Interval | float]],
+    ax: Axes | None = None,
+    ylabel: str = "",
+    title: str = "",
+) -> Figure:
+    """Grouped bars with confidence intervals.
+
+    :param table: ``{group: {series: (estimate, low, high)}}`` (a bare number has no interval);
+        for instance ``{"aggressive": {"yielding": (0.1, 0.02, 0.4), "blocking": ...}, ...}``
+    """
+    fig, ax = _axes(ax, (7, 3.5))
+    groups = list(table)
+    series: list[str] = []
+    for row in table.values():
+        series += [s for s in row if s not in series]
+    width = 0.8 / max(1, len(series))
+    x = np.arange(len(groups))
+    for k, name in enumerate(series):
+        cells = [table[g].get(name, np.nan) for g in groups]
+        values = np.array([c[0] if isinstance(c, tuple) else c for c in cells], dtype=float)
+        low = np.array([c[0] - c[1] if isinstance(c, tuple) else 0.0 for c in cells], dtype=float)
+        high = np.array([c[2] - c[0] if isinstance(c, tuple) else 0.0 for c in cells], dtype=float)
+        ax.bar(
+            x + (k - (len(series) - 1) / 2) * width,
+            values,
+            width,
+            yerr=[low, high],
+            capsize=3,
+            label=name,
+        )
+    ax.set_xticks(x, groups)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def heatmap(
+    matrix: np.ndarray | Sequence[Sequence[float]],
+    row_labels: Sequence[str],
+    column_labels: Sequence[str],
+    ax: Axes | None = None,
+    log: bool = False,
+    cmap: str = "viridis",
+    annotate: bool = True,
+    fmt: str = "{:.2g}",
+    colorbar_label: str = "",
+    xlabel: str = "",
+    ylabel: str = "",
+) -> Figure:
+    """A labelled heatmap (rows top to bottom), optionally on a log colour scale.
+
+    :param log: logarithmic colour scale (values must be positive; others are drawn blank)
+    :param annotate: write each cell's value in it
+    """
+    values = np.asarray(matrix, dtype=float)
+    if values.shape != (len(row_labels), len(column_labels)):
+        raise ValueError(
+            f"matrix has shape {values.shape}, expected ({len(row_labels)}, {len(column_labels)}) "
+            "from the labels"
+        )
+    fig, ax = _axes(ax, (1.0 + 0.8 * len(column_labels), 0.8 + 0.6 * len(row_labels)))
+    shown = np.where(values > 0, values, np.nan) if log else values
+    finite = shown[np.isfinite(shown)]
+    norm = (
+        LogNorm(vmin=finite.min(), vmax=finite.max())
+        if log and finite.size
+        else Normalize(
+            vmin=finite.min() if finite.size else 0, vmax=finite.max() if finite.size else 1
+        )
+    )
+    image = ax.imshow(shown, cmap=cmap, norm=norm, aspect="auto")
+    ax.set_xticks(range(len(column_labels)), column_labels, rotation=45, ha="right")
+    ax.set_yticks(range(len(row_labels)), row_labels)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    fig.colorbar(image, ax=ax, label=colorbar_label)
+    fig.tight_layout()
+    if annotate:
+        for (r, c), value in np.ndenumerate(values):
+            if np.isfinite(value):
+                level = norm(shown[r, c]) if np.isfinite(shown[r, c]) else 0.0
+                ax.text(c, r, fmt.format(value), ha="center", va="center", fontsize=7,
+                        color="white" if level < 0.5 else "black")  # fmt: skip
+    return fig
+
+
+def adaptation_matrix(
+    matrix: np.ndarray | Sequence[Sequence[float]],
+    pairs: Sequence[str],
+    metric: str = "A_error [%]",
+    ax: Axes | None = None,
+    log: bool = False,
+) -> Figure:
+    """The domain-adaptation matrix (paper §9, H2): rows = training pair, columns = test pair.
+
+    :param pairs: labels of the (scenario, behaviour) pairs, e.g. "merge/mixed"
+    """
+    fig = heatmap(
+        matrix,
+        pairs,
+        pairs,
+        ax=ax,
+        log=log,
+        colorbar_label=metric,
+        xlabel="tested in",
+        ylabel="trained in",
+    )
+    fig.axes[0].set_title(metric, fontsize=10)
+    return fig
+
+
+def sensitivity_grid(
+    values: np.ndarray | Sequence[Sequence[float]],
+    lateral: Sequence[float],
+    longitudinal: Sequence[float],
+    metric: str = "PG",
+    ax: Axes | None = None,
+    log: bool = False,
+) -> Figure:
+    """The 2D sensitivity grid (paper §9, H1): rows = longitudinal level, columns = lateral level.
+
+    :param values: (len(longitudinal), len(lateral)) metric values
+    """
+    fig = heatmap(
+        values, [f"{v:g}" for v in longitudinal], [f"{v:g}" for v in lateral], ax=ax, log=log,
+        colorbar_label=metric, xlabel="lateral aggressiveness", ylabel="longitudinal aggressiveness",
+    )  # fmt: skip
+    fig.axes[0].invert_yaxis()  # aggressiveness grows upward
+    return fig
+
+
+def velocity_map_channels(model: Any, observation: np.ndarray, frame: int = -1) -> Figure:
+    """One AV's VelocityMap observation, one titled panel per channel (paper §4).
+
+    :param model: the :class:`~mixedtraffic.velocity_map.VelocityMap` that made it
+    :param observation: one agent's observation (C, T, H, W)
+    :param frame: history index (-1: the current frame)
+    """
+    figure: Figure = model.plot(observation, frame=frame)
+    return figure

@@ -1,0 +1,304 @@
+"""ipywidgets panels: turn the three knobs of the method and watch one seeded rollout.
+
+The knobs are the AVs' altruism (the SVO angle φ of paper §5), the human drivers'
+aggressiveness (a preset, or graded lateral and longitudinal levels, paper §3) and the safety
+mask's TTC threshold (paper §7), plus the scenario, the policy and the seed.
+
+The logic is in plain functions that tests call directly:
+
+- :class:`PanelSettings` holds one choice of every knob; ``env_config()`` and ``mask()`` turn
+  it into the env's config and the safety mask;
+- :func:`run_panel` runs the rollout and returns its metrics, the reward decomposition figure
+  and the animation's HTML;
+- :class:`RolloutPanel` only lays out the widgets and calls them (``panel.on_run()``).
+
+Policies are looked up by name in :data:`POLICIES`. The scripted baselines are there; a learned
+policy joins with ``register_policy("social (merge)", lambda: load_my_checkpoint())``, where the
+factory returns anything :func:`~mixedtraffic.viz.rollout.as_policy` accepts (an SB3 model with
+``predict`` included).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from html import escape
+from typing import Any
+
+import gymnasium as gym
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
+import mixedtraffic
+from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic.rewards import SVOReward
+from mixedtraffic.safety import SafetyMask
+from mixedtraffic.viz.plots import animate_rollout, animation_html, reward_decomposition
+from mixedtraffic.viz.rollout import Rollout, run_rollout
+
+__all__ = [
+    "BEHAVIOUR_CHOICES",
+    "CONTROLS",
+    "POLICIES",
+    "PanelResult",
+    "PanelSettings",
+    "RolloutPanel",
+    "available_policies",
+    "metrics_html",
+    "register_policy",
+    "run_panel",
+]
+
+POLICIES: dict[str, Callable[[], Any]] = {
+    "yielding": Yielding,
+    "keep-headway": KeepHeadway,
+    "blocking": Blocking,
+}
+"""Policy factories by name; :func:`register_policy` adds more (shipped checkpoints)."""
+
+BEHAVIOUR_CHOICES = ("aggressive", "moderate", "conservative", "mixed", "graded")
+CONTROLS = (
+    "scenario",
+    "policy",
+    "behaviour",
+    "lateral",
+    "longitudinal",
+    "phi",
+    "threshold",
+    "seed",
+)
+
+
+def register_policy(name: str, factory: Callable[[], Any]) -> None:
+    """Offer a policy in the panels' chooser.
+
+    :param name: label in the dropdown
+    :param factory: called at each run, returns a policy :func:`~mixedtraffic.viz.rollout.as_policy`
+        accepts (scripted ``policy(scene)``, ``act(state)`` or an SB3-style ``predict`` model)
+    """
+    if not callable(factory):
+        raise ValueError(f"factory={factory!r} must be callable and return a policy")
+    POLICIES[name] = factory
+
+
+def available_policies() -> list[str]:
+    """Names of the registered policies."""
+    return list(POLICIES)
+
+
+@dataclass(frozen=True)
+class PanelSettings:
+    """One setting of every knob.
+
+    :param scenario: "merge" or "exit"
+    :param policy: a name in :data:`POLICIES`
+    :param behaviour: a preset, "mixed", or "graded" (then ``lateral`` and ``longitudinal``)
+    :param lateral: graded MOBIL aggressiveness in [0, 1]
+    :param longitudinal: graded IDM aggressiveness in [0, 1]
+    :param phi_degrees: SVO angle φ [deg] in [0, 90]
+    :param threshold: safety mask TTC threshold [s]; 0 = no mask
+    :param seed: episode seed
+    :param config: other env config keys (``humans_count``, ``duration``, ...)
+    """
+
+    scenario: str = "merge"
+    policy: str = "yielding"
+    behaviour: str = "aggressive"
+    lateral: float = 1.0
+    longitudinal: float = 1.0
+    phi_degrees: float = 45.0
+    threshold: float = 1.5
+    seed: int = 0
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.scenario not in mixedtraffic.SCENARIO_IDS:
+            raise ValueError(
+                f"scenario={self.scenario!r} is unknown; choose one of {sorted(mixedtraffic.SCENARIO_IDS)}"
+            )
+        if self.policy not in POLICIES:
+            raise ValueError(
+                f"policy={self.policy!r} is not registered; choose one of {available_policies()}"
+            )
+        if self.behaviour not in BEHAVIOUR_CHOICES:
+            raise ValueError(
+                f"behaviour={self.behaviour!r} is unknown; choose one of {list(BEHAVIOUR_CHOICES)}"
+            )
+        if self.threshold < 0:
+            raise ValueError(f"threshold={self.threshold!r} must be >= 0 s")
+
+    def behaviour_spec(self) -> str | dict[str, float]:
+        """The env's ``behaviour`` config value."""
+        if self.behaviour == "graded":
+            return {"lateral": float(self.lateral), "longitudinal": float(self.longitudinal)}
+        return self.behaviour
+
+    def env_config(self) -> dict[str, Any]:
+        """The env config: behaviour, an SVO reward at φ, and the mask's scoring threshold."""
+        return {
+            **self.config,
+            "behaviour": self.behaviour_spec(),
+            "reward": SVOReward.from_degrees(self.phi_degrees),
+            "safety": {"threshold": float(self.threshold)},
+        }
+
+    def mask(self) -> SafetyMask | None:
+        """The safety mask that replaces unsafe actions (None when ``threshold`` is 0)."""
+        if self.threshold <= 0:
+            return None
+        speeds = self.config.get(
+            "av_target_speeds", MixedTrafficEnv.default_config()["av_target_speeds"]
+        )
+        return SafetyMask(
+            threshold=float(self.threshold), target_speeds=tuple(float(v) for v in speeds)
+        )
+
+    def make_env(self) -> gym.Env[Any, Any]:
+        """A fresh env with these settings."""
+        return gym.make(mixedtraffic.SCENARIO_IDS[self.scenario], config=self.env_config())
+
+
+@dataclass(eq=False)
+class PanelResult:
+    """What one run shows.
+
+    :param settings: the knobs it ran with
+    :param rollout: the recorded episode
+    :param metrics: its metrics (see :meth:`Rollout.metrics`)
+    :param decomposition: the reward decomposition figure
+    :param animation: the animation's HTML (empty when not animated)
+    """
+
+    settings: PanelSettings
+    rollout: Rollout
+    metrics: dict[str, Any]
+    decomposition: Figure
+    animation: str = ""
+
+
+def run_panel(settings: PanelSettings, animate: bool = True, every: int = 8) -> PanelResult:
+    """Run one seeded rollout with ``settings``: the Run button's callback.
+
+    :param settings: the knobs
+    :param animate: also build the animation (a few seconds)
+    :param every: animation keeps one simulation frame in ``every``
+    """
+    env = settings.make_env()
+    try:
+        rollout = run_rollout(env, POLICIES[settings.policy](), settings.seed, mask=settings.mask())
+    finally:
+        env.close()
+    figure = reward_decomposition(rollout)
+    plt.close(figure)
+    html = animation_html(animate_rollout(rollout, every=every)) if animate else ""
+    return PanelResult(settings, rollout, rollout.metrics(), figure, html)
+
+
+def metrics_html(metrics: dict[str, Any]) -> str:
+    """An episode's metrics as a small HTML table."""
+    cells = "".join(
+        f"<tr><th style='text-align:left'>{escape(str(k))}</th><td>{escape(_format(v))}</td></tr>"
+        for k, v in metrics.items()
+    )
+    return f"<table>{cells}</table>"
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.2f}"
+    return "-" if value is None else str(value)
+
+
+class RolloutPanel:
+    """Dropdowns and sliders for the knobs, a Run button, and an output area.
+
+    :param settings: initial values
+    :param controls: which knobs to show (a subset of :data:`CONTROLS`); the others keep
+        their value from ``settings``
+    :param animate: show the animation after each run
+    """
+
+    def __init__(
+        self,
+        settings: PanelSettings | None = None,
+        controls: Sequence[str] = CONTROLS,
+        animate: bool = True,
+    ) -> None:
+        import ipywidgets as w
+
+        unknown = sorted(set(controls) - set(CONTROLS))
+        if unknown:
+            raise ValueError(f"controls {unknown} are unknown; choose among {list(CONTROLS)}")
+        self.base = settings or PanelSettings()
+        self.animate = animate
+        self.last_result: PanelResult | None = None
+        style = {"description_width": "11em"}
+        layout = w.Layout(width="30em")
+        base = self.base
+        self.inputs: dict[str, Any] = {
+            "scenario": w.Dropdown(options=sorted(mixedtraffic.SCENARIO_IDS), value=base.scenario, description="scenario"),
+            "policy": w.Dropdown(options=available_policies(), value=base.policy, description="AV policy"),
+            "behaviour": w.Dropdown(options=list(BEHAVIOUR_CHOICES), value=base.behaviour, description="human drivers"),
+            "lateral": w.FloatSlider(value=base.lateral, min=0, max=1, step=0.1, description="lateral aggressiveness"),
+            "longitudinal": w.FloatSlider(value=base.longitudinal, min=0, max=1, step=0.1, description="longitudinal aggr."),
+            "phi": w.FloatSlider(value=base.phi_degrees, min=0, max=90, step=5, description="SVO angle φ [deg]"),
+            "threshold": w.FloatSlider(value=base.threshold, min=0, max=4, step=0.25, description="TTC threshold [s]"),
+            "seed": w.IntText(value=base.seed, description="seed"),
+        }  # fmt: skip
+        for control in self.inputs.values():
+            control.style, control.layout = style, layout
+        self.inputs["behaviour"].observe(self.on_behaviour_change, names="value")
+        self.on_behaviour_change()
+        self.run_button = w.Button(description="Run", button_style="primary", icon="play")
+        self.run_button.on_click(self.on_run)
+        self.output = w.Output()
+        shown = [self.inputs[c] for c in CONTROLS if c in controls]
+        self.widget = w.VBox([*shown, self.run_button, self.output])
+
+    def settings(self) -> PanelSettings:
+        """The knobs as currently set in the widgets."""
+        values = {name: control.value for name, control in self.inputs.items()}
+        return replace(
+            self.base,
+            scenario=values["scenario"],
+            policy=values["policy"],
+            behaviour=values["behaviour"],
+            lateral=float(values["lateral"]),
+            longitudinal=float(values["longitudinal"]),
+            phi_degrees=float(values["phi"]),
+            threshold=float(values["threshold"]),
+            seed=int(values["seed"]),
+        )
+
+    def on_behaviour_change(self, change: Any = None) -> None:
+        """The graded sliders apply only to the "graded" behaviour."""
+        graded = self.inputs["behaviour"].value == "graded"
+        self.inputs["lateral"].disabled = not graded
+        self.inputs["longitudinal"].disabled = not graded
+
+    def on_run(self, button: Any = None) -> PanelResult:
+        """Run one rollout with the current knobs and show it in the output area."""
+        from IPython.display import HTML, display
+
+        self.run_button.disabled = True
+        try:
+            result = run_panel(self.settings(), animate=self.animate)
+        finally:
+            self.run_button.disabled = False
+        self.last_result = result
+        self.output.clear_output(wait=True)
+        with self.output:
+            display(HTML(metrics_html(result.metrics)))
+            if result.animation:
+                display(HTML(result.animation))
+            display(result.decomposition)
+        return result
+
+    def _ipython_display_(self) -> None:
+        from IPython.display import display
+
+        display(self.widget)
+
+    def __repr__(self) -> str:
+        return f"RolloutPanel({asdict(self.settings())!r})"

@@ -1,0 +1,142 @@
+"""Rerun recordings of a rollout: read back with rerun.chunk.RrdReader."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mixedtraffic
+from mixedtraffic.cli import main
+from mixedtraffic.policies import Yielding
+from mixedtraffic.safety import ACTION_NAMES, SafetyMask
+from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, replay_command, show
+from mixedtraffic.viz.rollout import PolicyInput, PredictPolicy, as_policy, run_rollout
+
+SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)
+SMALL = {"behaviour": "aggressive", "duration": 6, "humans_count": 12, "controlled_vehicles": 3}
+
+
+@pytest.fixture(scope="module")
+def crash_recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    """Defaults, aggressive HVs, no mask: seed 0 has HV crashes."""
+    env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config={"behaviour": "aggressive"})
+    path = tmp_path_factory.mktemp("rrd") / "crash.rrd"
+    rollout = record_rollout(env, Yielding(), path, seed=0)
+    return path, rollout
+
+
+@pytest.fixture(scope="module")
+def masked_recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config=SMALL)
+    path = tmp_path_factory.mktemp("rrd") / "masked.rrd"
+    rollout = record_rollout(env, Yielding(), path, seed=0, mask=SafetyMask(target_speeds=SPEEDS))
+    return path, rollout
+
+
+def test_entities_and_step_counts(masked_recording: tuple[Path, object]) -> None:
+    path, rollout = masked_recording
+    rows = entity_rows(path)
+    steps = len(rollout.steps)  # type: ignore[attr-defined]
+    assert steps == 6  # 6 s at 1 Hz
+    assert rows["/world/road/lanes"] == 0 and "/world/road/lanes" in rows  # static
+    assert rows["/world/vehicles"] == rows["/world/velocity"] == 1 + 15 * steps  # every sim frame
+    for av in ("av_0", "av_1", "av_2"):
+        assert rows[f"/speed/{av}"] == steps
+        assert rows[f"/reward/{av}/total"] == steps
+        for term in ("ego/speed", "ego/crash", "social/sympathy", "social/cooperation", "svo"):
+            assert rows[f"/reward/{av}/{term}"] == steps
+        for action in ACTION_NAMES:
+            assert rows[f"/safety/{av}/{action}"] == steps
+    assert "/speed/av_3" not in rows
+
+
+def test_event_log_lists_actions_and_interventions(masked_recording: tuple[Path, object]) -> None:
+    path, rollout = masked_recording
+    events = event_log(path)
+    infos = [text for _, level, text in events if text.startswith("step ")]
+    assert len(infos) == len(rollout.steps)  # type: ignore[attr-defined]
+    warnings = [text for _, level, text in events if level == "WARN" and text.startswith("mask:")]
+    interventions = rollout.metrics()["interventions"]  # type: ignore[attr-defined]
+    assert interventions > 0 and len(warnings) == interventions
+    assert "→" in warnings[0] and "TTC" in warnings[0]
+    mission = [text for _, _, text in events if text.startswith("mission ")]
+    assert len(mission) == 1 and rollout.mission["status"] in mission[0]  # type: ignore[attr-defined]
+
+
+def test_crashes_are_logged_as_errors(crash_recording: tuple[Path, object]) -> None:
+    path, rollout = crash_recording
+    crashed = rollout.steps[-1].crashed  # type: ignore[attr-defined]
+    assert crashed, "seed 0 with aggressive HVs should crash"
+    errors = [text for _, level, text in event_log(path) if level == "ERROR"]
+    assert errors == [f"crash: {vid}" for vid in crashed]
+
+
+def test_blueprint_is_stored(masked_recording: tuple[Path, object]) -> None:
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(masked_recording[0])
+    assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
+    assert reader.recordings()[0].application_id == "mixedtraffic"
+
+
+def test_decision_frames_only(tmp_path: Path) -> None:
+    env = gym.make(mixedtraffic.SCENARIO_IDS["exit"], config=SMALL)
+    record_rollout(env, Yielding(), tmp_path / "exit.rrd", seed=1, substeps=False)
+    assert entity_rows(tmp_path / "exit.rrd")["/world/vehicles"] == 6 + 1
+
+
+def test_rollout_is_seeded() -> None:
+    env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config=SMALL)
+    a = run_rollout(env, Yielding(), seed=3, substeps=False)
+    b = run_rollout(env, Yielding(), seed=3, substeps=False)
+    np.testing.assert_array_equal(a.frames[-1].position, b.frames[-1].position)
+    assert a.metrics() == b.metrics()
+
+
+def test_predict_policy_gets_each_observation_and_mask() -> None:
+    calls: list[tuple[np.ndarray, np.ndarray]] = []
+
+    class Model:
+        def predict(
+            self,
+            observation: np.ndarray,
+            deterministic: bool = True,
+            action_masks: np.ndarray | None = None,
+        ) -> tuple[int, None]:
+            assert action_masks is not None
+            calls.append((observation, action_masks))
+            return 4, None
+
+    policy = as_policy(Model())
+    assert isinstance(policy, PredictPolicy)
+    env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config=SMALL)
+    rollout = run_rollout(env, Model(), seed=0, substeps=False)
+    assert all(r.chosen == (4, 4, 4) for r in rollout.steps)
+    assert len(calls) == 3 * len(rollout.steps)
+    observations, info = env.reset(seed=0)
+    state = PolicyInput(env.unwrapped.scene(), tuple(observations), np.ones((3, 5), bool))  # type: ignore[attr-defined]
+    assert tuple(as_policy(Yielding()).act(state)) == Yielding()(state.scene)
+    with pytest.raises(TypeError, match="policy"):
+        as_policy(42)
+
+
+def test_show_returns_a_notebook_viewer(masked_recording: tuple[Path, object]) -> None:
+    from rerun.notebook import Viewer
+
+    assert isinstance(show(masked_recording[0]), Viewer)
+    with pytest.raises(FileNotFoundError, match="record_rollout"):
+        show("missing.rrd")
+
+
+def test_replay_command_dry_run(
+    masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = masked_recording[0]
+    assert replay_command(path)[-2:] == ["rerun", str(path)]
+    assert main(["replay", str(path), "--dry-run"]) == 0
+    assert "-m rerun" in capsys.readouterr().out
+    assert main(["replay", "missing.rrd", "--dry-run"]) == 2
+    assert "not a file" in capsys.readouterr().err
