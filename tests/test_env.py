@@ -268,3 +268,31 @@ def test_keep_headway_policy_is_safer_than_always_faster() -> None:
                 done = terminated or truncated
             crashes[name] += any(info["agents_crashed"])
     assert crashes["keep"] < crashes["faster"]
+
+
+def test_a_students_reward_term_works_end_to_end_in_the_env() -> None:
+    from dataclasses import dataclass
+
+    from mixedtraffic.rewards import RewardContext, RewardTerm, default_reward
+
+    @dataclass(frozen=True, repr=False)
+    class HarshBraking(RewardTerm):
+        threshold: float = 3.0  # [m/s²]
+        name: str = "harsh_braking"
+
+        def __call__(self, ctx: RewardContext, agent: int) -> float:
+            return float(-ctx.acceleration[ctx.agent_slot(agent)] > self.threshold)
+
+    env = make("merge", reward=default_reward() - 1.0 * HarshBraking(), terminate_on="never")
+    env.reset(seed=0)
+    _, _, _, _, cruise = env.step((1, 1, 1, 1))
+    _, _, _, _, brake = env.step((4, 4, 4, 4))  # SLOWER: -5 m/s set-point, braking > 3 m/s²
+    assert [terms["harsh_braking"] for terms in cruise["reward_terms"]] == [0.0] * 4
+    assert [terms["harsh_braking"] for terms in brake["reward_terms"]] == [-1.0] * 4
+    plain = make("merge", terminate_on="never")
+    plain.reset(seed=0)
+    plain.step((1, 1, 1, 1))
+    _, _, _, _, plain_brake = plain.step((4, 4, 4, 4))
+    np.testing.assert_allclose(
+        np.array(brake["agents_rewards"]), np.array(plain_brake["agents_rewards"]) - 1.0
+    )
