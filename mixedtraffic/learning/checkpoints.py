@@ -1,0 +1,178 @@
+"""Checkpoints of a semi-sequential training run (paper §6): an SB3 zip plus a JSON card.
+
+A checkpoint is a folder::
+
+    model.zip         the SafeDQN (SB3's own format: network, optimiser, counters, ε schedule)
+    checkpoint.json   the full run configuration, the library and SB3 versions, the observation
+                      shape and action count, and the progress (episodes, steps, learner)
+    replay.pkl        the replay buffer (main and rare), to resume training   [optional]
+    frozen.pt         the partners' frozen network w⁻, to resume training     [optional]
+
+:func:`load_policy` reads a checkpoint for evaluation; :func:`restore_trainer` puts one back
+into a :class:`~mixedtraffic.learning.semi_sequential.SemiSequentialTrainer` to resume. Both
+refuse, with :class:`IncompatibleCheckpointError`, an env whose observation shape or action
+count differs from the checkpoint's, and say which differs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import stable_baselines3
+import torch as th
+
+import mixedtraffic
+from mixedtraffic.learning.dqn import SafeDQN
+
+if TYPE_CHECKING:
+    from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
+
+__all__ = [
+    "CARD",
+    "IncompatibleCheckpointError",
+    "check_compatible",
+    "load_policy",
+    "read_card",
+    "restore_trainer",
+    "save_checkpoint",
+]
+
+CARD, MODEL, REPLAY, FROZEN = "checkpoint.json", "model.zip", "replay.pkl", "frozen.pt"
+
+
+class IncompatibleCheckpointError(ValueError):
+    """The checkpoint was trained for another observation shape or action count."""
+
+
+def _folder(path: str | os.PathLike[str]) -> Path:
+    path = Path(path)
+    if path.suffix == ".zip":
+        path = path.parent
+    if not (path / MODEL).is_file():
+        raise FileNotFoundError(f"checkpoint={str(path)!r} has no {MODEL}; give a checkpoint folder")
+    return path
+
+
+def read_card(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The JSON card of a checkpoint folder (or of the folder of a ``model.zip``)."""
+    card_path = _folder(path) / CARD
+    if not card_path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(card_path.parent)!r} has no {CARD}")
+    card: dict[str, Any] = json.loads(card_path.read_text())
+    return card
+
+
+def check_compatible(
+    card: dict[str, Any], observation_space: gym.Space[Any], action_space: gym.Space[Any], source: str
+) -> None:
+    """Raise :class:`IncompatibleCheckpointError` naming what differs from the checkpoint."""
+    problems = []
+    saved_shape = tuple(card["observation_shape"])
+    shape = tuple(observation_space.shape or ())
+    if saved_shape != shape:
+        observation = card.get("config", {}).get("observation", "?")
+        problems.append(
+            f"observation shape: checkpoint {saved_shape} (observation {observation!r}), env {shape}"
+        )
+    saved_actions = int(card["action_count"])
+    actions = int(getattr(action_space, "n", -1))
+    if saved_actions != actions:
+        problems.append(f"action count: checkpoint {saved_actions}, env {actions}")
+    if problems:
+        raise IncompatibleCheckpointError(
+            f"checkpoint {source!r} does not fit this env configuration: " + "; ".join(problems)
+        )
+
+
+def save_checkpoint(
+    folder: str | os.PathLike[str],
+    trainer: SemiSequentialTrainer,
+    config: dict[str, Any],
+    *,
+    resumable: bool = True,
+) -> Path:
+    """Write a checkpoint of ``trainer`` to ``folder`` (replaced atomically).
+
+    :param folder: target folder
+    :param trainer: the running trainer
+    :param config: the full run configuration (JSON-serialisable)
+    :param resumable: also write the replay buffer and the frozen network
+    """
+    folder = Path(folder)
+    staging = folder.with_name(folder.name + ".partial")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    model = trainer.model
+    model.save(staging / MODEL)
+    if resumable:
+        model.save_replay_buffer(staging / REPLAY)
+        th.save(trainer.frozen_network.state_dict(), staging / FROZEN)
+    card = {
+        "library_version": mixedtraffic.__version__,
+        "stable_baselines3_version": stable_baselines3.__version__,
+        "config": config,
+        "observation_shape": list(model.observation_space.shape or ()),
+        "action_count": int(model.action_space.n),  # type: ignore[attr-defined]
+        "progress": {
+            "episodes": model.completed_episodes,
+            "timesteps": model.num_timesteps,
+            "episode_budget": model.episode_budget,
+            "learner": trainer.view.learner,
+            "next_learner": trainer.view.next_learner,
+            "syncs": trainer.syncs,
+            "interventions": model.interventions_count,
+        },
+    }
+    (staging / CARD).write_text(json.dumps(card, indent=2, default=str))
+    old = folder.with_name(folder.name + ".old")
+    shutil.rmtree(old, ignore_errors=True)
+    if folder.exists():
+        folder.rename(old)
+    staging.rename(folder)
+    shutil.rmtree(old, ignore_errors=True)
+    return folder
+
+
+def load_policy(
+    path: str | os.PathLike[str], env: gym.Env[Any, Any] | None = None
+) -> tuple[SafeDQN, dict[str, Any]]:
+    """Load a checkpoint's SafeDQN (for prediction), checking it fits ``env`` if given.
+
+    :param path: a checkpoint folder or its ``model.zip``
+    :param env: a single-agent env (e.g. a LearnerView) or a multi-agent one (agent 0's spaces)
+    :return: the model and the checkpoint's card
+    """
+    folder = _folder(path)
+    card = read_card(folder)
+    if env is not None:
+        observation_space, action_space = env.observation_space, env.action_space
+        if isinstance(observation_space, gym.spaces.Tuple):
+            observation_space = observation_space[0]
+            action_space = action_space[0]  # type: ignore[index]
+        check_compatible(card, observation_space, action_space, str(folder))
+    model = SafeDQN.load(folder / MODEL, device="cpu")
+    return model, card
+
+
+def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Put a resumable checkpoint back into ``trainer`` (model, buffer, w⁻, learner role)."""
+    folder = _folder(path)
+    card = read_card(folder)
+    check_compatible(card, trainer.view.observation_space, trainer.view.action_space, str(folder))
+    model = SafeDQN.load(folder / MODEL, env=trainer.view, device="cpu")
+    if (folder / REPLAY).is_file():
+        model.load_replay_buffer(folder / REPLAY)
+    trainer.model = model
+    if (folder / FROZEN).is_file():
+        trainer.frozen_network.load_state_dict(th.load(folder / FROZEN))
+    progress = card["progress"]
+    trainer.view.learner = int(progress["learner"])
+    if progress.get("next_learner") is not None:
+        trainer.view.rotate_to(int(progress["next_learner"]))
+    trainer.syncs = int(progress.get("syncs", 0))
+    return card

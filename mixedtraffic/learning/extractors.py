@@ -1,0 +1,169 @@
+"""Feature extractors of the Q-network, paper §4 and §9 (H3, architectures).
+
+Each is an SB3 :class:`~stable_baselines3.common.torch_layers.BaseFeaturesExtractor`; SB3's
+Q-network puts a small MLP head on the features (``net_arch``) and outputs the five Q-values.
+
+- :class:`VelocityMapConv3D`, the paper's architecture: a VelocityMap history of shape
+  ``(C, T, H, W)`` read by 3D convolutions, which convolve over time as well as space, so the
+  first layer already sees motion between consecutive frames::
+
+      Conv3d(C → 16, kernel (2, 4, 4), stride (1, 4, 4)) → ReLU      4 x 4 px patches, frame pairs
+      Conv3d(16 → 32, kernel (T-1, 3, 3), stride (1, 2, 2)) → ReLU    time folded away
+      AdaptiveAvgPool3d(1, 4, 8) → flatten → Linear(1024 → 128) → ReLU
+
+- :class:`StackedConv2D`, the "Conv2D + DQN" baseline: the same input with time stacked into
+  the channels, ``(C · T, H, W)``, read by 2D convolutions (motion only appears after mixing
+  all frames in the first layer).
+- :class:`KinematicsMLP`: the kinematic vector (``(vehicles + 1, features)``) flattened into a
+  two-layer MLP.
+
+A 4-D Box is not an image space to SB3 (it only knows ``(C, H, W)`` uint8 images), so the
+extractor must be given explicitly: :func:`extractor_for` picks one from the observation shape.
+All three stay small enough that a CPU forward pass for 4 agents takes about 1 ms
+(``tests/test_extractors.py`` prints the times).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+__all__ = [
+    "EXTRACTORS",
+    "KinematicsMLP",
+    "StackedConv2D",
+    "VelocityMapConv3D",
+    "extractor_for",
+]
+
+
+def _box_shape(observation_space: spaces.Space[Any], ndim: int, name: str) -> tuple[int, ...]:
+    if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != ndim:
+        raise ValueError(
+            f"{name} needs a {ndim}-D Box observation space; got {observation_space!r}"
+        )
+    return tuple(int(s) for s in observation_space.shape)
+
+
+class KinematicsMLP(BaseFeaturesExtractor):
+    """Flatten the kinematic vector, then ``Linear → ReLU → Linear → ReLU``.
+
+    :param observation_space: a Box of any shape (flattened)
+    :param features_dim: output features
+    :param hidden: hidden layer width
+    """
+
+    def __init__(
+        self, observation_space: spaces.Space[Any], features_dim: int = 128, hidden: int = 128
+    ) -> None:
+        super().__init__(observation_space, features_dim)
+        size = int(np.prod(observation_space.shape or (1,)))
+        self.net = nn.Sequential(
+            nn.Flatten(),
+            nn.Linear(size, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, features_dim),
+            nn.ReLU(),
+        )
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        out: th.Tensor = self.net(observations)
+        return out
+
+
+class VelocityMapConv3D(BaseFeaturesExtractor):
+    """3D convolutions over a VelocityMap history ``(C, T, H, W)`` (paper §4).
+
+    :param observation_space: a 4-D Box ``(C, T, H, W)``
+    :param features_dim: output features
+    :param channels: output channels of the two convolutions
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space[Any],
+        features_dim: int = 128,
+        channels: tuple[int, int] = (16, 32),
+    ) -> None:
+        super().__init__(observation_space, features_dim)
+        c, t, h, w = _box_shape(observation_space, 4, "VelocityMapConv3D")
+        patch = (min(4, h), min(4, w))  # 4 x 4 px, or less on a tiny map
+        first_t = min(2, t)
+        second_t = max(1, t - first_t + 1)  # what is left of time after the first layer
+        self.convolutions = nn.Sequential(
+            nn.Conv3d(c, channels[0], kernel_size=(first_t, *patch), stride=(1, *patch)),
+            nn.ReLU(),
+            nn.Conv3d(channels[0], channels[1], kernel_size=(second_t, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1)),
+            nn.ReLU(),
+            nn.AdaptiveAvgPool3d((1, 4, 8)),
+            nn.Flatten(),
+        )
+        self.head = nn.Sequential(nn.Linear(channels[1] * 32, features_dim), nn.ReLU())
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        out: th.Tensor = self.head(self.convolutions(observations))
+        return out
+
+
+class StackedConv2D(BaseFeaturesExtractor):
+    """2D convolutions over the frames stacked as channels ``(C · T, H, W)``: the baseline.
+
+    :param observation_space: a 4-D Box ``(C, T, H, W)`` or a 3-D Box ``(C, H, W)``
+    :param features_dim: output features
+    :param channels: output channels of the two convolutions
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space[Any],
+        features_dim: int = 128,
+        channels: tuple[int, int] = (16, 32),
+    ) -> None:
+        super().__init__(observation_space, features_dim)
+        shape = observation_space.shape or ()
+        if not isinstance(observation_space, spaces.Box) or len(shape) not in (3, 4):
+            raise ValueError(f"StackedConv2D needs a 3-D or 4-D Box; got {observation_space!r}")
+        stacked = int(np.prod(shape[:-2]))
+        patch = (min(4, int(shape[-2])), min(4, int(shape[-1])))
+        self.convolutions = nn.Sequential(
+            nn.Conv2d(stacked, channels[0], kernel_size=patch, stride=patch),
+            nn.ReLU(),
+            nn.Conv2d(channels[0], channels[1], kernel_size=3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.AdaptiveAvgPool2d((4, 8)),
+            nn.Flatten(),
+        )
+        self.head = nn.Sequential(nn.Linear(channels[1] * 32, features_dim), nn.ReLU())
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        frames = observations.flatten(1, -3)  # (B, C·T, H, W)
+        out: th.Tensor = self.head(self.convolutions(frames))
+        return out
+
+
+EXTRACTORS: dict[str, type[BaseFeaturesExtractor]] = {
+    "mlp": KinematicsMLP,
+    "conv3d": VelocityMapConv3D,
+    "conv2d": StackedConv2D,
+}
+
+
+def extractor_for(
+    observation_space: spaces.Space[Any], kind: str = "auto"
+) -> type[BaseFeaturesExtractor]:
+    """The extractor class for an observation space.
+
+    :param observation_space: one agent's observation space
+    :param kind: "auto" (4-D → conv3d, 3-D → conv2d, otherwise mlp), or one of :data:`EXTRACTORS`
+    """
+    if kind != "auto":
+        if kind not in EXTRACTORS:
+            raise ValueError(f"extractor={kind!r} is unknown; choose 'auto' or one of {sorted(EXTRACTORS)}")
+        return EXTRACTORS[kind]
+    ndim = len(observation_space.shape or ())
+    return VelocityMapConv3D if ndim == 4 else StackedConv2D if ndim == 3 else KinematicsMLP

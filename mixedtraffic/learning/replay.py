@@ -1,0 +1,167 @@
+"""Balanced experience replay, paper §6 ("the buffer is re-balanced to compensate for skewed data").
+
+Crashes and mission successes are rare: in a buffer of 8,000 ordinary steps a few dozen of them
+would be drawn about once per hundred batches. :class:`BalancedReplayBuffer` therefore keeps a
+copy of every *rare* transition in a small buffer of its own and draws a fixed share of each
+batch from it::
+
+    batch = (1 - f) · B transitions from the main buffer  +  f · B from the rare buffer
+
+with f = ``rare_fraction`` (when the rare buffer is still empty, the whole batch comes from the
+main buffer). A transition is rare when its ``info["rare_event"]`` is True (set by
+:class:`~mixedtraffic.learning.training_view.TrainingView`: the agent crashed, or the mission
+was accomplished, in that step); without that key, when it ended the episode by termination
+rather than by the time limit.
+
+The buffer stores every transition on its own row (it keeps one column whatever the number of
+envs), so that the learner can add single transitions: the unsafe pairs of paper §7 and the
+partners' experience of semi-sequential training (:meth:`add_transition`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+__all__ = ["BalancedReplayBuffer", "is_rare_event"]
+
+
+def is_rare_event(info: dict[str, Any], done: bool) -> bool:
+    """Whether a transition goes to the rare buffer too.
+
+    :param info: the step's info dict
+    :param done: whether the step ended the episode
+    """
+    if "rare_event" in info:
+        return bool(info["rare_event"])
+    return bool(done) and not info.get("TimeLimit.truncated", False)
+
+
+class BalancedReplayBuffer(ReplayBuffer):
+    """SB3 replay buffer plus a small buffer of rare transitions mixed into every batch.
+
+    :param buffer_size: capacity of the main buffer [transitions]
+    :param observation_space: one agent's observation space
+    :param action_space: the action space (Discrete)
+    :param device: torch device of the sampled tensors
+    :param n_envs: number of envs feeding the buffer (rows are stored one by one regardless)
+    :param optimize_memory_usage: not supported (single transitions break its layout)
+    :param handle_timeout_termination: bootstrap through time-limit ends (SB3's convention)
+    :param rare_size: capacity of the rare buffer [transitions]
+    :param rare_fraction: share f of each batch drawn from the rare buffer, in [0, 1); 0 turns
+        balancing off
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space[Any],
+        action_space: spaces.Space[Any],
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        rare_size: int = 1000,
+        rare_fraction: float = 0.25,
+    ) -> None:
+        if optimize_memory_usage:
+            raise ValueError("optimize_memory_usage=True is not supported by BalancedReplayBuffer")
+        if not 0.0 <= rare_fraction < 1.0:
+            raise ValueError(f"rare_fraction={rare_fraction!r} must lie in [0, 1)")
+        if isinstance(rare_size, bool) or not isinstance(rare_size, int) or rare_size < 1:
+            raise ValueError(f"rare_size={rare_size!r} must be an integer >= 1")
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            device=device,
+            n_envs=1,
+            handle_timeout_termination=handle_timeout_termination,
+        )
+        self.source_envs = n_envs
+        self.rare_fraction = float(rare_fraction)
+        self.rare = ReplayBuffer(
+            rare_size,
+            observation_space,
+            action_space,
+            device=device,
+            n_envs=1,
+            handle_timeout_termination=handle_timeout_termination,
+        )
+        self.added_count = 0  # transitions added to the main buffer
+        self.rare_count = 0  # of which also added to the rare buffer
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """Add one transition per env (SB3's interface), routing rare ones to both buffers."""
+        obs, next_obs = np.asarray(obs), np.asarray(next_obs)
+        action, reward, done = np.asarray(action), np.asarray(reward), np.asarray(done)
+        for i, info in enumerate(infos):
+            self.add_transition(
+                obs[i],
+                next_obs[i],
+                int(action.reshape(len(infos), -1)[i, 0]),
+                float(reward.reshape(-1)[i]),
+                bool(done.reshape(-1)[i]),
+                timeout=bool(info.get("TimeLimit.truncated", False)),
+                rare=is_rare_event(info, bool(done.reshape(-1)[i])),
+            )
+
+    def add_transition(
+        self,
+        observation: np.ndarray,
+        next_observation: np.ndarray,
+        action: int,
+        reward: float,
+        done: bool,
+        *,
+        timeout: bool = False,
+        rare: bool = False,
+    ) -> None:
+        """Add a single transition ``(s, a, r, s', done)``.
+
+        :param observation: s, one agent's observation
+        :param next_observation: s' (ignored by the target when ``done``)
+        :param action: a, the meta-action
+        :param reward: r
+        :param done: whether s' is terminal (no bootstrapping)
+        :param timeout: whether the episode ended by its time limit (then it bootstraps)
+        :param rare: also store it in the rare buffer
+        """
+        args = (
+            np.asarray(observation)[None],
+            np.asarray(next_observation)[None],
+            np.array([[action]]),
+            np.array([reward], dtype=np.float32),
+            np.array([done], dtype=np.float32),
+            [{"TimeLimit.truncated": timeout}],
+        )
+        ReplayBuffer.add(self, *args)
+        self.added_count += 1
+        if rare:
+            self.rare.add(*args)
+            self.rare_count += 1
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        """A batch of ``batch_size``: a share ``rare_fraction`` from the rare buffer, if any."""
+        rare_count = round(self.rare_fraction * batch_size) if self.rare.size() > 0 else 0
+        main = super().sample(batch_size - rare_count, env=env)
+        if rare_count == 0:
+            return main
+        extra = self.rare.sample(rare_count, env=env)
+        return ReplayBufferSamples(
+            *(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True))
+        )

@@ -1,0 +1,484 @@
+"""Evaluation metrics, paper §8: per-episode records and C, MF, DT, PG and A_error with 95% CIs.
+
+``evaluate(policy, env_id, config, episodes, seed)`` runs ``episodes`` test episodes with seeds
+``seed, seed + 1, ...`` (one seed, one rollout), all AVs driven by ``policy``, and returns an
+:class:`EvaluationReport`. The aggregates::
+
+    C  (%)  = 100 · (episodes with a crash of any vehicle) / episodes
+    MF (%)  = 100 · (episodes whose mission failed) / episodes
+    DT (m)  = mean over episodes of the mean distance travelled by the vehicles
+    PG_safety     = C(AV_E) - C(AV_S)                       [percentage points]
+    PG_efficiency = 100 · (DT(AV_S) - DT(AV_E)) / DT(AV_E)  [%]
+    A_error (%)   = w_s · C + w_e · 100 · (1 - DT / DT_max), w_s = 2/3, w_e = 1/3
+
+The intervals are 95%: Wilson score intervals for the rates, normal (Student t for few values)
+intervals for means. :func:`across_seeds` aggregates reports of several training seeds with a
+t-interval over the seeds.
+
+A policy is anything :func:`as_policy` accepts: a :class:`~mixedtraffic.learning.SafeDQN` (or
+any SB3 DQN), a checkpoint path, a scripted policy ``policy(scene) -> actions`` from
+:mod:`mixedtraffic.policies`, or an object following :class:`EvaluationPolicy`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+
+import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
+from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.safety import apply_safety, select_action
+from mixedtraffic.scene import KIND_NAMES, Scene
+
+__all__ = [
+    "Decision",
+    "EpisodeRecord",
+    "Estimate",
+    "EvaluationPolicy",
+    "EvaluationReport",
+    "QNetworkPolicy",
+    "ScenePolicy",
+    "adaptation_error",
+    "across_seeds",
+    "as_policy",
+    "efficiency_gain",
+    "evaluate",
+    "max_distance",
+    "mean_interval",
+    "safety_gain",
+    "wilson_interval",
+]
+
+Z95 = 1.959963984540054  # two-sided 95% normal quantile
+_T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+        2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+        2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)  # df 1..30
+
+
+# ------------------------------------------------------------------ statistics
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A value with its 95% confidence interval.
+
+    :param value: the point estimate
+    :param low: lower bound
+    :param high: upper bound
+    :param unit: "%", "m", ...
+    """
+
+    value: float
+    low: float
+    high: float
+    unit: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.value:.1f} {self.unit} [{self.low:.1f}, {self.high:.1f}]".replace("  ", " ")
+
+
+def wilson_interval(successes: int, trials: int) -> Estimate:
+    """Rate in % with its 95% Wilson score interval (sound near 0 % and 100 %)."""
+    if trials <= 0:
+        return Estimate(math.nan, math.nan, math.nan, "%")
+    p = successes / trials
+    z2 = Z95**2
+    centre = (p + z2 / (2 * trials)) / (1 + z2 / trials)
+    half = Z95 * math.sqrt(p * (1 - p) / trials + z2 / (4 * trials**2)) / (1 + z2 / trials)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == trials else min(1.0, centre + half)
+    return Estimate(100 * p, 100 * low, 100 * high, "%")
+
+
+def mean_interval(values: Iterable[float], unit: str = "") -> Estimate:
+    """Mean with its 95% interval: Student t up to 30 degrees of freedom, normal beyond."""
+    x = np.asarray(list(values), dtype=float)
+    if x.size == 0:
+        return Estimate(math.nan, math.nan, math.nan, unit)
+    mean = float(x.mean())
+    if x.size == 1:
+        return Estimate(mean, mean, mean, unit)
+    quantile = _T95[x.size - 2] if x.size - 1 <= len(_T95) else Z95
+    half = quantile * float(x.std(ddof=1)) / math.sqrt(x.size)
+    return Estimate(mean, mean - half, mean + half, unit)
+
+
+# ------------------------------------------------------------------ policies
+
+
+class Decision(NamedTuple):
+    """What a policy does in one step: the executed actions and how many the mask replaced."""
+
+    actions: tuple[int, ...]
+    interventions: int = 0
+
+
+@runtime_checkable
+class EvaluationPolicy(Protocol):
+    """What :func:`evaluate` needs: one decision for all AVs per step."""
+
+    def reset(self, env: MixedTrafficEnv) -> None:
+        """Called after every env reset."""
+
+    def act(self, env: MixedTrafficEnv, observations: Sequence[np.ndarray]) -> Decision:
+        """The N meta-actions for the current step."""
+        ...
+
+
+@dataclass
+class QNetworkPolicy:
+    """A Q-learning model driving every AV: greedy among the safe actions (Algorithm 3, test).
+
+    :param model: anything with ``q_values(batch) -> (B, 5)`` (SafeDQN) or an SB3 DQN
+    :param safe: apply the env's safety mask (when the env has one)
+    """
+
+    model: Any
+    safe: bool = True
+
+    def reset(self, env: MixedTrafficEnv) -> None:
+        """Stateless."""
+
+    def q_values(self, observations: np.ndarray) -> np.ndarray:
+        if hasattr(self.model, "q_values"):
+            return np.asarray(self.model.q_values(observations))
+        tensor, _ = self.model.policy.obs_to_tensor(observations)
+        import torch as th
+
+        with th.no_grad():
+            return np.asarray(self.model.q_net(tensor).cpu().numpy())
+
+    def act(self, env: MixedTrafficEnv, observations: Sequence[np.ndarray]) -> Decision:
+        q = self.q_values(np.stack(observations))
+        greedy = q.argmax(axis=1)
+        assessment = env.safety_assessment() if self.safe else None
+        if assessment is None:
+            return Decision(tuple(int(a) for a in greedy))
+        executed = np.asarray(select_action(q, assessment.mask, assessment.scores, mode="test"))
+        return Decision(tuple(int(a) for a in executed), int(np.sum(executed != greedy)))
+
+
+@dataclass
+class ScenePolicy:
+    """A scripted policy ``policy(scene) -> actions`` (see :mod:`mixedtraffic.policies`).
+
+    :param policy: the scripted policy
+    :param safe: pass its actions through the env's safety mask (``apply_safety``)
+    """
+
+    policy: Callable[[Scene], Sequence[int]]
+    safe: bool = False
+
+    def reset(self, env: MixedTrafficEnv) -> None:
+        """Stateless."""
+
+    def act(self, env: MixedTrafficEnv, observations: Sequence[np.ndarray]) -> Decision:
+        actions = tuple(int(a) for a in self.policy(env.scene()))
+        assessment = env.safety_assessment() if self.safe else None
+        if assessment is None:
+            return Decision(actions)
+        executed, interventions = apply_safety(actions, assessment)
+        return Decision(tuple(int(a) for a in executed), len(interventions))
+
+
+def as_policy(policy: Any, safe: bool | None = None) -> EvaluationPolicy:
+    """Adapt ``policy`` to :class:`EvaluationPolicy`.
+
+    :param policy: an EvaluationPolicy, a SafeDQN / SB3 DQN, a checkpoint path, or a scripted
+        ``policy(scene)``
+    :param safe: apply the env's mask (default: True for Q-networks, False for scripted ones)
+    """
+    if isinstance(policy, QNetworkPolicy | ScenePolicy):
+        return policy
+    if isinstance(policy, str | os.PathLike):
+        from mixedtraffic.learning.checkpoints import load_policy
+
+        model, _ = load_policy(policy)
+        return QNetworkPolicy(model, True if safe is None else safe)
+    if hasattr(policy, "q_net") or hasattr(policy, "q_values"):
+        return QNetworkPolicy(policy, True if safe is None else safe)
+    if isinstance(policy, EvaluationPolicy):
+        return policy
+    if callable(policy):
+        return ScenePolicy(policy, False if safe is None else safe)
+    raise TypeError(
+        f"policy={policy!r} must be a SafeDQN, a checkpoint path, a scripted policy(scene) or "
+        "an EvaluationPolicy"
+    )
+
+
+# ------------------------------------------------------------------ records
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One test episode.
+
+    :param episode: index in the evaluation
+    :param seed: the env seed
+    :param steps: policy steps played
+    :param duration: simulated time [s]
+    :param crashed: a crash of any vehicle happened
+    :param av_crashed: an AV was involved in a crash
+    :param crash_time: time of the first crash [s] (None without one)
+    :param mission: "accomplished", "failed" or "pending"
+    :param mission_time: time the mission was decided [s]
+    :param distance: mean distance travelled per vehicle [m], by class ("all", "av", "hv",
+        "mission")
+    :param mean_speed: mean speed over vehicles and steps [m/s], by class as ``distance``
+    :param interventions: actions the safety mask replaced
+    :param returns: each AV's undiscounted return
+    """
+
+    episode: int
+    seed: int
+    steps: int
+    duration: float
+    crashed: bool
+    av_crashed: bool
+    crash_time: float | None
+    mission: str
+    mission_time: float | None
+    distance: dict[str, float]
+    mean_speed: dict[str, float]
+    interventions: int
+    returns: tuple[float, ...] = field(default=())
+
+    @property
+    def mission_failed(self) -> bool:
+        """MF counts every episode whose mission was not accomplished."""
+        return self.mission != "accomplished"
+
+    def row(self) -> dict[str, Any]:
+        """A flat dict (one table row)."""
+        row = asdict(self)
+        for key in ("distance", "mean_speed"):
+            row.update({f"{key}_{k}": v for k, v in row.pop(key).items()})
+        row["returns"] = list(self.returns)
+        row["mean_return"] = float(np.mean(self.returns)) if self.returns else math.nan
+        return row
+
+
+def _by_class(values: np.ndarray, kinds: np.ndarray) -> dict[str, float]:
+    out = {"all": float(values.mean()) if values.size else math.nan}
+    for code, name in enumerate(KIND_NAMES):
+        chosen = values[kinds == code]
+        out[name] = float(chosen.mean()) if chosen.size else math.nan
+    return out
+
+
+def run_episode(
+    env: MixedTrafficEnv, policy: EvaluationPolicy, seed: int, episode: int = 0
+) -> EpisodeRecord:
+    """Play one episode with every AV driven by ``policy`` and record it."""
+    observations, info = env.reset(seed=seed)
+    policy.reset(env)
+    scene = env.scene()
+    ids = scene.ids
+    kinds = scene.kind.copy()
+    distance = np.zeros(len(ids))
+    speed_sum = np.zeros(len(ids))
+    returns = np.zeros(env.config["controlled_vehicles"])
+    interventions = steps = 0
+    crash_step: int | None = None
+    done = False
+    while not done:
+        decision = policy.act(env, observations)
+        interventions += decision.interventions
+        previous = scene.position
+        observations, _, terminated, truncated, info = env.step(decision.actions)
+        scene = env.scene()
+        if scene.ids != ids:
+            raise RuntimeError("vehicles appeared or left during an episode; cannot track distances")
+        distance += np.hypot(*(scene.position - previous).T)
+        speed_sum += scene.speed
+        returns += np.asarray(info["agents_rewards"])
+        steps += 1
+        if crash_step is None and info["crashed"]:
+            crash_step = steps
+        done = terminated or truncated
+    crashed_ids = info["crashed"]
+    policy_dt = 1 / env.config["policy_frequency"]
+    mission = info["mission"]
+    return EpisodeRecord(
+        episode=episode,
+        seed=seed,
+        steps=steps,
+        duration=steps * policy_dt,
+        crashed=bool(crashed_ids),
+        av_crashed=any(vid.startswith("av_") for vid in crashed_ids),
+        crash_time=None if crash_step is None else crash_step * policy_dt,
+        mission=str(mission["status"]),
+        mission_time=mission["time"],
+        distance=_by_class(distance, kinds),
+        mean_speed=_by_class(speed_sum / max(steps, 1), kinds),
+        interventions=interventions,
+        returns=tuple(float(r) for r in returns),
+    )
+
+
+# ------------------------------------------------------------------ report
+
+
+@dataclass
+class EvaluationReport:
+    """Per-episode records and the paper §8 aggregates.
+
+    :param records: one :class:`EpisodeRecord` per episode
+    :param env_id: the evaluated env
+    :param config: the env config overrides used (JSON-friendly form)
+    """
+
+    records: list[EpisodeRecord]
+    env_id: str = ""
+    config: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def episodes(self) -> int:
+        return len(self.records)
+
+    @property
+    def crash(self) -> Estimate:
+        """C (%): episodes with a crash of any vehicle."""
+        return wilson_interval(sum(r.crashed for r in self.records), self.episodes)
+
+    @property
+    def av_crash(self) -> Estimate:
+        """Episodes with a crash involving an AV (%)."""
+        return wilson_interval(sum(r.av_crashed for r in self.records), self.episodes)
+
+    @property
+    def mission_failure(self) -> Estimate:
+        """MF (%): episodes whose mission was not accomplished."""
+        return wilson_interval(sum(r.mission_failed for r in self.records), self.episodes)
+
+    @property
+    def distance(self) -> Estimate:
+        """DT (m): mean distance travelled by the vehicles."""
+        return mean_interval((r.distance["all"] for r in self.records), "m")
+
+    def distance_of(self, kind: str) -> Estimate:
+        """Mean distance travelled by one class ("av", "hv", "mission") [m]."""
+        return mean_interval((r.distance[kind] for r in self.records), "m")
+
+    @property
+    def interventions(self) -> float:
+        """Mean mask interventions per episode."""
+        return float(np.mean([r.interventions for r in self.records])) if self.records else math.nan
+
+    def summary(self) -> dict[str, Any]:
+        """The aggregates as a flat dict (value, low, high per metric)."""
+        out: dict[str, Any] = {"episodes": self.episodes}
+        for name, estimate in (
+            ("C", self.crash),
+            ("C_av", self.av_crash),
+            ("MF", self.mission_failure),
+            ("DT", self.distance),
+            ("DT_av", self.distance_of("av")),
+        ):
+            out.update({name: estimate.value, f"{name}_low": estimate.low, f"{name}_high": estimate.high})
+        out["interventions_per_episode"] = self.interventions
+        return out
+
+    def to_frame(self) -> list[dict[str, Any]]:
+        """One flat dict per episode (``pandas.DataFrame(report.to_frame())`` if you like)."""
+        return [record.row() for record in self.records]
+
+    def __str__(self) -> str:
+        return (
+            f"{self.episodes} episodes: C {self.crash}, MF {self.mission_failure}, "
+            f"DT {self.distance}, AV crashes {self.av_crash}, "
+            f"interventions/episode {self.interventions:.2f}"
+        )
+
+
+def evaluate(
+    policy: Any,
+    env_id: str = "mixedtraffic/merge-v0",
+    config: dict[str, Any] | None = None,
+    episodes: int = 200,
+    seed: int = 0,
+    *,
+    safe: bool | None = None,
+    progress: bool = False,
+) -> EvaluationReport:
+    """Run ``episodes`` seeded test episodes and report C, MF, DT (paper §8).
+
+    :param policy: see :func:`as_policy`
+    :param env_id: gymnasium id
+    :param config: env config overrides
+    :param episodes: number of test episodes
+    :param seed: seed of the first episode (then ``seed + 1``, ...)
+    :param safe: apply the env's safety mask (default: see :func:`as_policy`)
+    :param progress: show a tqdm bar
+    """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
+    adapted = as_policy(policy, safe)
+    env = gym.make(env_id, config=dict(config or {}))
+    multi_agent: MixedTrafficEnv = env.unwrapped  # type: ignore[assignment]
+    indices: Iterable[int] = range(episodes)
+    if progress:
+        from tqdm.auto import tqdm
+
+        indices = tqdm(indices, desc="evaluate", unit="episode")
+    records = [run_episode(multi_agent, adapted, seed + i, episode=i) for i in indices]
+    env.close()
+    printable = {k: (v if isinstance(v, int | float | str | bool | type(None)) else repr(v))
+                 for k, v in (config or {}).items()}
+    return EvaluationReport(records, env_id, printable)
+
+
+# ------------------------------------------------------------------ comparisons
+
+
+def safety_gain(social: EvaluationReport, egoistic: EvaluationReport) -> float:
+    """PG_safety = C(AV_E) - C(AV_S) [percentage points]; positive: the social AVs crash less."""
+    return egoistic.crash.value - social.crash.value
+
+
+def efficiency_gain(social: EvaluationReport, egoistic: EvaluationReport) -> float:
+    """PG_efficiency = 100 (DT(AV_S) - DT(AV_E)) / DT(AV_E) [%]."""
+    return 100.0 * (social.distance.value - egoistic.distance.value) / egoistic.distance.value
+
+
+def max_distance(config: dict[str, Any] | None = None) -> float:
+    """DT_max [m]: every vehicle at the speed limit for the whole episode."""
+    defaults = MixedTrafficEnv.default_config()
+    merged = {**defaults, **(config or {})}
+    return float(merged["speed_limit"]) * float(merged["duration"])
+
+
+def adaptation_error(
+    report: EvaluationReport,
+    dt_max: float,
+    safety_weight: float = 2 / 3,
+    efficiency_weight: float = 1 / 3,
+) -> float:
+    """A_error (%) = w_s · C + w_e · 100 (1 - DT / DT_max).
+
+    :param report: the agent's report in the test situation
+    :param dt_max: DT_max of the test situation [m] (see :func:`max_distance`)
+    :param safety_weight: w_s
+    :param efficiency_weight: w_e
+    """
+    if not dt_max > 0:
+        raise ValueError(f"dt_max={dt_max!r} must be a positive distance [m]")
+    return safety_weight * report.crash.value + efficiency_weight * 100 * (
+        1 - report.distance.value / dt_max
+    )
+
+
+def across_seeds(reports: Sequence[EvaluationReport]) -> dict[str, Estimate]:
+    """C, MF and DT over several training seeds: mean and 95% t-interval of the per-seed values."""
+    return {
+        "C": mean_interval((r.crash.value for r in reports), "%"),
+        "MF": mean_interval((r.mission_failure.value for r in reports), "%"),
+        "DT": mean_interval((r.distance.value for r in reports), "m"),
+    }

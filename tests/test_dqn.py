@@ -1,0 +1,215 @@
+"""SafeDQN (paper §6-§7): double-Q target, Algorithm 3 masking, unsafe pairs, balanced replay."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from torch import nn
+
+from mixedtraffic.learning import (
+    PAPER_HYPERPARAMETERS,
+    BalancedReplayBuffer,
+    KinematicsMLP,
+    SafeDQN,
+    StackedConv2D,
+    VelocityMapConv3D,
+)
+
+th.set_num_threads(1)
+
+
+class MaskedCorridor(gym.Env[np.ndarray, int]):
+    """A 4-state toy env whose safety mask changes with the state.
+
+    In state s only the actions in ``SAFE[s]`` are safe; every step pays 1, an episode lasts
+    ``length`` steps (time limit). ``scores`` are 0.1 * action, so the highest-scoring action is 4.
+    """
+
+    SAFE = ({1}, {1, 4}, {0, 1, 2, 3, 4}, set())
+
+    def __init__(self, length: int = 5) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, (4,), np.float32)
+        self.action_space = spaces.Discrete(5)
+        self.length = length
+        self.executed: list[tuple[int, int]] = []  # (state, action)
+
+    def _observation(self) -> np.ndarray:
+        return np.eye(4, dtype=np.float32)[self.state]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.t = self.state = 0
+        return self._observation(), {}
+
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self.executed.append((self.state, int(action)))
+        self.t += 1
+        self.state = self.t % 4
+        return self._observation(), 1.0, False, self.t >= self.length, {}
+
+    def action_masks(self) -> np.ndarray:
+        return np.array([a in self.SAFE[self.state] for a in range(5)])
+
+    def safety_scores(self) -> np.ndarray:
+        return 0.1 * np.arange(5.0)
+
+
+class Table(nn.Module):
+    """Q(s, ·) = one_hot(s) @ values: a Q-network whose values are set by hand."""
+
+    def __init__(self, values: list[list[float]]) -> None:
+        super().__init__()
+        self.values = nn.Parameter(th.tensor(values, dtype=th.float32))
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return observations @ self.values
+
+
+def corridor_model(env: gym.Env[Any, Any] | None = None, **kwargs: Any) -> SafeDQN:
+    settings: dict[str, Any] = {"prefill_episodes": 2, "buffer_size": 500, "batch_size": 8, "seed": 0}
+    settings.update(kwargs)
+    return SafeDQN("MlpPolicy", env or MaskedCorridor(), **settings)
+
+
+def test_defaults_follow_the_paper_table() -> None:
+    default = SafeDQN("MlpPolicy", MaskedCorridor())
+    assert (default.buffer_size, default.batch_size, default.gamma) == (8_000, 32, 0.95)
+    assert default.learning_rate == 5e-4 and default.target_update_interval == 300
+    assert (default.exploration_initial_eps, default.exploration_final_eps) == (1.0, 0.05)
+    assert isinstance(default.policy.optimizer, th.optim.Adam)
+    assert default.double_q and default.safety and default.prefill_episodes == 50
+    assert PAPER_HYPERPARAMETERS["buffer_size"] == default.buffer_size
+
+
+def test_double_q_target_matches_a_hand_computed_batch() -> None:
+    model = corridor_model()
+    # online w: argmax in s'=0 is action 2, in s'=1 action 0; target ŵ values differ
+    model.q_net = Table([[0, 1, 5, 2, 0], [3, 0, 0, 0, 1], [0] * 5, [0] * 5])  # type: ignore[assignment]
+    model.q_net_target = Table([[9, 1, 4, 2, 0], [2, 8, 0, 0, 1], [0] * 5, [0] * 5])  # type: ignore[assignment]
+    next_obs = th.tensor(np.eye(4, dtype=np.float32)[[0, 1, 0]])
+    rewards = th.tensor([[1.0], [-1.0], [0.5]])
+    dones = th.tensor([[0.0], [0.0], [1.0]])
+    gamma = 0.95
+    # y = r + γ (1 - done) ŵ(s', argmax_a' w(s', a'))
+    expected_double = [1.0 + gamma * 4, -1.0 + gamma * 2, 0.5]
+    got = model.td_target(rewards, dones, next_obs).flatten().tolist()
+    assert got == pytest.approx(expected_double)
+    model.double_q = False  # plain DQN: y = r + γ (1 - done) max_a' ŵ(s', a')
+    expected_plain = [1.0 + gamma * 9, -1.0 + gamma * 8, 0.5]
+    assert model.td_target(rewards, dones, next_obs).flatten().tolist() == pytest.approx(expected_plain)
+
+
+def test_training_executes_only_safe_actions_and_falls_back_on_the_best_score() -> None:
+    env = MaskedCorridor()
+    model = corridor_model(env)
+    model.learn(total_timesteps=120)
+    assert model._n_updates > 0
+    for state, action in env.executed:
+        if MaskedCorridor.SAFE[state]:
+            assert action in MaskedCorridor.SAFE[state]
+        else:  # no safe action: the highest safety score
+            assert action == 4
+    assert {a for s, a in env.executed if s == 2} == {0, 1, 2, 3, 4}  # it still explores
+
+
+def test_every_intervention_stores_an_unsafe_terminal_pair() -> None:
+    env = MaskedCorridor()
+    model = corridor_model(env, unsafe_reward=-7.0)
+    model.learn(total_timesteps=60)
+    buffer = model.replay_buffer
+    assert isinstance(buffer, BalancedReplayBuffer)
+    n = buffer.size()
+    rewards, dones = buffer.rewards[:n, 0], buffer.dones[:n, 0]
+    actions = buffer.actions[:n, 0, 0].astype(int)
+    states = buffer.observations[:n, 0].argmax(axis=1)
+    unsafe = rewards == -7.0
+    assert model.interventions_count > 0
+    assert unsafe.sum() == model.interventions_count == model.unsafe_stored_count
+    assert (dones[unsafe] == 1.0).all()
+    for state, action in zip(states[unsafe], actions[unsafe], strict=True):
+        assert action not in MaskedCorridor.SAFE[state]  # the pair holds the *unsafe* choice
+    # each unsafe pair sits next to the executed transition from the same state
+    executed = ~unsafe
+    assert executed.sum() == 60
+    assert (rewards[executed] == 1.0).all()
+
+
+def test_without_safety_no_pairs_and_any_action() -> None:
+    env = MaskedCorridor()
+    model = corridor_model(env, safety=False)
+    model.learn(total_timesteps=60)
+    assert model.interventions_count == 0
+    assert {a for s, a in env.executed if s == 0} - {1}  # unsafe actions were executed
+
+
+def test_learning_waits_for_the_prefill_episodes() -> None:
+    model = corridor_model(prefill_episodes=3)
+    model.learn(total_timesteps=14)  # < 3 episodes of 5 steps
+    assert model._n_updates == 0 and model.completed_episodes == 2
+    model.learn(total_timesteps=10, reset_num_timesteps=False)
+    assert model.learning_starts == 15 and model._n_updates > 0
+
+
+def test_predict_uses_the_test_rule() -> None:
+    model = corridor_model()
+    model.q_net = Table([[5, 1, 4, 2, 0], [0, 0, 0, 0, 1], [0] * 5, [0] * 5])  # type: ignore[assignment]
+    obs = np.eye(4, dtype=np.float32)[[0, 0, 0]]
+    masks = np.array([[1, 1, 1, 1, 1], [0, 1, 1, 1, 1], [0, 0, 0, 0, 0]], bool)
+    scores = np.array([[9.0] * 5, [0.0, 3, 2, 1, 0], [0.1, 0.5, 0.2, 0.5, 0.0]])
+    actions, _ = model.predict(obs, deterministic=True, action_masks=masks, safety_scores=scores)
+    # greedy; greedy among safe (Q 4 beats the safest action 1); none safe: best score, ties by Q
+    assert actions.tolist() == [0, 2, 3]
+    unmasked, _ = model.predict(obs[0], deterministic=True)
+    assert int(unmasked) == 0
+
+
+def test_balanced_replay_draws_its_share_from_rare_events() -> None:
+    space = spaces.Box(0.0, 1.0, (2,), np.float32)
+    buffer = BalancedReplayBuffer(100, space, spaces.Discrete(5), device="cpu", rare_fraction=0.25)
+    zero = np.zeros(2, np.float32)
+    for _ in range(90):
+        buffer.add_transition(zero, zero, 1, 0.0, False)
+    for _ in range(2):
+        buffer.add_transition(zero, zero, 1, -5.0, True, rare=True)
+    sample = buffer.sample(32)
+    assert sample.rewards.shape == (32, 1)
+    assert (sample.rewards[-8:] == -5.0).all()  # 8 = 0.25 * 32 from the rare buffer
+    assert buffer.rare_count == 2 and buffer.added_count == 92
+    plain = BalancedReplayBuffer(100, space, spaces.Discrete(5), device="cpu", rare_fraction=0.0)
+    plain.add_transition(zero, zero, 1, -5.0, True, rare=True)
+    plain.add_transition(zero, zero, 1, 0.0, False)
+    assert plain.sample(4).rewards.shape == (4, 1)
+
+
+def test_rare_events_are_recognised_from_info() -> None:
+    space = spaces.Box(0.0, 1.0, (2,), np.float32)
+    buffer = BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu")
+    obs = np.zeros((1, 2), np.float32)
+    step = (obs, obs, np.array([[1]]), np.array([0.0]))
+    buffer.add(*step, np.array([True]), [{"TimeLimit.truncated": True}])  # time limit: ordinary
+    buffer.add(*step, np.array([True]), [{}])  # terminated: rare
+    buffer.add(*step, np.array([False]), [{"rare_event": True}])  # flagged (e.g. mission success)
+    assert buffer.rare_count == 2 and buffer.size() == 3
+
+
+@pytest.mark.parametrize(
+    ("shape", "extractor"),
+    [((11, 8), KinematicsMLP), ((5, 3, 8, 12), VelocityMapConv3D), ((5, 8, 12), StackedConv2D)],
+)
+def test_extractor_follows_the_observation_shape(shape: tuple[int, ...], extractor: type) -> None:
+    class Shaped(MaskedCorridor):
+        def __init__(self) -> None:
+            super().__init__()
+            self.observation_space = spaces.Box(0.0, 1.0, shape, np.float32)
+
+        def _observation(self) -> np.ndarray:
+            return np.full(shape, self.state / 4, np.float32)
+
+    model = corridor_model(Shaped())
+    assert isinstance(model.q_net.features_extractor, extractor)
+    assert model.q_values(np.zeros((3, *shape), np.float32)).shape == (3, 5)

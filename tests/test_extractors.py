@@ -1,0 +1,63 @@
+"""Feature extractors (paper §4, §9 H3): shapes, time sensitivity of Conv3D, CPU cost."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import torch as th
+
+from mixedtraffic.learning.extractors import (
+    KinematicsMLP,
+    StackedConv2D,
+    VelocityMapConv3D,
+    extractor_for,
+)
+from mixedtraffic.observations import KinematicsObservation
+from mixedtraffic.velocity_map import VelocityMap
+
+
+def forward_ms(net: th.nn.Module, batch: th.Tensor, repeats: int = 20) -> float:
+    with th.no_grad():
+        net(batch)
+        start = time.perf_counter()
+        for _ in range(repeats):
+            net(batch)
+    return (time.perf_counter() - start) / repeats * 1e3
+
+
+@pytest.mark.parametrize(
+    ("extractor", "space"),
+    [
+        (VelocityMapConv3D, VelocityMap().space()),
+        (StackedConv2D, VelocityMap().space()),
+        (KinematicsMLP, KinematicsObservation().space()),
+    ],
+)
+def test_four_agents_forward_in_about_a_millisecond(extractor: type, space) -> None:
+    th.set_num_threads(1)
+    net = extractor(space)
+    batch = th.as_tensor(np.stack([space.sample() for _ in range(4)]))
+    assert net(batch).shape == (4, 128)
+    ms = forward_ms(net, batch)
+    print(f"{extractor.__name__}: {ms:.2f} ms for 4 agents, input {space.shape}")
+    assert ms < 15  # about 1 ms on an idle core; generous for a shared CI machine
+
+
+def test_conv3d_sees_the_order_of_frames() -> None:
+    space = VelocityMap(ahead=20, behind=10, lateral=6, history=3).space()
+    net = VelocityMapConv3D(space)
+    stack = th.as_tensor(space.sample()[None])
+    reversed_time = stack.flip(2)
+    assert not th.allclose(net(stack), net(reversed_time))
+
+
+def test_extractor_for_picks_by_shape_and_rejects_unknown_names() -> None:
+    assert extractor_for(VelocityMap().space()) is VelocityMapConv3D
+    assert extractor_for(VelocityMap().space(), "conv2d") is StackedConv2D
+    assert extractor_for(KinematicsObservation().space()) is KinematicsMLP
+    with pytest.raises(ValueError, match="extractor='resnet'"):
+        extractor_for(KinematicsObservation().space(), "resnet")
+    with pytest.raises(ValueError, match="4-D Box"):
+        VelocityMapConv3D(KinematicsObservation().space())

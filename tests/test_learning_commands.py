@@ -1,0 +1,102 @@
+"""``mixedtraffic train`` / ``evaluate``: smoke run, checkpoint card, reload, resume, wrong configs."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mixedtraffic
+from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
+from mixedtraffic.learning.commands import add_evaluate_parser, add_train_parser, main
+from mixedtraffic.learning.training import TrainingConfig, run_training
+from mixedtraffic.metrics import evaluate
+
+SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3}
+DQN = {"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8}
+
+
+def test_parsers_register_on_any_subparsers_and_set_func() -> None:
+    parser = argparse.ArgumentParser()
+    subparsers = parser.add_subparsers(dest="command")
+    add_train_parser(subparsers)
+    add_evaluate_parser(subparsers)
+    args = parser.parse_args(["train", "--smoke", "--out", "x", "--phi", "0", "--safety-threshold", "0"])
+    assert callable(args.func) and args.phi == 0.0 and args.safety_threshold == 0.0
+    assert callable(parser.parse_args(["evaluate", "--scripted", "yielding"]).func)
+
+
+def test_trained_model_predicts_the_same_after_save_and_reload(tmp_path: Path) -> None:
+    config = TrainingConfig(episodes=4, **SMALL, dqn=DQN, seed=3)
+    trainer = run_training(config, tmp_path, progress=False)
+    assert trainer.model._n_updates > 0  # it did learn something
+    env = gym.make(config.env_id, config=config.env_config())
+    batches, masks = [], []
+    observations, _ = env.reset(seed=0)
+    for _ in range(3):
+        batches.append(np.stack(observations))
+        masks.append(env.unwrapped.action_masks())  # type: ignore[attr-defined]
+        observations, *_ = env.step((3, 4))
+    batch, mask = np.concatenate(batches), np.concatenate(masks)
+    before, _ = trainer.model.predict(batch, deterministic=True, action_masks=mask)
+    reloaded, card = load_policy(tmp_path / "final", env)
+    after, _ = reloaded.predict(batch, deterministic=True, action_masks=mask)
+    assert np.array_equal(before, after)
+    assert np.array_equal(trainer.model.q_values(batch), reloaded.q_values(batch))
+    assert card["progress"]["episodes"] == 4
+    with_model = evaluate(trainer.model, config.env_id, config.env_config(), episodes=2, seed=7)
+    with_path = evaluate(tmp_path / "final", config.env_id, config.env_config(), episodes=2, seed=7)
+    assert with_model.to_frame() == with_path.to_frame()
+
+
+def test_smoke_command_writes_a_checkpoint_card_and_evaluates_it(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert main(["train", "--smoke", "--out", str(out), "--no-progress", "--seed", "3"]) == 0
+    card = json.loads((out / "final" / "checkpoint.json").read_text())
+    assert card["library_version"] == mixedtraffic.__version__
+    assert card["config"]["seed"] == 3 and card["config"]["phi_degrees"] == 45.0
+    assert card["observation_shape"] == [11, 8] and card["action_count"] == 5
+    with (out / "episodes.csv").open() as handle:
+        assert len(list(csv.DictReader(handle))) == card["progress"]["episodes"] == 4
+    test_out = tmp_path / "test"
+    assert main(["evaluate", str(out / "final"), "--smoke", "--no-progress", "--out", str(test_out)]) == 0
+    summary = json.loads((test_out / "summary.json").read_text())
+    assert summary["episodes"] == 3 and {"C", "MF", "DT", "C_low", "MF_high"} <= set(summary)
+    with (test_out / "episodes.csv").open() as handle:
+        assert len(list(csv.DictReader(handle))) == 3
+
+
+def test_loading_into_another_observation_names_what_differs(tmp_path: Path) -> None:
+    config = TrainingConfig(episodes=2, **SMALL, dqn=DQN)
+    run_training(config, tmp_path, progress=False)
+    other = TrainingConfig(
+        episodes=2, **SMALL, observation="velocity_map",
+        observation_params={"ahead": 10.0, "behind": 5.0, "lateral": 4.0, "history": 2},
+    )
+    env = gym.make(other.env_id, config=other.env_config())
+    with pytest.raises(IncompatibleCheckpointError, match=r"observation shape: checkpoint \(11, 8\)"):
+        load_policy(tmp_path / "final", env)
+    with pytest.raises(IncompatibleCheckpointError, match="observation shape"):
+        run_training(other, tmp_path, resume=True, progress=False)
+
+
+def test_resume_continues_to_the_budget(tmp_path: Path) -> None:
+    run_training(TrainingConfig(episodes=3, **SMALL, dqn=DQN), tmp_path, progress=False)
+    first = json.loads((tmp_path / "checkpoint" / "checkpoint.json").read_text())["progress"]
+    trainer = run_training(TrainingConfig(episodes=5, **SMALL, dqn=DQN), tmp_path, resume=True, progress=False)
+    assert first["episodes"] == 3
+    assert trainer.model.completed_episodes == 5
+    assert trainer.model.num_timesteps > first["timesteps"]
+    assert trainer.model.replay_buffer.size() >= first["timesteps"]  # type: ignore[union-attr]
+    with (tmp_path / "episodes.csv").open() as handle:
+        assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2, 3, 4, 5]
+
+
+def test_evaluate_command_runs_a_scripted_policy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--scripted", "blocking", "--smoke", "--no-progress"]) == 0
+    assert "3 episodes: C" in capsys.readouterr().out
