@@ -37,15 +37,19 @@ The IDM/MOBIL constants of a vehicle are read once per set of vehicles (change t
 from __future__ import annotations
 
 import bisect
+import math
 from itertools import count
 from typing import Any
 
 import numpy as np
 from highway_env.road.lane import CircularLane, SineLane, StraightLane
 from highway_env.road.road import LaneIndex, Road, RoadNetwork
+from highway_env.utils import not_zero
+from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
 
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
+from mixedtraffic.fastsim_collisions import candidate_pairs, polygons_intersecting
 from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver, SimulationClasses
 
 __all__ = [
@@ -100,22 +104,64 @@ class FastAutonomousVehicle(_PrecomputedCollisions, AutonomousVehicle):
     """:class:`~mixedtraffic.scenarios.AutonomousVehicle` whose frame loop :class:`FastRoad` batches."""
 
 
-class FastHumanDriver(_PrecomputedCollisions, HumanDriver):
+class _FastIDM(_PrecomputedCollisions):
+    """IDMVehicle.acceleration and desired_gap (MOBIL's hot path) from the frame's arrays.
+
+    While :class:`FastRoad` acts, speeds and headings are frozen; these read them, and the
+    frame's lane projection, instead of building velocity vectors, with highway-env's float
+    operations in highway-env's order. Outside ``act`` they are highway-env's own.
+    """
+
+    COMFORT_ACC_MAX: float
+    COMFORT_ACC_MIN: float
+    DELTA: float
+    DISTANCE_WANTED: float
+    TIME_WANTED: float
+
+    def set_behaviour(self, behaviour: DriverBehaviour) -> None:
+        global _params_version
+        super().set_behaviour(behaviour)  # type: ignore[misc]
+        _params_version = next(_PARAMS_VERSION)
+
+    def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
+        state = getattr(self.road, "_act_state", None)
+        if state is None or not ego_vehicle or not isinstance(ego_vehicle, Vehicle) or id(ego_vehicle) not in state[0]:
+            return super().acceleration(ego_vehicle, front_vehicle, rear_vehicle)  # type: ignore[misc]
+        ego_target_speed = getattr(ego_vehicle, "target_speed", 0)
+        lane = ego_vehicle.lane
+        if lane and lane.speed_limit is not None:
+            ego_target_speed = min(max(ego_target_speed, 0), lane.speed_limit)  # np.clip
+        acceleration = self.COMFORT_ACC_MAX * (
+            1 - np.power(max(ego_vehicle.speed, 0) / abs(not_zero(ego_target_speed)), self.DELTA)
+        )
+        if front_vehicle:
+            d = ego_vehicle.lane_distance_to(front_vehicle)
+            acceleration -= self.COMFORT_ACC_MAX * np.power(
+                self.desired_gap(ego_vehicle, front_vehicle) / not_zero(d), 2
+            )
+        return acceleration
+
+    def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:
+        state = getattr(self.road, "_act_state", None)
+        if state is None or not projected:
+            return super().desired_gap(ego_vehicle, front_vehicle, projected)  # type: ignore[misc]
+        index, cos, sin = state
+        e, f = index.get(id(ego_vehicle)), index.get(id(front_vehicle))
+        if e is None or f is None:
+            return super().desired_gap(ego_vehicle, front_vehicle, projected)  # type: ignore[misc]
+        speed, front_speed = ego_vehicle.speed, front_vehicle.speed
+        ce, se = cos[e], sin[e]
+        dv = (speed * ce - front_speed * cos[f]) * ce + (speed * se - front_speed * sin[f]) * se
+        ab = -self.COMFORT_ACC_MAX * self.COMFORT_ACC_MIN
+        return self.DISTANCE_WANTED + speed * self.TIME_WANTED + speed * dv / (2 * math.sqrt(ab))
+
+
+class FastHumanDriver(_FastIDM, HumanDriver):
     """:class:`~mixedtraffic.behaviours.HumanDriver` whose IDM :class:`FastRoad` batches."""
 
-    def set_behaviour(self, behaviour: DriverBehaviour) -> None:
-        global _params_version
-        super().set_behaviour(behaviour)
-        _params_version = next(_PARAMS_VERSION)
 
-
-class FastMissionDriver(_PrecomputedCollisions, MissionDriver):
+class FastMissionDriver(_FastIDM, MissionDriver):
     """:class:`~mixedtraffic.scenarios.MissionDriver` whose IDM :class:`FastRoad` batches."""
-
-    def set_behaviour(self, behaviour: DriverBehaviour) -> None:
-        global _params_version
-        super().set_behaviour(behaviour)
-        _params_version = next(_PARAMS_VERSION)
 
 
 _BATCHED = {FastAutonomousVehicle: False, FastHumanDriver: True, FastMissionDriver: True}
@@ -171,18 +217,39 @@ class LaneTable:
         self.left = np.array([self.id_of.get((f, t, i - 1), -1) for f, t, i in self.indices], dtype=int)
         self.right = np.array([self.id_of.get((f, t, i + 1), -1) for f, t, i in self.indices], dtype=int)
         self.lane_count = sum(len(lanes) for to_dict in network.graph.values() for lanes in to_dict.values())
+        # column vectors for the per-frame arrays (L, 1), and bounds that make clipping exact
+        self.start_x, self.start_y = self.start[:, :1].copy(), self.start[:, 1:].copy()
+        self.direction_x, self.direction_y = self.direction[:, :1].copy(), self.direction[:, 1:].copy()
+        self.lateral_x, self.lateral_y = self.lateral[:, :1].copy(), self.lateral[:, 1:].copy()
+        self.only_linear = self.linear.size == n
+        sine = self.sine
+        self.sine_heading, self.sine_pulsation = self.heading[sine, None], self.pulsation[sine, None]
+        self.sine_phase = self.phase[sine, None]
+        self.sine_slope = (self.amplitude * self.pulsation)[sine, None]
+        self.only_straight = bool(np.all(self.kind == _STRAIGHT))
+        self.length_column = self.length[:, None]
+        self.on_lateral = (self.width / 2 + 1)[:, None]
+        self.on_low, self.on_high = -self.vehicle_length[:, None], (self.length + self.vehicle_length)[:, None]
+        limited = ~np.isnan(self.speed_limit)
+        self.limit_low = np.where(limited, 0.0, -np.inf)  # np.clip(v, 0, limit) on limited lanes only
+        self.limit_high = np.where(limited, self.speed_limit, np.inf)
+        self.end = self.length - self.vehicle_length / 2  # after_end threshold
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Longitudinal and lateral coordinates [m] of ``points`` (m, 2) on every lane: (L, m) each."""
         m, lanes = points.shape[0], len(self.lanes)
-        s, r = np.empty((lanes, m)), np.empty((lanes, m))
         x, y = points[:, 0], points[:, 1]
-        lin = self.linear
-        if lin.size:
-            dx = x[None, :] - self.start[lin, 0, None]
-            dy = y[None, :] - self.start[lin, 1, None]
-            s[lin] = dx * self.direction[lin, 0, None] + dy * self.direction[lin, 1, None]
-            r[lin] = dx * self.lateral[lin, 0, None] + dy * self.lateral[lin, 1, None]
+        if self.only_linear:
+            dx, dy = x - self.start_x, y - self.start_y
+            s = dx * self.direction_x + dy * self.direction_y
+            r = dx * self.lateral_x + dy * self.lateral_y
+        else:
+            s, r = np.empty((lanes, m)), np.empty((lanes, m))
+            lin = self.linear
+            if lin.size:
+                dx, dy = x - self.start_x[lin], y - self.start_y[lin]
+                s[lin] = dx * self.direction_x[lin] + dy * self.direction_y[lin]
+                r[lin] = dx * self.lateral_x[lin] + dy * self.lateral_y[lin]
         sine = self.sine
         if sine.size:
             wave = self.pulsation[sine, None] * s[sine] + self.phase[sine, None]
@@ -222,11 +289,18 @@ class LaneTable:
         :param heading: (n,) headings [rad]
         """
         lanes, n = s.shape
-        ids = np.broadcast_to(np.arange(lanes)[:, None], (lanes, n)).ravel()
-        lane_heading = self.heading_at(ids, s.ravel()).reshape(lanes, n)
-        angle = np.abs(_wrap_to_pi(heading[None, :] - lane_heading))
-        length = self.length[:, None]
-        distance = np.abs(r) + np.maximum(s - length, 0) + np.maximum(0 - s, 0) + 1.0 * angle
+        if self.only_linear:
+            lane_heading = self.heading[:, None]
+            sine = self.sine
+            if sine.size:  # SineLane.heading_at on the sine rows
+                lane_heading = np.repeat(lane_heading, n, axis=1)
+                wave = self.sine_pulsation * s[sine] + self.sine_phase
+                lane_heading[sine] = self.sine_heading + np.arctan(self.sine_slope * np.cos(wave))
+        else:
+            ids = np.broadcast_to(np.arange(lanes)[:, None], (lanes, n)).ravel()
+            lane_heading = self.heading_at(ids, s.ravel()).reshape(lanes, n)
+        angle = np.abs(_wrap_to_pi(heading - lane_heading))
+        distance = np.abs(r) + np.maximum(s - self.length_column, 0) + np.maximum(0 - s, 0) + 1.0 * angle
         return np.argmin(distance, axis=0)
 
 
@@ -236,11 +310,7 @@ class _Frame:
     def __init__(self, table: LaneTable, points: np.ndarray, members: np.ndarray) -> None:
         self.points = points.copy()
         self.s, self.r = table.project(points)
-        on = (np.abs(self.r) <= (table.width / 2 + 1)[:, None]) & (
-            (self.s >= -table.vehicle_length[:, None])
-            & (self.s < (table.length + table.vehicle_length)[:, None])
-        )
-        on &= members[None, :]
+        on = (np.abs(self.r) <= table.on_lateral) & (self.s >= table.on_low) & (self.s < table.on_high) & members
         lane, who = np.nonzero(on)
         s = self.s[lane, who]
         order = np.lexsort((-who, s, lane))  # per lane by s; ties: later vehicle first
@@ -295,11 +365,13 @@ class FastRoad(Road):
         self._table: LaneTable | None = None
         self._frame: _Frame | None = None
         self._acting = False
-        self._pending: tuple[list[Any], np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[Any, ...] | None = None
         self._params_key: tuple[Any, ...] | None = None
         self._params: dict[str, np.ndarray] = {}
         self._index: dict[int, int] = {}
         self._collision_results: dict[tuple[int, int], Any] | None = None
+        self._act_state: tuple[dict[int, int], list[float], list[float]] | None = None
+        self._cos_sin: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
 
     # ------------------------------------------------------------------ set-up
 
@@ -314,13 +386,15 @@ class FastRoad(Road):
     def _batchable(self) -> bool:
         if self.record_history or self.neighbour_vehicles_connected_lanes:
             return False
-        if not all(type(v) in _BATCHED for v in self.vehicles):
+        key = self._params_key
+        checked = key is not None and key[0] == _params_version and key[1] == self.vehicles
+        if not checked and not all(type(v) in _BATCHED for v in self.vehicles):
             return False
         return self.lane_table().supported
 
     def _vehicle_params(self) -> dict[str, np.ndarray]:
-        key = (_params_version, *map(id, self.vehicles))
-        if key == self._params_key:
+        key = self._params_key  # the vehicles themselves (not ids, which can be reused)
+        if key is not None and key[0] == _params_version and key[1] == self.vehicles:
             return self._params
         vehicles = self.vehicles
         is_idm = np.array([_BATCHED[type(v)] for v in vehicles], dtype=bool)
@@ -346,9 +420,19 @@ class FastRoad(Road):
             "time_wanted": attr("TIME_WANTED"),
             "delta": attr("DELTA", 4.0),
             "diagonal": attr("diagonal"),
+            "columns": np.arange(len(vehicles)),
+            "size": np.array([[float(v.diagonal), v.LENGTH / 2, v.WIDTH / 2] for v in vehicles]).reshape(-1, 3),
         }
-        self._params_key = key
-        return self._params
+        params = self._params
+        params["half_length"] = params["length"] / 2
+        params["minus_kp_lateral"] = -params["kp_lateral"]
+        params["minus_max_steering"] = -params["max_steering"]
+        ab = -params["acc_comfort"] * params["dec_comfort"]
+        params["idm_table"] = np.stack(
+            [params["acc_comfort"], params["delta"], params["distance_wanted"], params["time_wanted"], 2 * np.sqrt(ab)]
+        )
+        self._params_key = (_params_version, list(vehicles))
+        return params
 
     def _frame_at(self, table: LaneTable, points: np.ndarray) -> _Frame:
         frame = self._frame
@@ -368,7 +452,8 @@ class FastRoad(Road):
         if not self._batchable():
             super().act()
             return
-        table, params = self.lane_table(), self._vehicle_params()
+        table, params = self._table, self._vehicle_params()
+        assert table is not None  # _batchable built it
         vehicles = self.vehicles
         try:
             targets = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=int)
@@ -378,7 +463,14 @@ class FastRoad(Road):
         frame = self._frame_at(table, self._points())
         columns = np.arange(len(vehicles))
         after_end = frame.s[targets, columns] > table.length[targets] - table.vehicle_length[targets] / 2
-        self._index = {id(v): k for k, v in enumerate([*vehicles, *self.objects])}
+        everyone = [*vehicles, *self.objects]
+        self._index = {id(v): k for k, v in enumerate(everyone)}
+        speed = np.array([float(v.speed) for v in vehicles])
+        heading = np.array([v.heading for v in vehicles], dtype=float)
+        everyone_heading = np.concatenate([heading, [float(o.heading) for o in self.objects]])
+        cos, sin = np.cos(everyone_heading), np.sin(everyone_heading)
+        self._cos_sin = cos, sin
+        self._act_state = (self._index, cos.tolist(), sin.tolist())
         self._acting = True
         try:  # the rare decisions, in vehicle order, with highway-env's own methods
             for k, vehicle in enumerate(vehicles):
@@ -396,14 +488,13 @@ class FastRoad(Road):
                     vehicle.follow_road()
         finally:
             self._acting = False
+            self._act_state = None
         try:
             targets = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=int)
             current = np.array([table.id_of[v.lane_index] for v in vehicles], dtype=int)
             own_lane = np.array([table.id_of_lane[id(v.lane)] for v in vehicles], dtype=int)
         except KeyError as error:  # next_lane always resolves a lane id, so this is a bug
             raise RuntimeError(f"lane {error} is not in the road network") from None
-        speed = np.array([float(v.speed) for v in vehicles])
-        heading = np.array([v.heading for v in vehicles], dtype=float)
         target_speed = np.array([float(getattr(v, "target_speed", 0)) for v in vehicles])
         steering = self._steering(table, frame, params, targets, speed, heading)
         acceleration = params["kp_a"] * (target_speed - speed)
@@ -414,7 +505,7 @@ class FastRoad(Road):
             acceleration[drivers] = self._idm(
                 table, frame, params, drivers, current, targets, own_lane, speed, heading, target_speed
             )
-        self._pending = (list(vehicles), steering, acceleration)
+        self._pending = (list(vehicles), steering, acceleration, frame.points[: len(vehicles)], speed, heading, crashed)
 
     def _steering(
         self,
@@ -425,20 +516,23 @@ class FastRoad(Road):
         speed: np.ndarray,
         heading: np.ndarray,
     ) -> np.ndarray:
-        """ControlledVehicle.steering_control for all vehicles [rad]."""
-        columns = np.arange(targets.size)
+        """ControlledVehicle.steering_control for all vehicles [rad] (np.clip as minimum/maximum)."""
+        columns = params["columns"]
         s, r = frame.s[targets, columns], frame.r[targets, columns]
-        future_heading = table.heading_at(targets, s + speed * params["tau_pursuit"])
-        lateral_speed_command = -params["kp_lateral"] * r
-        heading_command = np.arcsin(np.clip(lateral_speed_command / _not_zero(speed), -1, 1))
-        heading_ref = future_heading + np.clip(heading_command, -np.pi / 4, np.pi / 4)
+        ahead = s + speed * params["tau_pursuit"]
+        if table.only_straight or not table.kind[targets].any():
+            future_heading = table.heading[targets]
+        else:
+            future_heading = table.heading_at(targets, ahead)
+        speed_not_zero = _not_zero(speed)
+        lateral_speed_command = params["minus_kp_lateral"] * r
+        heading_command = np.arcsin(np.minimum(np.maximum(lateral_speed_command / speed_not_zero, -1), 1))
+        heading_ref = future_heading + np.minimum(np.maximum(heading_command, -np.pi / 4), np.pi / 4)
         heading_rate_command = params["kp_heading"] * _wrap_to_pi(heading_ref - heading)
-        slip_angle = np.arcsin(
-            np.clip(params["length"] / 2 / _not_zero(speed) * heading_rate_command, -1, 1)
-        )
+        slip = params["half_length"] / speed_not_zero * heading_rate_command
+        slip_angle = np.arcsin(np.minimum(np.maximum(slip, -1), 1))
         limit = params["max_steering"]
-        steering = np.clip(np.arctan(2 * np.tan(slip_angle)), -limit, limit)
-        return np.clip(steering, -limit, limit)
+        return np.minimum(np.maximum(np.arctan(2 * np.tan(slip_angle)), params["minus_max_steering"]), limit)
 
     def _idm(
         self,
@@ -453,47 +547,45 @@ class FastRoad(Road):
         heading: np.ndarray,
         target_speed: np.ndarray,
     ) -> np.ndarray:
-        """IDMVehicle.act's longitudinal command for ``drivers`` [m/s²]."""
+        """IDMVehicle.act's longitudinal command for ``drivers`` [m/s²].
+
+        One IDM evaluation for every (driver, current lane) and (changing driver, target lane).
+        """
         changing = drivers[current[drivers] != targets[drivers]]
-        fronts = frame.fronts(
-            np.concatenate([current[drivers], targets[changing]]), np.concatenate([drivers, changing])
-        )
-        everyone_speed = np.concatenate([speed, [float(o.speed) for o in self.objects]])
-        everyone_heading = np.concatenate([heading, [float(o.heading) for o in self.objects]])
-        cos, sin = np.cos(everyone_heading), np.sin(everyone_heading)
-        vx, vy = everyone_speed * cos, everyone_speed * sin
-
-        def idm(ego: np.ndarray, front: np.ndarray) -> np.ndarray:
-            acc_comfort = params["acc_comfort"][ego]
-            lane = own_lane[ego]
-            limit = table.speed_limit[lane]
-            wanted = target_speed[ego]
-            limited = ~np.isnan(limit)
-            wanted = np.where(limited, np.clip(wanted, 0, np.where(limited, limit, np.inf)), wanted)
-            v = speed[ego]
-            free = acc_comfort * (
-                1 - np.power(np.where(v < 0, 0, v) / np.abs(_not_zero(wanted)), params["delta"][ego])
-            )
-            has_front = front >= 0
-            f = np.where(has_front, front, 0)
-            gap = frame.s[lane, f] - frame.s[lane, ego]
-            dv = (vx[ego] - vx[f]) * cos[ego] + (vy[ego] - vy[f]) * sin[ego]
-            ab = -acc_comfort * params["dec_comfort"][ego]
-            d_star = (
-                params["distance_wanted"][ego]
-                + v * params["time_wanted"][ego]
-                + v * dv / (2 * np.sqrt(ab))
-            )
-            interaction = acc_comfort * np.power(d_star / _not_zero(gap), 2)
-            return np.where(has_front, free - interaction, free)
-
-        acceleration = idm(drivers, fronts[: drivers.size])
         if changing.size:
+            egos = np.concatenate([drivers, changing])
+            lanes = np.concatenate([current[drivers], targets[changing]])
+        else:
+            egos, lanes = drivers, current[drivers]
+        fronts = frame.fronts(lanes, egos)
+        cos, sin = self._cos_sin
+        objects = self.objects
+        everyone_speed = np.concatenate([speed, [float(o.speed) for o in objects]]) if objects else speed
+        vx, vy = everyone_speed * cos, everyone_speed * sin
+        acc_comfort, delta, distance_wanted, time_wanted, two_sqrt_ab = params["idm_table"][:, egos]
+        lane = own_lane[egos]
+        wanted = np.minimum(np.maximum(target_speed[egos], table.limit_low[lane]), table.limit_high[lane])
+        wanted = np.abs(wanted)
+        wanted = np.where(wanted > 1e-2, wanted, 1e-2)  # abs(not_zero(wanted))
+        v = speed[egos]
+        free = acc_comfort * (1 - np.power(np.where(v < 0, 0, v) / wanted, delta))
+        has_front = fronts >= 0
+        f = np.where(has_front, fronts, 0)
+        s = frame.s
+        gap = s[lane, f] - s[lane, egos]
+        ce, se = cos[egos], sin[egos]
+        dv = (vx[egos] - vx[f]) * ce + (vy[egos] - vy[f]) * se
+        d_star = distance_wanted + v * time_wanted + v * dv / two_sqrt_ab
+        interaction = acc_comfort * np.power(d_star / _not_zero(gap), 2)
+        acceleration = np.where(has_front, free - interaction, free)
+        if changing.size:
+            n_drivers = drivers.size
             rows = np.searchsorted(drivers, changing)
-            on_target = idm(changing, fronts[drivers.size :])
-            acceleration[rows] = np.where(on_target < acceleration[rows], on_target, acceleration[rows])
+            on_target, on_current = acceleration[n_drivers:], acceleration[rows]
+            acceleration = acceleration[:n_drivers]
+            acceleration[rows] = np.where(on_target < on_current, on_target, on_current)
         limit = params["acc_max"][drivers]
-        return np.clip(acceleration, -limit, limit)
+        return np.minimum(np.maximum(acceleration, -limit), limit)
 
     def frame_lane_distance(self, vehicle: Any, other: Any, lane: Any) -> float | None:
         """``vehicle.lane_distance_to(other, lane)`` [m] from the frame's projection (during ``act``)."""
@@ -530,20 +622,23 @@ class FastRoad(Road):
     def step(self, dt: float) -> None:
         """Every vehicle moves, as ``Road.step``: kinematics, closest lane, collisions."""
         pending, self._pending = self._pending, None
-        if not self._batchable():
-            super().step(dt)
-            return
-        vehicles, params, table = self.vehicles, self._vehicle_params(), self.lane_table()
-        if pending is not None and pending[0] == vehicles:
-            steering, acceleration = pending[1].copy(), pending[2].copy()
+        vehicles = self.vehicles
+        n = len(vehicles)
+        if pending is not None and pending[0] == vehicles:  # right after our act: its arrays hold
+            _, steering, acceleration, position, speed, heading, crashed = pending
+            params, table = self._params, self._table
+            assert table is not None
         else:
+            if not self._batchable():
+                super().step(dt)
+                return
+            params, table = self._vehicle_params(), self.lane_table()
             steering = np.array([float(v.action["steering"]) for v in vehicles])
             acceleration = np.array([float(v.action["acceleration"]) for v in vehicles])
-        n = len(vehicles)
-        speed = np.array([float(v.speed) for v in vehicles])
-        heading = np.array([v.heading for v in vehicles], dtype=float)
-        position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
-        crashed = np.array([v.crashed for v in vehicles], dtype=bool)
+            speed = np.array([float(v.speed) for v in vehicles])
+            heading = np.array([v.heading for v in vehicles], dtype=float)
+            position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
+            crashed = np.array([v.crashed for v in vehicles], dtype=bool)
         # Vehicle.clip_actions
         steering = np.where(crashed, 0.0, steering)
         acceleration = np.where(crashed, -1.0 * speed, acceleration)
@@ -585,38 +680,25 @@ class FastRoad(Road):
             vehicle.action = {"steering": steering_list[k], "acceleration": acceleration_list[k]}
             vehicle.lane_index = table.indices[lanes[k]]
             vehicle.lane = table.lanes[lanes[k]]
-        self._collisions(frame, params, np.asarray(new_speed), dt)
+        self._collisions(frame.points, new_heading, np.asarray(new_speed), dt)
 
-    def _collisions(self, frame: _Frame, params: dict[str, np.ndarray], speed: np.ndarray, dt: float) -> None:
-        """Road.step's pairwise collision checks, pre-filtered by highway-env's own radius test."""
+    def _collisions(self, points: np.ndarray, heading: np.ndarray, speed: np.ndarray, dt: float) -> None:
+        """Road.step's pairwise collision checks on the pairs :func:`candidate_pairs` leaves."""
         vehicles, objects = self.vehicles, self.objects
-        n, m = len(vehicles), len(vehicles) + len(objects)
-        if m < 2:
-            return
-        points = frame.points
-        diagonal = np.concatenate([params["diagonal"], [float(o.diagonal) for o in objects]])
-        reach = float(np.max(diagonal)) + max(float(np.max(speed, initial=0.0)), 0.0) * dt
-        reach = reach * (1 + 1e-9) + 1e-9
-        order = np.argsort(points[:, 0], kind="stable")
-        xs = points[order, 0]
-        ends = np.searchsorted(xs, xs + reach, side="right")
-        counts = ends - np.arange(m) - 1
-        first = np.repeat(np.arange(m), counts)
-        offsets = np.arange(first.size) - np.repeat(np.cumsum(counts) - counts, counts)
-        a, b = order[first], order[first + 1 + offsets]
-        i, j = np.minimum(a, b), np.maximum(a, b)
-        keep = i < n  # objects never test each other
-        i, j = i[keep], j[keep]
-        dx, dy = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1]
-        threshold = (diagonal[i] + diagonal[j]) / 2 + speed[i] * dt
-        close = ~(np.sqrt(dx * dx + dy * dy) > threshold)
-        pairs = np.unique(i[close] * m + j[close])  # Road.step's order: by first, then second
-        if pairs.size == 0:
+        n = len(vehicles)
+        size = self._vehicle_params()["size"]
+        if objects:
+            size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in objects]]).T
+            heading = np.concatenate([heading, [float(o.heading) for o in objects]])
+            speed = np.concatenate([speed, [float(o.speed) for o in objects]])
+        else:
+            size = size.T
+        first, second = candidate_pairs(points, heading, speed, size, n, dt)
+        if first.size == 0:
             return
         everyone = [*vehicles, *objects]
-        first, second = pairs // m, pairs % m
-        intersecting, will_intersect, translation = _polygons_intersecting(
-            everyone, points, np.concatenate([speed, [float(o.speed) for o in objects]]), first, second, dt
+        intersecting, will_intersect, translation = polygons_intersecting(
+            everyone, points, speed, first, second, dt
         )
         touching = np.flatnonzero(intersecting | will_intersect)  # others: handle_collisions does nothing
         if touching.size == 0:
@@ -634,62 +716,6 @@ class FastRoad(Road):
                 vehicles[first[k]].handle_collisions(everyone[second[k]], dt)
         finally:
             self._collision_results = None
-
-
-def _polygons_intersecting(
-    everyone: list[Any], points: np.ndarray, speed: np.ndarray, first: np.ndarray, second: np.ndarray, dt: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """highway_env.utils.are_polygons_intersecting for the pairs (first, second), as arrays.
-
-    The same separating-axis test on the 8 edge normals of the two rectangles, with the same
-    operations: whether they intersect, whether they will within ``dt`` at constant velocity,
-    and the translation (K, 2) [m] that separates them.
-    """
-    involved, local = np.unique(np.concatenate([first, second]), return_inverse=True)
-    first, second = local[: first.size], local[first.size :]
-    objects = [everyone[k] for k in involved.tolist()]
-    heading = np.array([float(o.heading) for o in objects])
-    size = np.array([[o.LENGTH, o.WIDTH] for o in objects], dtype=float)
-    corner_x = np.stack([-size[:, 0] / 2, -size[:, 0] / 2, +size[:, 0] / 2, +size[:, 0] / 2], axis=1)
-    corner_y = np.stack([-size[:, 1] / 2, +size[:, 1] / 2, +size[:, 1] / 2, -size[:, 1] / 2], axis=1)
-    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
-    x = c * corner_x + (-s) * corner_y + points[involved, 0, None]  # RoadObject.polygon, (k, 4)
-    y = s * corner_x + c * corner_y + points[involved, 1, None]
-    speed = speed[involved]
-    vx, vy = speed * c[:, 0] * dt, speed * s[:, 0] * dt  # velocity * dt
-    ax, ay, bx, by = x[first], y[first], x[second], y[second]  # (K, 4)
-    normals_x, normals_y = [], []
-    following = np.array([1, 2, 3, 0])
-    for px, py in ((ax, ay), (bx, by)):
-        nx = -py[:, following] + py
-        ny = px[:, following] - px
-        norm = np.sqrt(nx * nx + ny * ny)
-        normals_x.append(nx / norm)
-        normals_y.append(ny / norm)
-    nx, ny = np.concatenate(normals_x, axis=1), np.concatenate(normals_y, axis=1)  # (K, 8)
-    proj_a = ax[:, None, :] * nx[:, :, None] + ay[:, None, :] * ny[:, :, None]  # (K, 8, 4)
-    proj_b = bx[:, None, :] * nx[:, :, None] + by[:, None, :] * ny[:, :, None]
-    min_a, max_a = proj_a.min(axis=2), proj_a.max(axis=2)
-    min_b, max_b = proj_b.min(axis=2), proj_b.max(axis=2)
-
-    def interval_distance(lo_a: np.ndarray, hi_a: np.ndarray) -> np.ndarray:
-        return np.where(lo_a < min_b, min_b - hi_a, lo_a - max_b)
-
-    intersecting = ~np.any(interval_distance(min_a, max_a) > 0, axis=1)
-    projection = nx * (vx[first] - vx[second])[:, None] + ny * (vy[first] - vy[second])[:, None]
-    min_a = np.where(projection < 0, min_a + projection, min_a)
-    max_a = np.where(projection < 0, max_a, max_a + projection)
-    distance = interval_distance(min_a, max_a)
-    will_intersect = ~np.any(distance > 0, axis=1)
-    best = np.argmin(np.abs(distance), axis=1)  # first minimum, as the strict '<' update
-    rows = np.arange(first.size)
-    min_distance = np.abs(distance)[rows, best]
-    centre_x = (((ax[:, 0] + ax[:, 1]) + ax[:, 2]) + ax[:, 3]) / 4 - (((bx[:, 0] + bx[:, 1]) + bx[:, 2]) + bx[:, 3]) / 4
-    centre_y = (((ay[:, 0] + ay[:, 1]) + ay[:, 2]) + ay[:, 3]) / 4 - (((by[:, 0] + by[:, 1]) + by[:, 2]) + by[:, 3]) / 4
-    axis_x, axis_y = nx[rows, best], ny[rows, best]
-    sign = np.where(centre_x * axis_x + centre_y * axis_y > 0, 1.0, -1.0)
-    translation = np.stack([min_distance * (sign * axis_x), min_distance * (sign * axis_y)], axis=1)
-    return intersecting, will_intersect, translation
 
 
 FAST_CLASSES = SimulationClasses(
