@@ -1,0 +1,66 @@
+"""The sweep runner: results on disk, resume, retries, failures reported, Ray backend."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from mixedtraffic.experiments import Job, load_result, run_jobs
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+
+def jobs(*names: str, fn: str = "_sweep_jobs:square") -> list[Job]:
+    return [Job(name=name, fn=fn, kwargs={"x": i}) for i, name in enumerate(names)]
+
+
+def test_local_sweep_writes_results_and_resumes(tmp_path: Path) -> None:
+    report = run_jobs(jobs("a", "b", "c"), tmp_path, workers=2, progress=False)
+    assert report.ok and report.skipped == []
+    assert report.results["c"] == {"x": 2, "square": 4}
+    stored = json.loads((tmp_path / "jobs" / "b" / "result.json").read_text())
+    assert stored["result"] == {"x": 1, "square": 1} and stored["job"]["fn"] == "_sweep_jobs:square"
+    assert (tmp_path / "jobs" / "a" / "note.txt").read_text() == "0"
+    again = run_jobs(jobs("a", "b", "c", "d"), tmp_path, workers=2, progress=False)
+    assert sorted(again.skipped) == ["a", "b", "c"] and again.results["d"]["square"] == 9
+
+
+def test_a_failing_job_is_retried_then_reported_without_losing_the_others(tmp_path: Path) -> None:
+    sweep = [
+        *jobs("good"),
+        Job("flaky", "_sweep_jobs:flaky", {"x": 5}),
+        Job("broken", "_sweep_jobs:broken", {"x": 7}),
+    ]
+    report = run_jobs(sweep, tmp_path, workers=2, retries=1, progress=False)
+    assert report.results["good"]["square"] == 0
+    assert report.results["flaky"] == {"x": 5}  # second attempt
+    assert list(report.failures) == ["broken"] and "cannot work" in report.failures["broken"]
+    error = json.loads((tmp_path / "jobs" / "broken" / "error.json").read_text())
+    assert "ValueError" in error["error"]
+    assert load_result(tmp_path, "broken") is None
+
+
+def test_bad_sweeps_are_rejected(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="unique"):
+        run_jobs(jobs("a", "a"), tmp_path, progress=False)
+    with pytest.raises(ValueError, match="backend='slurm'"):
+        run_jobs(jobs("a"), tmp_path, backend="slurm", progress=False)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="job name"):
+        Job("a/b", "_sweep_jobs:square")
+
+
+def test_ray_backend_runs_the_same_jobs_into_the_same_layout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pytest.importorskip("ray")
+    here = str(Path(__file__).parent)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([here, os.environ.get("PYTHONPATH", "")]))
+    sweep = [*jobs("r1", "r2"), Job("broken", "_sweep_jobs:broken", {"x": 1})]
+    report = run_jobs(sweep, tmp_path, backend="ray", workers=2, retries=0, progress=False)
+    assert report.results["r2"] == {"x": 1, "square": 1}
+    assert (tmp_path / "jobs" / "r1" / "result.json").exists()
+    assert list(report.failures) == ["broken"] and "cannot work" in report.failures["broken"]
