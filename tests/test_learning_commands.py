@@ -14,7 +14,8 @@ import pytest
 import mixedtraffic
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
 from mixedtraffic.learning.commands import add_evaluate_parser, add_train_parser, main
-from mixedtraffic.learning.training import TrainingConfig, run_training
+from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning.training import run_training
 from mixedtraffic.metrics import evaluate
 
 SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3}

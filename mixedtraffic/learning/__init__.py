@@ -7,24 +7,54 @@ semi-sequential multi-agent training on stable-baselines3.
 - :class:`SemiSequentialTrainer` (``semi_sequential.py``): one network shared by all AVs, the
   learner rotating, the partners driven by a frozen copy;
 - ``extractors.py``: Conv3D (VelocityMap history), Conv2D (stacked frames), MLP (kinematics);
-- ``checkpoints.py``, ``training.py``, ``commands.py``: saving, the training run behind
-  ``mixedtraffic train`` and ``mixedtraffic evaluate``.
+- ``config.py``, ``checkpoints.py``, ``training.py``, ``commands.py``: the run configuration,
+  saving, the training run behind ``mixedtraffic train`` and ``mixedtraffic evaluate``.
+
+Names are imported on first use, so that ``import mixedtraffic.learning`` does not load torch.
 """
 
-from mixedtraffic.learning.dqn import PAPER_HYPERPARAMETERS, SafeDQN
-from mixedtraffic.learning.extractors import (
-    KinematicsMLP,
-    StackedConv2D,
-    VelocityMapConv3D,
-    extractor_for,
-)
-from mixedtraffic.learning.replay import BalancedReplayBuffer
-from mixedtraffic.learning.semi_sequential import (
-    FrozenPartners,
-    RotationCallback,
-    SemiSequentialTrainer,
-)
-from mixedtraffic.learning.training_view import PartnerTransition, TrainingView
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from mixedtraffic.learning.config import TrainingConfig
+    from mixedtraffic.learning.dqn import PAPER_HYPERPARAMETERS, SafeDQN
+    from mixedtraffic.learning.extractors import (
+        KinematicsMLP,
+        StackedConv2D,
+        VelocityMapConv3D,
+        extractor_for,
+    )
+    from mixedtraffic.learning.replay import BalancedReplayBuffer
+    from mixedtraffic.learning.semi_sequential import (
+        FrozenPartners,
+        RotationCallback,
+        SemiSequentialTrainer,
+    )
+    from mixedtraffic.learning.training_view import PartnerTransition, TrainingView
+
+_HOMES = {  # name -> submodule; imported on first use (torch and SB3 are slow to import)
+    "PAPER_HYPERPARAMETERS": "dqn",
+    "SafeDQN": "dqn",
+    "KinematicsMLP": "extractors",
+    "StackedConv2D": "extractors",
+    "VelocityMapConv3D": "extractors",
+    "extractor_for": "extractors",
+    "BalancedReplayBuffer": "replay",
+    "FrozenPartners": "semi_sequential",
+    "RotationCallback": "semi_sequential",
+    "SemiSequentialTrainer": "semi_sequential",
+    "PartnerTransition": "training_view",
+    "TrainingView": "training_view",
+    "TrainingConfig": "config",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOMES:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(f"{__name__}.{_HOMES[name]}"), name)
+
 
 __all__ = [
     "PAPER_HYPERPARAMETERS",
@@ -36,6 +66,7 @@ __all__ = [
     "SafeDQN",
     "SemiSequentialTrainer",
     "StackedConv2D",
+    "TrainingConfig",
     "TrainingView",
     "VelocityMapConv3D",
     "extractor_for",

@@ -22,7 +22,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from mixedtraffic.learning.training import SMOKE, TrainingConfig, run_training
+from mixedtraffic.learning.config import SMOKE, TrainingConfig
 
 __all__ = ["add_evaluate_parser", "add_train_parser", "main"]
 
@@ -111,6 +111,8 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
 
 def train_command(args: argparse.Namespace) -> int:
     """Run ``mixedtraffic train``."""
+    from mixedtraffic.learning.training import run_training
+
     config = training_config(args)
     trainer = run_training(config, args.out, resume=args.resume, progress=not args.no_progress)
     model = trainer.model

@@ -1,0 +1,179 @@
+"""Learning benchmark (paper §6, §8): training throughput and learning quality on the CPU.
+
+``throughput``: env steps/s of
+
+- the env alone through the learner view (random learner, IDLE partners, mask computed), and
+- the full pipeline: SemiSequentialTrainer (env, safety mask, frozen partners' batched forward,
+  SafeDQN acting and one gradient step per env step), without and with shared experience,
+
+measured in the same process, one after the other. Agent-steps/s counts every AV's decision
+(N per env step). It projects the paper's 10,000-episode schedule from the measured mean
+episode length.
+
+``quality``: trains social (φ = 45°, mask on) and egoistic (φ = 0°, mask on) AVs, and a social
+one without the mask, in merge with aggressive HVs on the same episode budget, then evaluates
+each on the same seeded test episodes (mask on, and for the social+mask agent also mask off)
+and prints C %, MF %, DT with 95% CIs. Results go to ``<out>/quality.json``.
+
+Run::
+
+    python benchmarks/learning.py throughput [--steps 400]
+    python benchmarks/learning.py quality --episodes 600 --test-episodes 200 --out runs/bench
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+import mixedtraffic  # noqa: F401
+from mixedtraffic.learning import SemiSequentialTrainer
+from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning.training import run_training
+from mixedtraffic.metrics import EvaluationReport, evaluate
+from mixedtraffic.views import LearnerView
+
+ENV_ID = "mixedtraffic/merge-v0"
+PAPER_EPISODES = 10_000
+
+
+def env_only(config: dict[str, Any], steps: int, random: bool, seed: int = 0) -> tuple[float, float]:
+    """Env steps/s and mean episode length [steps] with a random (or IDLE) learner, IDLE partners."""
+    view = LearnerView(gym.make(ENV_ID, config=config))
+    rng = np.random.default_rng(seed)
+    view.reset(seed=seed)
+    lengths, length = [], 0
+    start = time.perf_counter()
+    for i in range(steps):
+        view.action_masks()
+        _, _, terminated, truncated, _ = view.step(int(rng.integers(5)) if random else 1)
+        length += 1
+        if terminated or truncated:
+            lengths.append(length)
+            length = 0
+            view.reset(seed=seed + i + 1)
+    return steps / (time.perf_counter() - start), float(np.mean(lengths or [length]))
+
+
+def pipeline(config: dict[str, Any], steps: int, share: bool, seed: int = 0) -> tuple[float, float]:
+    """Env steps/s of semi-sequential SafeDQN training after a short prefill, mean episode length."""
+    agent = {"prefill_episodes": 2, "buffer_size": 8_000}
+    trainer = SemiSequentialTrainer(ENV_ID, config, agent, rotation_steps=100, share_experience=share, seed=seed)
+    trainer.train(steps=60)  # prefill and warm up
+    model = trainer.model
+    before_steps, before_episodes = model.num_timesteps, model.completed_episodes
+    start = time.perf_counter()
+    trainer.train(steps=steps)
+    elapsed = time.perf_counter() - start
+    episodes = max(model.completed_episodes - before_episodes, 1)
+    return (model.num_timesteps - before_steps) / elapsed, (model.num_timesteps - before_steps) / episodes
+
+
+def throughput(args: argparse.Namespace) -> None:
+    th.set_num_threads(1)
+    config = {"behaviour": "aggressive"}  # defaults: 4 AVs, 18 HVs, 20 s, 15 Hz / 1 Hz
+    agents = 4
+    print(f"merge, aggressive HVs, 4 AVs, 18 HVs, 20 s episodes; {args.steps} steps each (noisy, shared CPU)")
+    rows = [("env alone (IDLE learner, mask computed)", *env_only(config, args.steps, False))]
+    rows.append(("env alone (random learner, mask computed)", *env_only(config, args.steps, True)))
+    rows.append(("full pipeline (env + mask + partners + SafeDQN)", *pipeline(config, args.steps, False)))
+    rows.append(("full pipeline, share_experience", *pipeline(config, args.steps, True)))
+    base = rows[0][1]
+    for name, sps, length in rows:
+        hours = PAPER_EPISODES * length / sps / 3600
+        print(
+            f"{name:50s} {sps:6.1f} env steps/s  {agents * sps:6.1f} agent-steps/s  "
+            f"({sps / base:.2f}x env)  mean episode {length:4.1f} steps  "
+            f"-> 10,000 episodes in {hours:.2f} h"
+        )
+    worst = PAPER_EPISODES * 20 / rows[2][1] / 3600
+    print(f"worst case (every episode runs its 20 steps): {worst:.2f} h for the paper schedule")
+
+
+def quality(args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    common = {
+        "scenario": "merge",
+        "behaviour": "aggressive",
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "checkpoint_every": max(args.episodes // 4, 1),
+        "rotation_steps": args.rotation_steps,
+        "dqn": {"prefill_episodes": args.prefill},
+    }
+    runs = {  # all three: same HVs, seeds, budget and hyper-parameters; only φ and the mask differ
+        "social_mask": TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common),
+        "egoistic_mask": TrainingConfig(phi_degrees=0.0, safety_threshold=1.5, **common),
+        "social_nomask": TrainingConfig(phi_degrees=45.0, safety_threshold=0.0, **common),
+    }
+    results: dict[str, Any] = {"command": vars(args), "train": {}, "test": {}}
+    path = out / "quality.json"
+    for name in args.runs:
+        config = runs[name]
+        start = time.perf_counter()
+        trainer = run_training(config, out / name, resume=True, progress=not args.no_progress)
+        results["train"][name] = {
+            "minutes": (time.perf_counter() - start) / 60,
+            "episodes": trainer.model.completed_episodes,
+            "env_steps": trainer.model.num_timesteps,
+            "interventions": trainer.model.interventions_count,
+        }
+        print(name, results["train"][name], flush=True)
+        path.write_text(json.dumps(results, indent=2, default=str))
+    test_situation = TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common).env_config()
+    tests = [(name, name, True) for name in args.runs]
+    if "social_mask" in args.runs:
+        tests.append(("social_mask, mask off at test", "social_mask", False))
+    if "social_nomask" in args.runs:
+        tests.append(("social_nomask, mask on at test", "social_nomask", True))
+    for label, name, mask in tests:
+        config = dict(test_situation)
+        if not mask:
+            config["safety"] = None
+        start = time.perf_counter()
+        report = evaluate(out / name / "final", ENV_ID, config, args.test_episodes, args.test_seed, safe=mask)
+        results["test"][label] = {**report.summary(), "minutes": (time.perf_counter() - start) / 60}
+        print(f"{label:32s} {_line(report)}", flush=True)
+        path.write_text(json.dumps(results, indent=2, default=str))
+    print(f"results: {path}")
+
+
+def _line(report: EvaluationReport) -> str:
+    return (
+        f"C {report.crash}  MF {report.mission_failure}  DT {report.distance}  "
+        f"AV crashes {report.av_crash}  interventions/ep {report.interventions:.2f}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    t = sub.add_parser("throughput")
+    t.add_argument("--steps", type=int, default=400)
+    q = sub.add_parser("quality")
+    q.add_argument("--episodes", type=int, default=600)
+    q.add_argument("--prefill", type=int, default=50)
+    q.add_argument("--rotation-steps", type=int, default=1_000)
+    q.add_argument("--test-episodes", type=int, default=200)
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--test-seed", type=int, default=100_000)
+    q.add_argument("--runs", nargs="+", default=["social_mask", "egoistic_mask", "social_nomask"])
+    q.add_argument("--out", default="runs/bench_learning")
+    q.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args()
+    if args.what == "throughput":
+        throughput(args)
+    else:
+        quality(args)
+
+
+if __name__ == "__main__":
+    main()

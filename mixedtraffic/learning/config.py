@@ -1,0 +1,111 @@
+"""The configuration of a training run (paper §6), written to every checkpoint's JSON card.
+
+:class:`TrainingConfig` holds everything a run depends on: scenario, HV behaviour, SVO angle φ,
+safety threshold, observation, extractor, budget, seed, rotation and SafeDQN hyper-parameters.
+It imports neither torch nor stable-baselines3, so the command line stays quick to start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+from mixedtraffic import SCENARIO_IDS
+from mixedtraffic.rewards import SVOReward
+
+__all__ = ["SMOKE", "TrainingConfig"]
+
+SMOKE: dict[str, Any] = {  # the --smoke budget: seconds, for tests
+    "episodes": 4,
+    "steps": None,
+    "duration": 4.0,
+    "humans": 6,
+    "checkpoint_every": 2,
+    "dqn": {"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
+}
+
+
+@dataclass
+class TrainingConfig:
+    """Everything a training run depends on (stored in each checkpoint's card).
+
+    :param scenario: "merge" or "exit"
+    :param behaviour: HV behaviour ("aggressive", "moderate", "conservative", "mixed")
+    :param phi_degrees: SVO angle φ [°] in [0, 90]; 0 is egoistic
+    :param safety_threshold: TTC threshold safe_th [s]; 0 turns the mask off
+    :param observation: "kinematics" or "velocity_map"
+    :param observation_params: parameters of the observation model
+    :param extractor: "auto", "mlp", "conv3d" or "conv2d"
+    :param agents: number of AVs N
+    :param humans: number of HVs M (the mission HV included)
+    :param duration: episode length [s]
+    :param episodes: budget in episodes (or None with ``steps``)
+    :param steps: budget in env steps (or None with ``episodes``)
+    :param seed: seed of the learner and the env
+    :param rotation_steps: env steps between syncs w⁻ ← w⁺ and learner rotations
+    :param share_experience: store the partners' transitions too
+    :param checkpoint_every: episodes between checkpoints
+    :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
+    """
+
+    scenario: str = "merge"
+    behaviour: str = "mixed"
+    phi_degrees: float = 45.0  # [°]
+    safety_threshold: float = 1.5  # [s]
+    observation: str = "kinematics"
+    observation_params: dict[str, Any] = field(default_factory=dict)
+    extractor: str = "auto"
+    agents: int = 4
+    humans: int = 18
+    duration: float = 20.0  # [s]
+    episodes: int | None = 10_000
+    steps: int | None = None
+    seed: int = 0
+    rotation_steps: int = 1_000  # [env steps]
+    share_experience: bool = False
+    checkpoint_every: int = 500  # [episodes]
+    dqn: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIO_IDS:
+            raise ValueError(f"scenario={self.scenario!r} is unknown; choose one of {sorted(SCENARIO_IDS)}")
+        if (self.episodes is None) == (self.steps is None):
+            raise ValueError(
+                f"give exactly one budget: episodes={self.episodes!r}, steps={self.steps!r}"
+            )
+        if not 0 <= self.phi_degrees <= 90:
+            raise ValueError(f"phi_degrees={self.phi_degrees!r} must lie in [0, 90] [°]")
+        if not self.safety_threshold >= 0:
+            raise ValueError(f"safety_threshold={self.safety_threshold!r} must be >= 0 [s]")
+        if self.observation not in ("kinematics", "velocity_map"):
+            raise ValueError(
+                f"observation={self.observation!r} is unknown; choose 'kinematics' or 'velocity_map'"
+            )
+
+    @property
+    def env_id(self) -> str:
+        return SCENARIO_IDS[self.scenario]
+
+    def env_config(self) -> dict[str, Any]:
+        """The env config overrides of this run."""
+        return {
+            "controlled_vehicles": self.agents,
+            "humans_count": self.humans,
+            "behaviour": self.behaviour,
+            "duration": self.duration,
+            "observation": {"type": self.observation, **self.observation_params},
+            "reward": SVOReward.from_degrees(self.phi_degrees),
+            "safety": {"threshold": self.safety_threshold} if self.safety_threshold > 0 else None,
+        }
+
+    def agent_kwargs(self) -> dict[str, Any]:
+        """SafeDQN arguments of this run."""
+        return {"extractor": self.extractor, "safety": self.safety_threshold > 0, **self.dqn}
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> TrainingConfig:
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in known})
