@@ -177,6 +177,9 @@ def _register_learning(commands: Any) -> None:
     learning_commands = importlib.import_module("mixedtraffic.learning.commands")
     learning_commands.add_train_parser(commands)
     learning_commands.add_evaluate_parser(commands)
+    experiment_commands = importlib.import_module("mixedtraffic.experiments.commands")
+    experiment_commands.add_sweep_parser(commands)
+    experiment_commands.add_report_parser(commands)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

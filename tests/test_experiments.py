@@ -1,0 +1,90 @@
+"""The studies of paper §9: their job lists, their arithmetic, and one real sweep through the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mixedtraffic.cli import main
+from mixedtraffic.experiments import adaptation, comparison, sensitivity, transfer
+from mixedtraffic.experiments.commands import STUDIES, study_budget, study_module
+
+
+@pytest.mark.parametrize("study", STUDIES)
+def test_smoke_jobs_are_unique_and_serialisable(study: str) -> None:
+    jobs = study_module(study).jobs(study_budget(study, "smoke"))
+    names = [job.name for job in jobs]
+    assert jobs and len(set(names)) == len(names)
+    for job in jobs:
+        json.dumps(job.kwargs)  # a Ray task or a result card must be able to carry it
+
+
+@pytest.mark.parametrize("study", STUDIES)
+def test_budgets_grow_from_smoke_to_paper(study: str) -> None:
+    smoke, course, paper = (study_budget(study, b) for b in ("smoke", "course", "paper"))
+    assert smoke.train_episodes < course.train_episodes < paper.train_episodes == 10_000
+
+
+def test_adaptation_trains_in_each_pair_and_tests_in_all_eight() -> None:
+    jobs = adaptation.jobs(study_budget("adaptation", "smoke"))
+    trained = {(j.kwargs["training"]["scenario"], j.kwargs["training"]["behaviour"]) for j in jobs}
+    assert len(trained) == 8
+    assert all([s["name"] for s in j.kwargs["situations"]] == list(adaptation.PAIRS) for j in jobs)
+
+
+def test_comparison_isolates_the_mask() -> None:
+    jobs = {j.name.rsplit("_s", 1)[0]: j for j in comparison.jobs(study_budget("comparison", "smoke"))}
+    full, no_mask = jobs["full"].kwargs["training"], jobs["full_threshold0"].kwargs["training"]
+    assert full["safety_threshold"] > 0 and no_mask["safety_threshold"] == 0
+    assert {k: v for k, v in full.items() if k != "safety_threshold"} == {
+        k: v for k, v in no_mask.items() if k != "safety_threshold"
+    }
+    assert jobs["conv3d_a2c"].fn.endswith(":train_a2c_and_test")
+    assert jobs["conv2d_dqn"].kwargs["training"]["dqn"]["double_q"] is False
+
+
+def test_transfer_pretrains_on_plain_highway_driving_without_social_reward() -> None:
+    jobs = {j.name.split("_")[0]: j for j in transfer.jobs(study_budget("transfer", "smoke"))}
+    assert jobs["T1"].kwargs["source"] is None and jobs["T4"].kwargs["source"] is None
+    assert jobs["T2"].kwargs["source"]["phi_degrees"] == 0.0
+    assert jobs["T3"].kwargs["source"]["scenario"] == "exit" and jobs["T3"].kwargs["training"]["scenario"] == "merge"
+    assert jobs["T6"].kwargs["source"]["scenario"] == "merge" and jobs["T6"].kwargs["training"]["scenario"] == "exit"
+
+
+def test_steps_to_target_uses_the_moving_average() -> None:
+    curve = {"return": [0.0, 1.0, 0.0, 1.0, 1.0], "timesteps": [10.0, 20.0, 30.0, 40.0, 50.0]}
+    assert transfer.steps_to_target(curve, 1.0, window=1) == 20.0
+    assert transfer.steps_to_target(curve, 1.0, window=2) == 50.0  # needs two good episodes in a row
+    assert np.isnan(transfer.steps_to_target(curve, 2.0, window=1))
+
+
+def test_safety_gain_is_positive_when_social_avs_crash_less() -> None:
+    social = [{"C": 10.0, "DT": 330.0, "MF": 20.0, "episodes": 50}]
+    egoistic = [{"C": 30.0, "DT": 300.0, "MF": 60.0, "episodes": 50}]
+    gain = sensitivity._gain(social, egoistic)
+    assert gain["PG_safety"] == pytest.approx(20.0)
+    assert gain["PG_efficiency"] == pytest.approx(10.0)
+    assert gain["PG_safety_low"] < 20.0 < gain["PG_safety_high"]
+
+
+def test_smoke_sweep_through_the_cli_writes_results_figures_report_and_resumes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "sensitivity"
+    args = ["sweep", "sensitivity", "--budget", "smoke", "--out", str(out), "--workers", "2", "--no-progress"]
+    assert main(args) == 0
+    jobs = len(sensitivity.jobs(study_budget("sensitivity", "smoke")))
+    assert len(list(out.glob("jobs/*/result.json"))) == jobs
+    assert (out / "jobs" / "social_n4_s0" / "train" / "final" / "model.zip").exists()
+    rows = json.loads((out / "sensitivity.json").read_text())["1d"]
+    assert {r["agents"] for r in rows} == {2, 4} and all(np.isfinite(r["PG_safety"]) for r in rows)
+    assert (out / "sensitivity_2d_PG_safety.png").stat().st_size > 1_000
+    assert main(["report", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert "## Sensitivity (H1)" in report and "![sensitivity_1d_PG_safety.png]" in report
+    capsys.readouterr()
+    assert main(args) == 0  # second run: everything is done already
+    assert f"0 jobs ran, {jobs} already done" in capsys.readouterr().out
