@@ -44,7 +44,7 @@ def compare_policies(
     :param scenario: "merge" or "exit"
     :param threshold: safety mask TTC threshold [s]; 0 = no mask
     :param config: other env config keys
-    :return: rows with ``behaviour``, ``policy`` and :meth:`Rollout.metrics` keys (``mission``,
+    :return: rows with ``behaviour``, ``policy``, ``threshold`` and :meth:`Rollout.metrics` keys (``mission``,
         ``crash``, ``av_crash``, ``distance_m``, ``av_return``, ``interventions``, ...)
     """
     if episodes < 1:
@@ -66,7 +66,14 @@ def compare_policies(
         for name, policy in policies.items():
             for episode in range(episodes):
                 rollout = run_rollout(env, policy, seed + episode, mask=mask, substeps=False)
-                rows.append({"behaviour": str(behaviour), "policy": name, **rollout.metrics()})
+                rows.append(
+                    {
+                        "behaviour": str(behaviour),
+                        "policy": name,
+                        "threshold": threshold,
+                        **rollout.metrics(),
+                    }
+                )
         env.close()
     return rows
 

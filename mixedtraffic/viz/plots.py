@@ -109,13 +109,10 @@ def _draw_road(ax: Axes, rollout: Rollout) -> None:
 
 
 def _road_axes(ax: Axes, rollout: Rollout, aspect: float) -> None:
-    ys = (
-        np.concatenate([line[:, 1] for line in rollout.road.centrelines])
-        if rollout.road
-        else np.zeros(1)
-    )
     lane_width = rollout.road.lane_width if rollout.road else 4.0
-    ax.set_ylim(float(ys.max()) + lane_width, float(ys.min()) - lane_width)  # lane 0 on top
+    lanes = rollout.road.lanes_count if rollout.road else 1
+    # the highway, its ramp lane and some ramp beyond; lane 0 on top
+    ax.set_ylim((lanes + 2.5) * lane_width, -lane_width)
     ax.set_aspect(aspect)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

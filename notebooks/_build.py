@@ -1,0 +1,626 @@
+"""Write the walk-through notebooks (without outputs) from the cell lists below.
+
+Run ``python notebooks/_build.py`` after editing a notebook's cells here, so that the .ipynb
+files stay the generated form of this script. Each notebook opens with its learning goals, has
+a first code cell tagged ``parameters`` holding its budgets (``MIXEDTRAFFIC_SMOKE=1``, set by
+the test suite, shrinks them), and ends with exercises.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+HERE = Path(__file__).parent
+
+SMOKE = (
+    'SMOKE = os.environ.get("MIXEDTRAFFIC_SMOKE") == "1"  # the test suite sets it: tiny budgets'
+)
+
+
+def md(text: str) -> tuple[str, str]:
+    return ("md", text.strip())
+
+
+def code(text: str) -> tuple[str, str]:
+    return ("code", text.strip())
+
+
+def parameters(text: str) -> tuple[str, str]:
+    return ("parameters", f"import os\n\n{SMOKE}\n{text.strip()}")
+
+
+NOTEBOOKS: dict[str, list[tuple[str, str]]] = {}
+
+NOTEBOOKS["00-quickstart"] = [
+    md("""
+# 00 · Quickstart: one merge, four AVs
+
+A human driver (magenta) must merge from an on-ramp onto a busy highway. Four autonomous
+vehicles (AVs, green) share the road with human drivers (HVs, red = aggressive). Whether the
+merge succeeds depends on what the AVs do.
+
+**Learning goals**
+- create the environment and read what it returns: one observation and one reward per AV;
+- drive the AVs with a scripted policy for one seeded episode;
+- look at the episode: a snapshot, an animation and its metrics.
+"""),
+    parameters("""
+SEED = 0  # episode seed: one seed, one rollout
+"""),
+    code("""
+import gymnasium as gym
+from IPython.display import HTML
+
+import mixedtraffic
+from mixedtraffic.policies import Yielding
+from mixedtraffic.viz import plots, run_rollout
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+"""),
+    md("""
+## The environment
+
+`gym.make` builds the merge scenario. The action is a tuple with one meta-action per AV
+(0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT, 3 FASTER, 4 SLOWER); the observation is a tuple with one
+array per AV.
+"""),
+    code("""
+env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive"})
+observations, info = env.reset(seed=SEED)
+print(env.action_space)
+print(len(observations), "observations of shape", observations[0].shape)
+"""),
+    md("""
+`env.unwrapped.scene()` is the traffic as numpy arrays, the same snapshot the rewards and the
+safety mask read. A scripted policy maps it to actions.
+"""),
+    code("""
+scene = env.unwrapped.scene()
+policy = Yielding()  # slows down to open a gap while the mission vehicle is beside or ahead
+actions = policy(scene)
+observations, reward, terminated, truncated, info = env.step(actions)
+print("actions:", [mixedtraffic.ACTIONS[a] for a in actions])
+print("per-AV rewards:", [round(r, 3) for r in info["agents_rewards"]])
+print("mission:", info["mission"])
+"""),
+    md("""
+## One recorded episode
+
+`run_rollout` plays a whole seeded episode and keeps every simulation frame, the actions, the
+reward terms and the safety scores.
+"""),
+    code("""
+rollout = run_rollout(env, Yielding(), seed=SEED)
+rollout.metrics()
+"""),
+    code("""
+plots.plot_frame(rollout, index=0);
+"""),
+    code("""
+plots.plot_frame(rollout, index=-1);
+"""),
+    md("The animation follows the mission vehicle (press play; no ffmpeg needed)."),
+    code("""
+HTML(plots.animation_html(plots.animate_rollout(rollout)))
+"""),
+    md("""
+## Try it
+
+Pick another policy or seed and press **Run**. `blocking` AVs tailgate and leave no gap.
+"""),
+    code("""
+RolloutPanel(PanelSettings(behaviour="aggressive"), controls=("policy", "seed"))
+"""),
+    md("""
+## Exercises
+
+1. Run the `blocking` policy with seeds 0 to 4. In how many episodes does the merge fail?
+2. Change `"behaviour"` to `"conservative"`. Does the blocking policy still make the merge fail?
+3. Read `info["agents_crashed"]` and `info["crashed"]` after an episode: which vehicles crashed, in what order?
+"""),
+]
+
+NOTEBOOKS["01-scenarios-and-human-drivers"] = [
+    md("""
+# 01 · Scenarios and human drivers
+
+**Learning goals**
+- know the two scenarios, merge and exit, and what the mission vehicle must do in each;
+- read the three behaviour presets (IDM + MOBIL parameters) and graded aggressiveness;
+- see what the parameters do: aggressive drivers keep shorter gaps and change lanes more.
+"""),
+    parameters("""
+EPISODES = 1 if SMOKE else 3  # episodes per preset for the gap and lane-change measures
+SEED = 0
+"""),
+    code("""
+import gymnasium as gym
+import numpy as np
+
+from mixedtraffic import behaviours
+from mixedtraffic.policies import KeepHeadway
+from mixedtraffic.viz import plots, run_rollout
+from mixedtraffic.viz.traffic import lane_changes, time_gaps
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+"""),
+    md("""
+## Two scenarios
+
+In **merge** the mission HV starts on an on-ramp and must reach a highway lane before the
+merge lane ends. In **exit** it starts in the left lane and must reach the exit lane on the right.
+"""),
+    code("""
+for scenario in ("merge", "exit"):
+    env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "mixed"})
+    plots.plot_frame(run_rollout(env, KeepHeadway(), seed=SEED, substeps=False), index=0)
+"""),
+    md("""
+## Behaviour presets
+
+IDM sets the speed (time gap T, minimum gap d0, acceleration a_max, comfortable braking
+a_des); MOBIL decides lane changes (politeness p, incentive threshold Δa_th, safe braking b_safe).
+"""),
+    code("""
+names = ["politeness", "min_acc_gain", "max_braking_imposed", "time_gap", "min_gap", "acc_max", "comfort_decel"]
+print(f"{'':14}" + "".join(f"{n:>20}" for n in names))
+for preset in behaviours.PRESETS.values():
+    print(f"{preset.name:14}" + "".join(f"{getattr(preset, n):>20g}" for n in names))
+"""),
+    md("""
+**Graded aggressiveness** interpolates from conservative (0) to aggressive (1), separately for
+the lateral (MOBIL) and the longitudinal (IDM) parameters.
+"""),
+    code("""
+behaviours.graded(lateral=0.5, longitudinal=0.0)
+"""),
+    md("""
+## What the parameters do
+
+Drive the AVs with a plain headway keeper and measure, for each preset, the HVs' time gaps to
+their leader and their lane changes.
+"""),
+    code("""
+gaps, changes = {}, {}
+for name in behaviours.PRESETS:
+    env = gym.make("mixedtraffic/merge-v0", config={"behaviour": name})
+    runs = [run_rollout(env, KeepHeadway(), seed=SEED + k) for k in range(EPISODES)]
+    gaps[name] = np.concatenate([time_gaps(r, name) for r in runs])
+    changes[name] = sum(lane_changes(r, name) for r in runs) / EPISODES
+    print(f"{name:13} median time gap {np.median(gaps[name]):.2f} s, {changes[name]:.0f} lane changes per episode")
+"""),
+    code("""
+plots.metric_bars(
+    {name: {"time gap [s]": plots.mean_interval(g)} for name, g in gaps.items()},
+    ylabel="time gap to the leader [s]", title="mean HV time gap (95 % CI)",
+);
+"""),
+    md("""
+## Try it
+
+Choose a preset or `graded` with its two levels, and watch the HVs. Aggressive lateral levels
+make them weave; aggressive longitudinal levels make them tailgate.
+"""),
+    code("""
+RolloutPanel(
+    PanelSettings(policy="keep-headway", behaviour="graded", lateral=1.0, longitudinal=0.0),
+    controls=("scenario", "behaviour", "lateral", "longitudinal", "seed"),
+)
+"""),
+    md("""
+## Exercises
+
+1. Measure time gaps for `behaviours.graded(lateral=0, longitudinal=x)` with x in 0, 0.5, 1 (pass
+   the dict `{"lateral": 0, "longitudinal": x}` as `behaviour`). Is the median gap monotonic in x?
+2. Which parameter makes conservative drivers never change lanes here: p, Δa_th or b_safe?
+   Build a `DriverBehaviour` that differs from conservative in only one of them and count lane changes.
+3. In exit, how does the `"mixed"` traffic colour the vehicles? Count the presets in one episode.
+"""),
+]
+
+NOTEBOOKS["02-svo-and-reward-terms"] = [
+    md("""
+# 02 · The SVO reward and its terms
+
+Each AV i gets its own reward R_i = cos φ · r_i + sin φ · [social terms]. The social value
+orientation angle φ sets how much the AV cares about the others: φ = 0 is egoistic,
+φ = 90° purely altruistic.
+
+**Learning goals**
+- read the reward's formula from the object itself;
+- decompose an episode's rewards into their terms;
+- see how φ weighs a cooperative and an uncooperative episode;
+- write a reward term of your own.
+"""),
+    parameters("""
+SEED = 0
+"""),
+    code("""
+from dataclasses import dataclass
+
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import numpy as np
+
+from mixedtraffic.policies import Blocking, Yielding
+from mixedtraffic.rewards import (
+    RewardContext,
+    RewardTerm,
+    SVOReward,
+    default_ego_utility,
+    default_reward,
+)
+from mixedtraffic.viz import plots, run_rollout
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+"""),
+    code("""
+print(default_reward())
+"""),
+    md("""
+## Decomposition
+
+`info["reward_terms"]` holds every term's value per AV and step: `ego/<term>` add up to `ego`
+(r_i), `social/<term>` to `social`, and `svo` is R_i.
+"""),
+    code("""
+env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive"})
+yielding = run_rollout(env, Yielding(), seed=SEED, substeps=False)
+plots.reward_decomposition(yielding, agent=0);
+"""),
+    md("""
+## What φ rewards
+
+A scripted policy does not read its reward, so the same two episodes can be scored at every φ:
+R(φ) = cos φ · Σ ego + sin φ · Σ social. With a large φ the AVs are paid for the traffic
+around them, including the merging driver.
+"""),
+    code("""
+blocking = run_rollout(env, Blocking(), seed=SEED, substeps=False)
+phis = np.radians(np.arange(0, 91, 5))
+fig, ax = plt.subplots(figsize=(6, 3.5))
+for name, rollout in (("yielding", yielding), ("blocking", blocking)):
+    agents = range(len(rollout.agents))
+    ego = np.mean([rollout.term_series(i)["ego"].sum() for i in agents])
+    social = np.mean([rollout.term_series(i)["social"].sum() for i in agents])
+    returns = np.cos(phis) * ego + np.sin(phis) * social
+    ax.plot(np.degrees(phis), returns, label=f"{name} (mission {rollout.mission['status']})")
+ax.set(xlabel="φ [deg]", ylabel="episode return (mean over AVs)")
+ax.legend();
+"""),
+    md("""
+Read the two curves before you trust a reward: does the episode in which the mission succeeds
+earn more? Slowing down to open a gap costs the yielding AVs their speed term, and slows the
+HVs behind them, which costs sympathy; the mission bonus is paid once, divided by the distance
+to the merging driver. Whether cooperation pays is a property of the reward's weights, not of φ
+alone, and it is what a learned AV will optimise.
+"""),
+    md("""
+## A term of your own
+
+A term is a small frozen dataclass with a `name` and `__call__(ctx, agent)`. This one penalises
+harsh braking (deceleration above 3 m/s²); it joins the ego utility.
+"""),
+    code("""
+@dataclass(frozen=True, repr=False)
+class HarshBraking(RewardTerm):
+    threshold: float = 3.0  # [m/s²]
+    name: str = "harsh_braking"
+
+    def __call__(self, ctx: RewardContext, agent: int) -> float:
+        return float(-ctx.acceleration[ctx.agent_slot(agent)] > self.threshold)
+
+
+reward = SVOReward.from_degrees(45, ego=default_ego_utility() - 0.5 * HarshBraking())
+print(reward)
+"""),
+    code("""
+env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive", "reward": reward})
+rollout = run_rollout(env, Yielding(), seed=SEED, substeps=False)
+print("harsh braking per step, av_0:", rollout.term_series(0)["ego/harsh_braking"])
+plots.reward_decomposition(rollout, agent=0);
+"""),
+    md("""
+## Try it
+
+φ changes the reward, not what a scripted policy does: watch the decomposition's balance move.
+"""),
+    code("""
+RolloutPanel(PanelSettings(phi_degrees=0), controls=("policy", "phi", "seed"), animate=False)
+"""),
+    md("""
+## Exercises
+
+1. Which terms make the gap between the two curves? Compare the decompositions of `yielding` and `blocking`.
+2. Raise the mission bonus weight w with
+   `SVOReward.from_degrees(45, social=Cooperation() + Sympathy() + MissionBonus(weight=w))`
+   and rerun both episodes with that reward. From which w does the yielding episode earn more?
+3. Write a `Comfort` term that penalises `|acceleration|` linearly, and check its values in the decomposition.
+"""),
+]
+
+NOTEBOOKS["03-aggressiveness"] = [
+    md("""
+# 03 · Why cooperation matters more with aggressive drivers
+
+Aggressive human drivers keep short gaps and never yield, so the merging driver finds no room
+unless the AVs make some. Here the AVs are scripted: **yielding** AVs open a gap, **keep-headway**
+AVs ignore the merge, **blocking** AVs close the gaps. (Learned social and egoistic AVs take
+their place once trained checkpoints ship.)
+
+**Learning goals**
+- measure mission failure and crash rates across behaviours, with confidence intervals;
+- compare the gap between cooperative and uncooperative AVs from conservative to aggressive HVs;
+- tell an effect from noise: how many episodes a difference needs.
+"""),
+    parameters("""
+EPISODES = 1 if SMOKE else 8  # episodes per (behaviour, policy) pair
+SEED = 0
+THRESHOLD = 1.5  # [s] safety mask for all AVs (0 = off)
+"""),
+    code("""
+from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic.viz import plots
+from mixedtraffic.viz.compare import compare_policies, share_table
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+
+POLICIES = {"yielding": Yielding(), "keep-headway": KeepHeadway(), "blocking": Blocking()}
+"""),
+    code("""
+rows = compare_policies(POLICIES, behaviours=("conservative", "moderate", "aggressive"),
+                        episodes=EPISODES, seed=SEED, threshold=THRESHOLD)
+len(rows)
+"""),
+    code("""
+plots.metric_bars(share_table(rows, "mission_failed"), ylabel="mission failed [%]",
+                  title=f"mission failure, {EPISODES} episodes per bar (95 % Wilson CI)");
+"""),
+    code("""
+plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]", title="crashes (any vehicle)");
+"""),
+    md("""
+Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the
+AVs do, and blocking AVs make it fail. Conservative HVs leave gaps, but a conservative merging
+driver also needs a large one (b_safe = 2 m/s²), so even cooperative AVs do not always suffice.
+The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
+shown". Raise `EPISODES` in the parameters cell to narrow them.
+"""),
+    md("""
+## Graded aggressiveness
+
+The same comparison along the graded scale, from conservative (0) to aggressive (1) on both
+axes at once.
+"""),
+    code("""
+graded_rows = compare_policies({"yielding": Yielding(), "blocking": Blocking()}, behaviours=(0.0, 0.5, 1.0),
+                               episodes=EPISODES, seed=SEED, threshold=THRESHOLD)
+plots.metric_bars(share_table(graded_rows, "mission_failed"), ylabel="mission failed [%]",
+                  title="mission failure vs aggressiveness level");
+"""),
+    md("""
+## Try it
+
+Set the human drivers, then compare `yielding` and `blocking` on the same seed.
+"""),
+    code("""
+RolloutPanel(PanelSettings(), controls=("policy", "behaviour", "lateral", "longitudinal", "seed"))
+"""),
+    md("""
+## Exercises
+
+1. Which axis matters more for the merge: lateral or longitudinal aggressiveness? Compare
+   `{"lateral": 1, "longitudinal": 0}` with `{"lateral": 0, "longitudinal": 1}`.
+2. Repeat the comparison in the exit scenario (`scenario="exit"`). Is the pattern the same?
+3. The paper's performance gain is PG = C(egoistic) − C(social). Compute a mission-failure
+   version of it per behaviour from `share_table` and check that it grows with aggressiveness.
+"""),
+]
+
+NOTEBOOKS["04-safety-mask"] = [
+    md("""
+# 04 · The safety mask
+
+Before an AV acts, the safety prioritizer predicts a few seconds of driving under each of its
+five meta-actions and scores each by its time to collision (TTC = gap / closing speed). Actions
+scoring below the threshold are removed, and an unsafe choice is replaced.
+
+**Learning goals**
+- compute TTC scores on a hand-built scene and read which actions the mask removes;
+- follow the mask's interventions during an episode;
+- measure crashes with and without the mask.
+"""),
+    parameters("""
+EPISODES = 2 if SMOKE else 10  # random-AV episodes per behaviour, with and without the mask
+SEED = 0
+THRESHOLD = 1.5  # [s]
+"""),
+    code("""
+import gymnasium as gym
+
+from mixedtraffic.policies import Yielding
+from mixedtraffic.safety import ACTION_NAMES, SafetyMask
+from mixedtraffic.scene import AV, HV, make_scene
+from mixedtraffic.viz import plots, run_rollout
+from mixedtraffic.viz.compare import compare_policies, share_table
+from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+"""),
+    md("""
+## TTC on a hand-built scene
+
+An AV at 25 m/s in lane 0 (the left lane), a slower car (20 m/s) 25 m ahead in the same lane,
+and a car alongside in lane 1.
+"""),
+    code("""
+scene = make_scene([[0, 0], [25, 0], [1, 4]], speed=[25, 20, 25], kind=[AV, HV, HV], lanes_count=2)
+assessment = SafetyMask(threshold=THRESHOLD).evaluate(scene)
+for action, score, safe in zip(ACTION_NAMES, assessment.scores[0], assessment.mask[0], strict=True):
+    print(f"{action:10} TTC {score:6.2f} s  {'safe' if safe else 'REMOVED'}")
+"""),
+    md("""
+The lane change into the car alongside scores 0, and so does speeding up. Keeping the speed,
+the 20 m gap shrinks by 5 m/s to 5 m at the end of the 3 s horizon: TTC = 5 m / 5 m/s = 1 s,
+below the threshold. There is no lane to the left, so
+LANE_LEFT acts as IDLE. Braking is the safe way out.
+
+## Interventions during an episode
+
+Yielding AVs brake to open a gap, but braking can be unsafe for the tailgating HV behind: the
+mask then replaces SLOWER.
+"""),
+    code("""
+env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive"})
+mask = SafetyMask(threshold=THRESHOLD, target_speeds=(10.0, 15.0, 20.0, 25.0, 30.0))
+rollout = run_rollout(env, Yielding(), seed=SEED, mask=mask, substeps=False)
+for record in rollout.steps:
+    for intervention in record.interventions:
+        print(f"t = {record.time:4.1f} s  {intervention}")
+"""),
+    code("""
+plots.safety_scores(rollout, agent=0);
+"""),
+    md("""
+## Crashes with and without the mask
+
+Random AVs are the hardest test: they change lanes into cars and brake in front of them.
+"""),
+    code("""
+rows = []
+for threshold in (0.0, THRESHOLD):
+    rows += compare_policies({"random": RandomPolicy(SEED)}, behaviours=("conservative", "moderate", "aggressive"),
+                             episodes=EPISODES, seed=SEED, threshold=threshold)
+for row in rows:
+    row["mask"] = f"TTC ≥ {row['threshold']} s" if row["threshold"] else "no mask"
+plots.metric_bars(share_table(rows, "av_crash", series="mask"), ylabel="episodes with an AV crash [%]",
+                  title=f"random AVs, {EPISODES} episodes per bar (95 % Wilson CI)");
+"""),
+    md("""
+## Try it
+
+Move the threshold: 0 turns the mask off; a large threshold removes more actions.
+"""),
+    code("""
+RolloutPanel(PanelSettings(threshold=THRESHOLD), controls=("policy", "behaviour", "threshold", "seed"))
+"""),
+    md("""
+## Exercises
+
+1. In the hand-built scene, move the slow car to 35 m ahead. Which actions become safe again? Why not FASTER?
+2. Plot the crash rate of random AVs against the threshold (0, 0.5, 1, 1.5, 3 s). Where does it flatten?
+3. A large threshold is safe but costly: measure the yielding AVs' mission failures at 1.5 s and at 3 s.
+"""),
+]
+
+NOTEBOOKS["06-replay-with-rerun"] = [
+    md("""
+# 06 · Replay a rollout with rerun
+
+[rerun](https://rerun.io) records a rollout to a `.rrd` file that you can scrub through frame by
+frame: the road, every vehicle with its velocity, each AV's speed, reward terms and safety
+scores, and a log of actions, mask interventions, crashes and the mission.
+
+**Learning goals**
+- record a rollout to a file and know what it holds;
+- replay it in the notebook, and in the native viewer;
+- find the moment the mask intervened and read why.
+"""),
+    parameters("""
+SEED = 0
+OUT_DIR = os.environ.get("MIXEDTRAFFIC_OUT", "rollouts")  # where the .rrd files go
+"""),
+    code("""
+from pathlib import Path
+
+import gymnasium as gym
+
+from mixedtraffic.cli import main as mixedtraffic_cli
+from mixedtraffic.policies import Yielding
+from mixedtraffic.safety import SafetyMask
+from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, show
+"""),
+    code("""
+env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive"})
+path = Path(OUT_DIR) / f"merge-yielding-seed{SEED}.rrd"
+mask = SafetyMask(threshold=1.5, target_speeds=(10.0, 15.0, 20.0, 25.0, 30.0))
+rollout = record_rollout(env, Yielding(), path, seed=SEED, mask=mask)
+print(path, f"{path.stat().st_size / 1e6:.1f} MB", rollout.metrics())
+"""),
+    md("""
+## What is in the file
+
+Entities are paths: `world/...` for the 2D view, `speed/<av>`, `reward/<av>/<term>` and
+`safety/<av>/<action>` for the time series, `events` for the log. Each row is one logged instant.
+"""),
+    code("""
+rows = entity_rows(path)
+for entity in sorted(rows):
+    if entity.startswith(("/world", "/events", "/speed", "/reward/av_0", "/safety/av_0")):
+        print(f"{entity:32} {rows[entity]:4d} rows")
+"""),
+    code("""
+for time, level, text in event_log(path):
+    if level != "INFO" or text.startswith("mission"):
+        print(f"{time:5.1f} s {level:5} {text}")
+"""),
+    md("""
+## Replay in the notebook
+
+The viewer opens with the road on the left and the time series on the right. Drag the time
+cursor, click a vehicle, pick another AV's tab.
+
+*No internet in the room?* The viewer's web assets come from `app.rerun.io` by default. Set
+`RERUN_NOTEBOOK_ASSET=inline` (assets embedded in the notebook) or `RERUN_NOTEBOOK_ASSET=serve-local`
+(a local asset server) in the environment before starting Jupyter.
+"""),
+    code("""
+show(path)
+"""),
+    md("""
+## Replay in the native viewer
+
+From a terminal: `mixedtraffic replay rollouts/merge-yielding-seed0.rrd`. Here we only print the
+command it runs (`--dry-run`).
+"""),
+    code("""
+mixedtraffic_cli(["replay", str(path), "--dry-run"])
+"""),
+    md("""
+## Exercises
+
+1. Record the `Blocking` policy on the same seed and open both files: where does the mission fail?
+2. Find the first intervention in the event log, then the `safety/av_*` plots at that time:
+   which action's TTC fell below the threshold?
+3. Record with `substeps=False`. How much smaller is the file, and what do you lose when scrubbing?
+"""),
+]
+
+
+def build(name: str, cells: list[tuple[str, str]]) -> nbformat.NotebookNode:
+    notebook = new_notebook()
+    for kind, source in cells:
+        if kind == "md":
+            notebook.cells.append(new_markdown_cell(source))
+        else:
+            cell = new_code_cell(source)
+            if kind == "parameters":
+                cell.metadata["tags"] = ["parameters"]
+            notebook.cells.append(cell)
+    notebook.metadata["kernelspec"] = {
+        "display_name": "Python 3",
+        "language": "python",
+        "name": "python3",
+    }
+    notebook.metadata["language_info"] = {"name": "python"}
+    for k, cell in enumerate(notebook.cells):
+        cell["id"] = f"{name[:2]}-{k:02d}"  # stable ids: regenerating gives the same file
+    return notebook
+
+
+def main() -> None:
+    for name, cells in NOTEBOOKS.items():
+        nbformat.write(build(name, cells), HERE / f"{name}.ipynb")
+        print(f"wrote notebooks/{name}.ipynb")
+
+
+if __name__ == "__main__":
+    main()

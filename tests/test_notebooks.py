@@ -1,0 +1,60 @@
+"""Every notebook runs top to bottom at the small budgets of ``MIXEDTRAFFIC_SMOKE=1``.
+
+The notebooks are executed with nbclient (what nbmake uses) in their own folder, with their
+``.rrd`` outputs sent to a temporary folder. A notebook must also keep its teaching contract: it
+opens with learning goals, its first code cell is tagged ``parameters``, and it ends with
+exercises.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("[0-9][0-9]-*.ipynb"))
+BUDGET_S = 120.0  # [s] per notebook at the smoke budgets, on 2 cores
+
+
+def test_there_are_notebooks() -> None:
+    assert len(NOTEBOOKS) >= 6
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_shape(path: Path) -> None:
+    notebook = nbformat.read(path, as_version=4)
+    first_code = next(c for c in notebook.cells if c.cell_type == "code")
+    assert "parameters" in first_code.metadata.get("tags", [])
+    assert "MIXEDTRAFFIC_SMOKE" in first_code.source
+    assert "Learning goals" in notebook.cells[0].source
+    assert notebook.cells[-1].source.startswith("## Exercises")
+    assert all(not c.get("outputs") for c in notebook.cells if c.cell_type == "code"), (
+        "commit without outputs"
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MIXEDTRAFFIC_SMOKE", "1")
+    monkeypatch.setenv("MIXEDTRAFFIC_OUT", str(tmp_path))
+    monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
+    notebook = nbformat.read(path, as_version=4)
+    client = NotebookClient(
+        notebook,
+        timeout=int(BUDGET_S),
+        kernel_name="python3",
+        resources={"metadata": {"path": str(path.parent)}},
+    )
+    started = time.perf_counter()
+    client.execute()
+    elapsed = time.perf_counter() - started
+    print(f"{path.name}: {elapsed:.1f} s")
+    assert elapsed < BUDGET_S
+    shown = [set(o.get("data", {})) for c in notebook.cells for o in c.get("outputs", [])]
+    figures = sum("image/png" in kinds for kinds in shown)
+    widgets = sum("application/vnd.jupyter.widget-view+json" in kinds for kinds in shown)
+    assert figures + widgets >= 1, "a notebook shows a figure or a widget"
