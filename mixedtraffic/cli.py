@@ -96,7 +96,8 @@ def demo(args: argparse.Namespace) -> int:
     """Cooperative vs headway-keeping AVs in merge with aggressive HVs, safety mask on."""
     config = {"behaviour": args.behaviour, "safety": None}
     env = gym.make(mixedtraffic.SCENARIO_IDS[args.scenario], config=config)
-    mask = SafetyMask(threshold=args.threshold) if args.threshold > 0 else None
+    speeds = tuple(float(v) for v in env.unwrapped.config["av_target_speeds"])  # type: ignore[attr-defined]
+    mask = SafetyMask(threshold=args.threshold, target_speeds=speeds) if args.threshold > 0 else None
     rows: list[dict[str, Any]] = []
     policies = ("yielding", "blocking")
     started = time.perf_counter()
