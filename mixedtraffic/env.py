@@ -203,6 +203,12 @@ class MixedTrafficEnv(AbstractEnv):
     @staticmethod
     def _safety_from_config(config: dict[str, Any]) -> SafetyMask | None:
         spec = config["safety"]
+        speeds = tuple(float(v) for v in config["av_target_speeds"])
+        if isinstance(spec, SafetyMask) and tuple(spec.target_speeds) != speeds:
+            raise ValueError(
+                f"safety.target_speeds={spec.target_speeds!r} must equal av_target_speeds={speeds!r}"
+                " (the mask predicts the AVs' FASTER and SLOWER with them)"
+            )
         if spec is None or isinstance(spec, SafetyMask):
             return spec
         if not isinstance(spec, dict):
@@ -211,7 +217,7 @@ class MixedTrafficEnv(AbstractEnv):
         unknown = sorted(set(spec) - allowed)
         if unknown:
             raise ValueError(f"safety got unknown keys {unknown}; allowed: {sorted(allowed)}")
-        return SafetyMask(**spec, target_speeds=tuple(float(v) for v in config["av_target_speeds"]))
+        return SafetyMask(**spec, target_speeds=speeds)
 
     # ------------------------------------------------------------------ spaces
 

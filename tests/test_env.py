@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 import mixedtraffic  # noqa: F401  (registers the ids)
 from mixedtraffic.behaviours import HumanDriver
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic.safety import SafetyMask
 from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver
 from mixedtraffic.scene import AV, HV, MISSION
 from mixedtraffic.views import LearnerView
@@ -196,6 +197,7 @@ def test_kinematics_observation_is_relative_to_each_agent() -> None:
         ({"safety": {"threshold": -1}}, "threshold=-1"),
         ({"safety": {"ttc": 2}}, "unknown keys \\['ttc'\\]"),
         ({"reward": 3}, "reward=3"),
+        ({"safety": SafetyMask(target_speeds=(15, 20, 25, 30, 35))}, "must equal av_target_speeds"),
     ],
 )
 def test_bad_config_names_the_key_and_what_is_allowed(config: dict[str, Any], match: str) -> None:
