@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "AutonomousVehicle",
+    "HighwayScenario",
     "MissionDriver",
     "MissionStatus",
     "Scenario",
@@ -259,6 +260,43 @@ class Scenario(Protocol):
     def mission_status(self, mission: MissionDriver) -> MissionStatus:
         """Judge the mission vehicle now (``pending`` until it succeeds or can no longer)."""
         ...
+
+
+class HighwayScenario:
+    """What merge and exit share: their settings and the platoon plan around the mission HV.
+
+    :param lanes_count: number of highway lanes
+    :param speed_limit: speed limit of the highway lanes [m/s]
+    :param classes: the road and vehicle classes to build with
+    """
+
+    name = "highway"
+    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
+
+    def __init__(
+        self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
+    ) -> None:
+        self.lanes_count = lanes_count
+        self.speed_limit = speed_limit
+        self.classes = classes
+
+    def plan(
+        self, env: MixedTrafficEnv, humans: list[DriverBehaviour]
+    ) -> tuple[float, SpawnPlan]:
+        """The mission HV's jittered starting abscissa [m] and the platoons around it."""
+        rng = env.np_random
+        x_mission = self.MISSION_START + rng.uniform(-10.0, 10.0)
+        plan = plan_platoons(
+            rng,
+            avs=env.config["controlled_vehicles"],
+            humans=humans,
+            lanes=self.lanes_count,
+            centre=x_mission,
+            spacing=env.config["spawn_spacing"],
+            speed=env.config["initial_speed"],
+            x_min=0.0,
+        )
+        return x_mission, plan
 
 
 def scenario_from_name(

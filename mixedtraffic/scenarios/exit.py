@@ -30,13 +30,11 @@ from highway_env.road.road import LaneIndex, Road, RoadNetwork
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.scenarios import (
     MISSION_COLOUR,
-    PLAIN_CLASSES,
     AutonomousVehicle,
+    HighwayScenario,
     MissionDriver,
     MissionStatus,
-    SimulationClasses,
     place_traffic,
-    plan_platoons,
 )
 
 if TYPE_CHECKING:
@@ -47,7 +45,7 @@ __all__ = ["ExitScenario"]
 LANE_WIDTH = StraightLane.DEFAULT_WIDTH  # [m]
 
 
-class ExitScenario:
+class ExitScenario(HighwayScenario):
     """Highway with an off-ramp; the mission HV must reach it from the leftmost lane.
 
     :param lanes_count: number of highway lanes
@@ -60,14 +58,6 @@ class ExitScenario:
     EXIT_LENGTH = 100.0  # [m] length of the exit lane 1→2
     ROAD_LENGTH = 1200.0  # [m] node 3
     RAMP_RADIUS = 150.0  # [m] radius of the off-ramp
-    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
-
-    def __init__(
-        self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
-    ) -> None:
-        self.lanes_count = lanes_count
-        self.speed_limit = speed_limit
-        self.classes = classes
 
     @property
     def exit_lane(self) -> LaneIndex:
@@ -116,18 +106,8 @@ class ExitScenario:
     def make_vehicles(
         self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
-        road, rng, n = env.road, env.np_random, self.lanes_count
-        x_mission = self.MISSION_START + rng.uniform(-10.0, 10.0)
-        plan = plan_platoons(
-            rng,
-            avs=env.config["controlled_vehicles"],
-            humans=behaviours,
-            lanes=n,
-            centre=x_mission,
-            spacing=env.config["spawn_spacing"],
-            speed=env.config["initial_speed"],
-            x_min=0.0,
-        )
+        road, n = env.road, self.lanes_count
+        x_mission, plan = self.plan(env, behaviours)
         # the mission HV takes the leftmost-lane HV slot nearest to the platoons' centre
         humans_slots = np.flatnonzero(~plan.is_av)
         left = humans_slots[plan.lane[humans_slots] == 0]

@@ -30,13 +30,11 @@ from highway_env.vehicle.objects import Obstacle
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.scenarios import (
     MISSION_COLOUR,
-    PLAIN_CLASSES,
     AutonomousVehicle,
+    HighwayScenario,
     MissionDriver,
     MissionStatus,
-    SimulationClasses,
     place_traffic,
-    plan_platoons,
 )
 
 if TYPE_CHECKING:
@@ -47,7 +45,7 @@ __all__ = ["MergeScenario"]
 LANE_WIDTH = StraightLane.DEFAULT_WIDTH  # [m]
 
 
-class MergeScenario:
+class MergeScenario(HighwayScenario):
     """Highway with an on-ramp; the mission HV must merge before the merge lane ends.
 
     :param lanes_count: number of highway lanes
@@ -62,16 +60,8 @@ class MergeScenario:
     CONVERGING_LENGTH = 80.0  # [m] sine section k→b
     RAMP_START = 200.0  # [m] node j
     ROAD_LENGTH = 1200.0  # [m] node d
-    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
     MISSION_SPEED = 20.0  # [m/s] mean initial speed of the mission HV
     AMPLITUDE = 3.25  # [m] half the lateral offset of the converging section
-
-    def __init__(
-        self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
-    ) -> None:
-        self.lanes_count = lanes_count
-        self.speed_limit = speed_limit
-        self.classes = classes
 
     @property
     def merge_lane(self) -> LaneIndex:
@@ -131,17 +121,7 @@ class MergeScenario:
         self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         road, rng, n = env.road, env.np_random, self.lanes_count
-        x_mission = self.MISSION_START + rng.uniform(-10.0, 10.0)
-        plan = plan_platoons(
-            rng,
-            avs=env.config["controlled_vehicles"],
-            humans=behaviours[:-1],
-            lanes=n,
-            centre=x_mission,
-            spacing=env.config["spawn_spacing"],
-            speed=env.config["initial_speed"],
-            x_min=0.0,
-        )
+        x_mission, plan = self.plan(env, behaviours[:-1])
         avs, humans = place_traffic(env, road, plan, self._highway_lane, self.classes)
         ramp = road.network.get_lane(("j", "k", 0))
         mission = self.classes.mission(
