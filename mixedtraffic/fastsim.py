@@ -39,17 +39,21 @@ from __future__ import annotations
 import bisect
 import math
 from itertools import count
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from highway_env.road.lane import CircularLane, SineLane, StraightLane
 from highway_env.road.road import LaneIndex, Road, RoadNetwork
 from highway_env.utils import not_zero
-from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
 
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
-from mixedtraffic.fastsim_collisions import candidate_pairs, polygons_intersecting
+from mixedtraffic.fastsim_collisions import (
+    PairTable,
+    candidate_pairs,
+    pair_table,
+    polygons_intersecting,
+)
 from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver, SimulationClasses
 
 __all__ = [
@@ -75,6 +79,17 @@ def _wrap_to_pi(x: np.ndarray) -> np.ndarray:
 def _not_zero(x: np.ndarray, eps: float = 1e-2) -> np.ndarray:
     """highway_env.utils.not_zero, elementwise."""
     return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
+
+
+class _ActState(NamedTuple):
+    """What the vehicles' own decisions read from FastRoad while it acts (positions frozen)."""
+
+    columns: dict[int, int]  # id(vehicle or object) -> column
+    vehicles: int  # the first columns are vehicles, then objects
+    cos: list[float]  # cos(heading) per column
+    sin: list[float]
+    s: list[list[float]]  # longitudinal coordinate per lane id, per column [m]
+    lane_ids: dict[int, int]  # id(lane) -> lane id
 
 
 class _PrecomputedCollisions:
@@ -124,34 +139,44 @@ class _FastIDM(_PrecomputedCollisions):
         _params_version = next(_PARAMS_VERSION)
 
     def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
-        state = getattr(self.road, "_act_state", None)
-        if state is None or not ego_vehicle or not isinstance(ego_vehicle, Vehicle) or id(ego_vehicle) not in state[0]:
+        state: _ActState | None = getattr(self.road, "_act_state", None)
+        e = None if state is None or ego_vehicle is None else state.columns.get(id(ego_vehicle))
+        if state is None or e is None or e >= state.vehicles:  # objects are not Vehicles: highway-env's 0
             return super().acceleration(ego_vehicle, front_vehicle, rear_vehicle)  # type: ignore[misc]
         ego_target_speed = getattr(ego_vehicle, "target_speed", 0)
         lane = ego_vehicle.lane
         if lane and lane.speed_limit is not None:
             ego_target_speed = min(max(ego_target_speed, 0), lane.speed_limit)  # np.clip
+        speed = ego_vehicle.speed
         acceleration = self.COMFORT_ACC_MAX * (
-            1 - np.power(max(ego_vehicle.speed, 0) / abs(not_zero(ego_target_speed)), self.DELTA)
+            1 - np.power(max(speed, 0) / abs(not_zero(ego_target_speed)), self.DELTA)
         )
         if front_vehicle:
-            d = ego_vehicle.lane_distance_to(front_vehicle)
-            acceleration -= self.COMFORT_ACC_MAX * np.power(
-                self.desired_gap(ego_vehicle, front_vehicle) / not_zero(d), 2
-            )
+            f, lane_id = state.columns.get(id(front_vehicle)), state.lane_ids.get(id(lane))
+            if f is None or lane_id is None:
+                d = ego_vehicle.lane_distance_to(front_vehicle)
+                gap = self.desired_gap(ego_vehicle, front_vehicle)
+            else:  # lane_distance_to and desired_gap, from the frame
+                row = state.s[lane_id]
+                d = row[f] - row[e]
+                gap = self._gap(state, e, f, speed, front_vehicle.speed)
+            acceleration -= self.COMFORT_ACC_MAX * np.power(gap / not_zero(d), 2)
         return acceleration
 
     def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:
-        state = getattr(self.road, "_act_state", None)
-        if state is None or not projected:
+        state: _ActState | None = getattr(self.road, "_act_state", None)
+        if state is None or not projected or front_vehicle is None:
             return super().desired_gap(ego_vehicle, front_vehicle, projected)  # type: ignore[misc]
-        index, cos, sin = state
-        e, f = index.get(id(ego_vehicle)), index.get(id(front_vehicle))
+        e, f = state.columns.get(id(ego_vehicle)), state.columns.get(id(front_vehicle))
         if e is None or f is None:
             return super().desired_gap(ego_vehicle, front_vehicle, projected)  # type: ignore[misc]
-        speed, front_speed = ego_vehicle.speed, front_vehicle.speed
+        return self._gap(state, e, f, ego_vehicle.speed, front_vehicle.speed)
+
+    def _gap(self, state: _ActState, e: int, f: int, speed: float, front_speed: float) -> float:
+        """IDMVehicle.desired_gap (projected) of column e behind column f [m]."""
+        cos, sin = state.cos, state.sin
         ce, se = cos[e], sin[e]
-        dv = (speed * ce - front_speed * cos[f]) * ce + (speed * se - front_speed * sin[f]) * se
+        dv = (speed * ce - front_speed * cos[f]) * ce + (speed * se - front_speed * sin[f]) * se  # np.dot
         ab = -self.COMFORT_ACC_MAX * self.COMFORT_ACC_MIN
         return self.DISTANCE_WANTED + speed * self.TIME_WANTED + speed * dv / (2 * math.sqrt(ab))
 
@@ -301,7 +326,7 @@ class LaneTable:
             lane_heading = self.heading_at(ids, s.ravel()).reshape(lanes, n)
         angle = np.abs(_wrap_to_pi(heading - lane_heading))
         distance = np.abs(r) + np.maximum(s - self.length_column, 0) + np.maximum(0 - s, 0) + 1.0 * angle
-        return np.argmin(distance, axis=0)
+        return distance.argmin(axis=0)
 
 
 class _Frame:
@@ -315,41 +340,39 @@ class _Frame:
         s = self.s[lane, who]
         order = np.lexsort((-who, s, lane))  # per lane by s; ties: later vehicle first
         self.member_lane, self.member_s, self.member_who = lane[order], s[order], who[order]
-        self._lists: tuple[list[float], list[int], np.ndarray] | None = None
+        self._lists: tuple[list[float], list[int], list[int], list[list[float]]] | None = None
 
-    def fronts(self, lanes: np.ndarray, egos: np.ndarray) -> np.ndarray:
-        """Front neighbour (column index, -1 if none) of each ego on each lane, as Road.neighbour_vehicles."""
-        q = lanes.size
-        if q == 0:
-            return np.zeros(0, dtype=int)
-        n_members = self.member_lane.size
-        lane = np.concatenate([self.member_lane, lanes])
-        s = np.concatenate([self.member_s, self.s[lanes, egos]])
-        is_member = np.concatenate([np.ones(n_members, dtype=int), np.zeros(q, dtype=int)])
-        tie = np.concatenate([-self.member_who, np.zeros(q, dtype=int)])
-        who = np.concatenate([self.member_who, egos])
-        order = np.lexsort((tie, is_member, s, lane))  # a query sorts before members at equal s
-        total = order.size
-        sorted_member = np.append(is_member[order] == 1, True)
-        sorted_lane = np.append(lane[order], -1)
-        sorted_who = np.append(who[order], -1)
-        positions = np.where(sorted_member, np.arange(total + 1), total)
-        first_member_from = np.minimum.accumulate(positions[::-1])[::-1]
-        next_member = np.append(first_member_from[1:], total)  # first member strictly after
-        query_position = np.empty(q, dtype=int)
-        at = np.flatnonzero(order >= n_members)
-        query_position[order[at] - n_members] = at
-        candidate = next_member[query_position]
-        candidate = np.where(sorted_who[candidate] == egos, next_member[candidate], candidate)
-        return np.where(sorted_lane[candidate] == lanes, sorted_who[candidate], -1)
+    def _index_lists(self) -> tuple[list[float], list[int], list[int], list[list[float]]]:
+        """The lane index as lists: member s, member column, per-lane bounds, and s per lane."""
+        if self._lists is None:
+            bounds = np.searchsorted(self.member_lane, np.arange(len(self.s) + 1)).tolist()
+            self._lists = (self.member_s.tolist(), self.member_who.tolist(), bounds, self.s.tolist())
+        return self._lists
+
+    def s_lists(self) -> list[list[float]]:
+        """The longitudinal coordinates [m] as nested lists, per lane id then column."""
+        return self._index_lists()[3]
+
+    def fronts(self, lanes: list[int], egos: list[int]) -> list[int]:
+        """Front neighbour (column index, -1 if none) of each ego on each lane, as Road.neighbour_vehicles.
+
+        The member with the smallest s >= the ego's (ties: the later vehicle), other than the ego.
+        """
+        keys, who, bounds, s = self._index_lists()
+        bisect_left = bisect.bisect_left
+        out = []
+        for lane, ego in zip(lanes, egos, strict=True):
+            hi = bounds[lane + 1]
+            at = bisect_left(keys, s[lane][ego], bounds[lane], hi)
+            if at < hi and who[at] == ego:
+                at += 1
+            out.append(who[at] if at < hi else -1)
+        return out
 
     def neighbours(self, lane: int, s: float, ego: int) -> tuple[int, int]:
         """Front and rear (column indices, -1 if none) of a point at ``s`` on ``lane``."""
-        if self._lists is None:
-            bounds = np.searchsorted(self.member_lane, np.arange(len(self.s) + 1))
-            self._lists = (self.member_s.tolist(), self.member_who.tolist(), bounds)
-        keys, who, bounds = self._lists
-        lo, hi = int(bounds[lane]), int(bounds[lane + 1])
+        keys, who, bounds, _ = self._index_lists()
+        lo, hi = bounds[lane], bounds[lane + 1]
         at = bisect.bisect_left(keys, s, lo, hi)
         front = at
         if front < hi and who[front] == ego:
@@ -370,7 +393,10 @@ class FastRoad(Road):
         self._params: dict[str, np.ndarray] = {}
         self._index: dict[int, int] = {}
         self._collision_results: dict[tuple[int, int], Any] | None = None
-        self._act_state: tuple[dict[int, int], list[float], list[float]] | None = None
+        self._act_state: _ActState | None = None
+        self._everyone: list[Any] = []
+        self._pairs_key: tuple[Any, list[Any]] | None = None
+        self._pairs: tuple[np.ndarray, PairTable | None] = (np.zeros((3, 0)), None)
         self._cos_sin: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
 
     # ------------------------------------------------------------------ set-up
@@ -425,6 +451,7 @@ class FastRoad(Road):
         }
         params = self._params
         params["half_length"] = params["length"] / 2
+        params["is_idm_list"] = is_idm.tolist()
         params["minus_kp_lateral"] = -params["kp_lateral"]
         params["minus_max_steering"] = -params["max_steering"]
         ab = -params["acc_comfort"] * params["dec_comfort"]
@@ -437,7 +464,7 @@ class FastRoad(Road):
     def _frame_at(self, table: LaneTable, points: np.ndarray) -> _Frame:
         frame = self._frame
         if frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
-            members = np.array([not isinstance(o, Landmark) for o in [*self.vehicles, *self.objects]])
+            members = np.array([True] * len(self.vehicles) + [not isinstance(o, Landmark) for o in self.objects])
             frame = self._frame = _Frame(table, points, members)
         return frame
 
@@ -461,37 +488,46 @@ class FastRoad(Road):
             super().act()
             return
         frame = self._frame_at(table, self._points())
-        columns = np.arange(len(vehicles))
-        after_end = frame.s[targets, columns] > table.length[targets] - table.vehicle_length[targets] / 2
+        after_end = (frame.s[targets, params["columns"]] > table.end[targets]).tolist()
         everyone = [*vehicles, *self.objects]
         self._index = {id(v): k for k, v in enumerate(everyone)}
         speed = np.array([float(v.speed) for v in vehicles])
         heading = np.array([v.heading for v in vehicles], dtype=float)
+        crashed_list = [v.crashed for v in vehicles]
         everyone_heading = np.concatenate([heading, [float(o.heading) for o in self.objects]])
         cos, sin = np.cos(everyone_heading), np.sin(everyone_heading)
         self._cos_sin = cos, sin
-        self._act_state = (self._index, cos.tolist(), sin.tolist())
+        self._everyone = everyone
+        self._act_state = _ActState(
+            self._index, len(vehicles), cos.tolist(), sin.tolist(), frame.s_lists(), table.id_of_lane
+        )
         self._acting = True
+        decided = []
         try:  # the rare decisions, in vehicle order, with highway-env's own methods
-            for k, vehicle in enumerate(vehicles):
-                if params["is_idm"][k]:
-                    if vehicle.crashed:
+            for k, (vehicle, is_idm) in enumerate(zip(vehicles, params["is_idm_list"], strict=True)):
+                if is_idm:
+                    if crashed_list[k]:
                         continue
                     if after_end[k]:
                         vehicle.follow_road()
+                        decided.append(k)
                     if vehicle.enable_lane_change and (
                         vehicle.lane_index != vehicle.target_lane_index
                         or vehicle.timer > vehicle.LANE_CHANGE_DELAY
                     ):
                         vehicle.change_lane_policy()
+                        decided.append(k)
                 elif after_end[k]:
                     vehicle.follow_road()
+                    decided.append(k)
         finally:
             self._acting = False
             self._act_state = None
         try:
-            targets = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=int)
-            current = np.array([table.id_of[v.lane_index] for v in vehicles], dtype=int)
+            id_of = table.id_of
+            for k in decided:  # only a vehicle's own decisions change its target lane
+                targets[k] = id_of[vehicles[k].target_lane_index]
+            current = np.array([id_of[v.lane_index] for v in vehicles], dtype=int)
             own_lane = np.array([table.id_of_lane[id(v.lane)] for v in vehicles], dtype=int)
         except KeyError as error:  # next_lane always resolves a lane id, so this is a bug
             raise RuntimeError(f"lane {error} is not in the road network") from None
@@ -499,7 +535,7 @@ class FastRoad(Road):
         steering = self._steering(table, frame, params, targets, speed, heading)
         acceleration = params["kp_a"] * (target_speed - speed)
         idm = params["idm"]
-        crashed = np.array([v.crashed for v in vehicles], dtype=bool)
+        crashed = np.array(crashed_list, dtype=bool)
         drivers = idm[~crashed[idm]]
         if drivers.size:
             acceleration[drivers] = self._idm(
@@ -557,7 +593,7 @@ class FastRoad(Road):
             lanes = np.concatenate([current[drivers], targets[changing]])
         else:
             egos, lanes = drivers, current[drivers]
-        fronts = frame.fronts(lanes, egos)
+        fronts = np.array(frame.fronts(lanes.tolist(), egos.tolist()), dtype=np.intp)
         cos, sin = self._cos_sin
         objects = self.objects
         everyone_speed = np.concatenate([speed, [float(o.speed) for o in objects]]) if objects else speed
@@ -596,8 +632,8 @@ class FastRoad(Road):
         ego, target = self._index.get(id(vehicle)), self._index.get(id(other))
         if lane_id is None or ego is None or target is None:
             return None
-        row = frame.s[lane_id]
-        return float(row[target]) - float(row[ego])
+        row = frame.s_lists()[lane_id]
+        return row[target] - row[ego]
 
     def neighbour_vehicles(
         self, vehicle: Any, lane_index: LaneIndex | None = None
@@ -613,8 +649,8 @@ class FastRoad(Road):
         ego = self._index.get(id(vehicle), -1)
         if lane is None or ego < 0:
             return super().neighbour_vehicles(vehicle, lane_index)
-        front, rear = frame.neighbours(lane, float(frame.s[lane, ego]), ego)
-        everyone = [*self.vehicles, *self.objects]
+        front, rear = frame.neighbours(lane, frame.s_lists()[lane][ego], ego)
+        everyone = self._everyone
         return (everyone[front] if front >= 0 else None), (everyone[rear] if rear >= 0 else None)
 
     # ------------------------------------------------------------------ step
@@ -640,80 +676,79 @@ class FastRoad(Road):
             position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
             crashed = np.array([v.crashed for v in vehicles], dtype=bool)
         # Vehicle.clip_actions
-        steering = np.where(crashed, 0.0, steering)
-        acceleration = np.where(crashed, -1.0 * speed, acceleration)
+        if crashed.any():
+            steering = np.where(crashed, 0.0, steering)
+            acceleration = np.where(crashed, -1.0 * speed, acceleration)
         over, under = speed > params["max_speed"], speed < params["min_speed"]
-        cap = 1.0 * (params["max_speed"] - speed)
-        acceleration = np.where(over & (cap < acceleration), cap, acceleration)
-        floor = 1.0 * (params["min_speed"] - speed)
-        acceleration = np.where(~over & under & (floor > acceleration), floor, acceleration)
+        if over.any() or under.any():
+            cap = 1.0 * (params["max_speed"] - speed)
+            acceleration = np.where(over & (cap < acceleration), cap, acceleration)
+            floor = 1.0 * (params["min_speed"] - speed)
+            acceleration = np.where(~over & under & (floor > acceleration), floor, acceleration)
         # Vehicle.step: bicycle model
         beta = np.arctan(1 / 2 * np.tan(steering))
-        position = np.stack(
-            [
-                position[:, 0] + speed * np.cos(heading + beta) * dt,
-                position[:, 1] + speed * np.sin(heading + beta) * dt,
-            ],
-            axis=1,
-        )
+        angle = heading + beta
+        objects = self.objects
+        points = np.empty((n + len(objects), 2))
+        points[:n, 0] = position[:, 0] + speed * np.cos(angle) * dt
+        points[:n, 1] = position[:, 1] + speed * np.sin(angle) * dt
         hit = [k for k, v in enumerate(vehicles) if v.impact is not None]
         for k in hit:
-            position[k] = position[k] + vehicles[k].impact
-        new_heading = heading + speed * np.sin(beta) / (params["length"] / 2) * dt
+            points[k] = points[k] + vehicles[k].impact
+        for k, o in enumerate(objects, start=n):
+            points[k] = o.position
+        new_heading = heading + speed * np.sin(beta) / params["half_length"] * dt
         new_speed = (speed + acceleration * dt).tolist()
         steering_list, acceleration_list = steering.tolist(), acceleration.tolist()
         for k in hit:
             vehicles[k].crashed, vehicles[k].impact = True, None
         # on_state_update: closest lane, from the projection the next act reuses
-        points = np.concatenate(
-            [position, np.array([o.position for o in self.objects], dtype=float).reshape(-1, 2)]
-        )
         frame = self._frame_at(table, points)
         lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading).tolist()
-        is_idm = params["is_idm"]
-        for k, vehicle in enumerate(vehicles):
-            if is_idm[k]:
+        indices, lane_objects = table.indices, table.lanes
+        rows = zip(vehicles, params["is_idm_list"], points[:n], strict=True)
+        for k, (vehicle, is_idm, vehicle_position) in enumerate(rows):
+            if is_idm:
                 vehicle.timer += dt
-            vehicle.position = frame.points[k].copy()
+            vehicle.position = vehicle_position  # a row of this step's own array (the frame holds a copy)
             vehicle.heading = new_heading[k]
             vehicle.speed = new_speed[k]
             vehicle.action = {"steering": steering_list[k], "acceleration": acceleration_list[k]}
-            vehicle.lane_index = table.indices[lanes[k]]
-            vehicle.lane = table.lanes[lanes[k]]
+            lane = lanes[k]
+            vehicle.lane_index = indices[lane]
+            vehicle.lane = lane_objects[lane]
         self._collisions(frame.points, new_heading, np.asarray(new_speed), dt)
 
     def _collisions(self, points: np.ndarray, heading: np.ndarray, speed: np.ndarray, dt: float) -> None:
         """Road.step's pairwise collision checks on the pairs :func:`candidate_pairs` leaves."""
         vehicles, objects = self.vehicles, self.objects
         n = len(vehicles)
-        size = self._vehicle_params()["size"]
+        params = self._vehicle_params()
         if objects:
-            size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in objects]]).T
             heading = np.concatenate([heading, [float(o.heading) for o in objects]])
             speed = np.concatenate([speed, [float(o.speed) for o in objects]])
-        else:
-            size = size.T
-        first, second = candidate_pairs(points, heading, speed, size, n, dt)
+        key = (params["size"], list(objects))
+        if self._pairs_key is None or self._pairs_key[0] is not key[0] or self._pairs_key[1] != key[1]:
+            size = params["size"]
+            if objects:
+                size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in objects]])
+            self._pairs_key, self._pairs = key, (size.T.copy(), pair_table(size.T, n))
+        size, table = self._pairs
+        first, second = candidate_pairs(points, heading, speed, size, n, dt, table)
         if first.size == 0:
             return
         everyone = [*vehicles, *objects]
-        intersecting, will_intersect, translation = polygons_intersecting(
-            everyone, points, speed, first, second, dt
-        )
-        touching = np.flatnonzero(intersecting | will_intersect)  # others: handle_collisions does nothing
-        if touching.size == 0:
+        results = polygons_intersecting(everyone, first, second, dt)
+        touching = [k for k, (now, soon, _) in enumerate(results) if now or soon]  # others: nothing happens
+        if not touching:
             return
+        first_list, second_list = first.tolist(), second.tolist()
         self._collision_results = {
-            (id(everyone[first[k]]), id(everyone[second[k]])): (
-                bool(intersecting[k]),
-                bool(will_intersect[k]),
-                translation[k] if will_intersect[k] else None,
-            )
-            for k in touching.tolist()
+            (id(everyone[first_list[k]]), id(everyone[second_list[k]])): results[k] for k in touching
         }
         try:
-            for k in touching.tolist():
-                vehicles[first[k]].handle_collisions(everyone[second[k]], dt)
+            for k in touching:
+                vehicles[first_list[k]].handle_collisions(everyone[second_list[k]], dt)
         finally:
             self._collision_results = None
 

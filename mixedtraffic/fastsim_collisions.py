@@ -2,9 +2,11 @@
 
 Two stages decide which pairs get highway-env's exact polygon test:
 
-1. **sort and sweep**: the pairs within highway-env's own spherical pre-check radius
-   (``_is_colliding``: centre distance <= mean diagonal + speed * dt), found from the positions
-   sorted by x, with a radius slightly larger than any pair's so that none is missed;
+1. **sort and sweep, then highway-env's spherical pre-check**: the pairs whose x coordinates are
+   within a radius slightly larger than any pair's pre-check radius (found from the positions
+   sorted by x, so that none is missed), then exactly highway-env's own test (``_is_colliding``:
+   centre distance <= mean diagonal + speed * dt, with the same operations), which must be
+   reproduced exactly since a pair it keeps may get an impact even when it does not intersect;
 2. **exact early-out**: a pair whose rectangles are apart, now and after one frame of relative
    motion, by more than ``MARGIN`` along the first vehicle's longitudinal or lateral axis (both
    are edge normals of its rectangle, two of the eight axes of highway-env's separating-axis test)
@@ -15,19 +17,44 @@ Two stages decide which pairs get highway-env's exact polygon test:
    pairs of adjacent lanes, which pass the spherical test most frames.
 
 Only the pairs left get :func:`polygons_intersecting`, highway-env's separating-axis test on the
-8 edge normals, with the same float operations, for all of them at once.
+8 edge normals, with the same float operations, on Python floats (a handful of pairs per frame).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["MARGIN", "candidate_pairs", "polygons_intersecting"]
+__all__ = ["ALL_PAIRS_MAX", "MARGIN", "PairTable", "candidate_pairs", "pair_table", "polygons_intersecting"]
 
 MARGIN = 1e-6
 """[m] Separation beyond which a pair is skipped without the polygon test."""
+
+
+ALL_PAIRS_MAX = 64
+"""Up to this many vehicles and objects, the pre-check runs on all pairs at once (one array op
+each, cheaper than a sweep at this size); beyond, on the pairs a sort-and-sweep finds."""
+
+
+class PairTable(NamedTuple):
+    """All pairs (first < second, first a vehicle) of a set of vehicles and objects, in Road.step's order."""
+
+    first: np.ndarray
+    second: np.ndarray
+    radius: np.ndarray  # (diagonal_first + diagonal_second) / 2 [m]
+
+
+def pair_table(size: np.ndarray, n: int) -> PairTable | None:
+    """The :class:`PairTable` of ``size`` (3, m) rows diagonal, half length, half width [m]; None if m is large."""
+    m = size.shape[1]
+    if m > ALL_PAIRS_MAX:
+        return None
+    first, second = np.triu_indices(m, 1)
+    keep = first < n  # objects never test each other
+    first, second = first[keep], second[keep]
+    return PairTable(first, second, (size[0][first] + size[0][second]) / 2)
 
 
 def candidate_pairs(
@@ -37,6 +64,7 @@ def candidate_pairs(
     size: np.ndarray,
     n: int,
     dt: float,
+    table: PairTable | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The pairs (first, second), first < second, first a vehicle, that need the polygon test.
 
@@ -48,103 +76,123 @@ def candidate_pairs(
     :param size: (3, m) rows: diagonal, half length, half width [m]
     :param n: number of vehicles (the first n entries)
     :param dt: timestep [s]
+    :param table: :func:`pair_table` of ``size`` (all pairs at once), or None (sort and sweep)
     """
     m = points.shape[0]
     empty = np.zeros(0, dtype=np.intp)
     if m < 2:
         return empty, empty
-    diagonal = size[0]
-    x = points[:, 0]
-    reach = (float(diagonal.max()) + max(float(speed.max()), 0.0) * dt) * (1 + 1e-9) + 1e-9
-    order = np.argsort(x, kind="stable")
-    xs = x[order]
-    ends = np.searchsorted(xs, xs + reach, side="right")
-    counts = ends - np.arange(1, m + 1)
-    total = int(counts.sum())
-    if total == 0:
+    x, y = points[:, 0], points[:, 1]
+    if table is not None:
+        i, j, radius = table
+    else:
+        diagonal = size[0]
+        reach = (float(diagonal.max()) + max(float(speed.max()), 0.0) * dt) * (1 + 1e-9) + 1e-9
+        order = x.argsort(kind="stable")
+        xs = x[order]
+        counts = xs.searchsorted(xs + reach, side="right") - np.arange(1, m + 1)  # followers in reach
+        total = int(counts.sum())
+        if total == 0:
+            return empty, empty
+        rank = np.arange(m)
+        starts = counts.cumsum() - counts
+        a = order[rank.repeat(counts)]
+        b = order[np.arange(1, total + 1) + (rank - starts).repeat(counts)]
+        i, j = np.minimum(a, b), np.maximum(a, b)
+        if m > n:
+            keep = i < n  # objects never test each other
+            i, j = i[keep], j[keep]
+        order = (i * m + j).argsort()
+        i, j = i[order], j[order]
+        radius = (diagonal[i] + diagonal[j]) / 2
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    # highway-env's spherical pre-check, same operations: a pair it keeps may get an impact
+    close = np.flatnonzero(~(np.sqrt(dx * dx + dy * dy) > radius + speed[i] * dt))
+    if close.size == 0:
         return empty, empty
-    first = np.repeat(np.arange(m), counts)
-    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    a, b = order[first], order[first + 1 + offsets]
-    i, j = np.minimum(a, b), np.maximum(a, b)
-    keep = i < n  # objects never test each other
-    if not keep.all():
-        i, j = i[keep], j[keep]
-    dx, dy = points[j, 0] - points[i, 0], points[j, 1] - points[i, 1]
-    # highway-env's spherical pre-check, rejected pairs only (conservative: the polygon test decides)
-    close = ~(np.sqrt(dx * dx + dy * dy) > (diagonal[i] + diagonal[j]) / 2 + speed[i] * dt)
-    i, j, dx, dy = i[close], j[close], dx[close], dy[close]
-    if i.size == 0:
-        return empty, empty
-    # exact early-out on the first rectangle's two axes
-    cos, sin = np.cos(heading), np.sin(heading)
-    ca, sa, cb, sb = cos[i], sin[i], cos[j], sin[j]
-    sin_d, cos_d = np.abs(sb * ca - cb * sa), np.abs(cb * ca + sb * sa)  # relative heading
-    half_length, half_width = size[1], size[2]
-    lb, wb = half_length[j], half_width[j]
-    rx = (speed[i] * ca - speed[j] * cb) * dt  # relative displacement over dt
-    ry = (speed[i] * sa - speed[j] * sb) * dt
-    apart_long = np.abs(dx * ca + dy * sa) - np.abs(rx * ca + ry * sa) - half_length[i] - (lb * cos_d + wb * sin_d)
-    apart_lat = np.abs(dy * ca - dx * sa) - np.abs(ry * ca - rx * sa) - half_width[i] - (lb * sin_d + wb * cos_d)
-    test = ~(np.maximum(apart_long, apart_lat) > MARGIN)
-    i, j = i[test], j[test]
-    if i.size == 0:
-        return empty, empty
-    pairs = np.sort(i * m + j)
-    return pairs // m, pairs % m
-
+    # exact early-out on the first rectangle's two axes, for the few pairs left
+    first, second = i[close].tolist(), j[close].tolist()
+    cos, sin = np.cos(heading).tolist(), np.sin(heading).tolist()
+    half_length, half_width, v = size[1].tolist(), size[2].tolist(), speed.tolist()
+    kept_first, kept_second = [], []
+    for a, b, ex, ey in zip(first, second, dx[close].tolist(), dy[close].tolist(), strict=True):
+        ca, sa, cb, sb = cos[a], sin[a], cos[b], sin[b]
+        sin_d, cos_d = abs(sb * ca - cb * sa), abs(cb * ca + sb * sa)  # relative heading
+        lb, wb = half_length[b], half_width[b]
+        rx, ry = (v[a] * ca - v[b] * cb) * dt, (v[a] * sa - v[b] * sb) * dt  # relative displacement
+        if abs(ex * ca + ey * sa) - abs(rx * ca + ry * sa) - half_length[a] - (lb * cos_d + wb * sin_d) > MARGIN:
+            continue
+        if abs(ey * ca - ex * sa) - abs(ry * ca - rx * sa) - half_width[a] - (lb * sin_d + wb * cos_d) > MARGIN:
+            continue
+        kept_first.append(a)
+        kept_second.append(b)
+    return np.array(kept_first, dtype=np.intp), np.array(kept_second, dtype=np.intp)
 
 def polygons_intersecting(
-    everyone: list[Any], points: np.ndarray, speed: np.ndarray, first: np.ndarray, second: np.ndarray, dt: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """highway_env.utils.are_polygons_intersecting for the pairs (first, second), as arrays.
+    everyone: list[Any], first: np.ndarray, second: np.ndarray, dt: float
+) -> list[tuple[bool, bool, np.ndarray | None]]:
+    """``vehicle._is_colliding(other, dt)``'s polygon test for the pairs (first, second) of ``everyone``.
 
-    The same separating-axis test on the 8 edge normals of the two rectangles, with the same
-    operations: whether they intersect, whether they will within ``dt`` at constant velocity,
-    and the translation (K, 2) [m] that separates them.
+    highway_env.utils.are_polygons_intersecting on each object's own ``polygon()`` (its corners
+    come from a 2x2 matrix product, whose rounding depends on the BLAS, so they are not
+    recomputed here) displaced by ``velocity * dt``, with the same float operations in the same
+    order, on Python floats (the pairs are few; numpy's per-call cost would dominate): for each
+    pair, whether the rectangles intersect, whether they will within ``dt``, and the translation
+    that separates them (None unless they will).
     """
-    involved, local = np.unique(np.concatenate([first, second]), return_inverse=True)
-    first, second = local[: first.size], local[first.size :]
-    objects = [everyone[k] for k in involved.tolist()]
-    heading = np.array([float(o.heading) for o in objects])
-    size = np.array([[o.LENGTH, o.WIDTH] for o in objects], dtype=float)
-    corner_x = np.stack([-size[:, 0] / 2, -size[:, 0] / 2, +size[:, 0] / 2, +size[:, 0] / 2], axis=1)
-    corner_y = np.stack([-size[:, 1] / 2, +size[:, 1] / 2, +size[:, 1] / 2, -size[:, 1] / 2], axis=1)
-    c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
-    x = c * corner_x + (-s) * corner_y + points[involved, 0, None]  # RoadObject.polygon, (k, 4)
-    y = s * corner_x + c * corner_y + points[involved, 1, None]
-    speed = speed[involved]
-    vx, vy = speed * c[:, 0] * dt, speed * s[:, 0] * dt  # velocity * dt
-    ax, ay, bx, by = x[first], y[first], x[second], y[second]  # (K, 4)
-    normals_x, normals_y = [], []
-    following = np.array([1, 2, 3, 0])
-    for px, py in ((ax, ay), (bx, by)):
-        nx = -py[:, following] + py
-        ny = px[:, following] - px
-        norm = np.sqrt(nx * nx + ny * ny)
-        normals_x.append(nx / norm)
-        normals_y.append(ny / norm)
-    nx, ny = np.concatenate(normals_x, axis=1), np.concatenate(normals_y, axis=1)  # (K, 8)
-    proj_a = ax[:, None, :] * nx[:, :, None] + ay[:, None, :] * ny[:, :, None]  # (K, 8, 4)
-    proj_b = bx[:, None, :] * nx[:, :, None] + by[:, None, :] * ny[:, :, None]
-    min_a, max_a = proj_a.min(axis=2), proj_a.max(axis=2)
-    min_b, max_b = proj_b.min(axis=2), proj_b.max(axis=2)
+    corners: dict[int, tuple[list[float], list[float]]] = {}
+    displacement: dict[int, tuple[float, float]] = {}
+    for k in set(first.tolist()) | set(second.tolist()):
+        o = everyone[k]
+        polygon = o.polygon()[:4]
+        corners[k] = (polygon[:, 0].tolist(), polygon[:, 1].tolist())
+        dx, dy = (o.velocity * dt).tolist()
+        displacement[k] = (dx, dy)
+    return [
+        _separating_axes(corners[i], corners[j], displacement[i], displacement[j])
+        for i, j in zip(first.tolist(), second.tolist(), strict=True)
+    ]
 
-    def interval_distance(lo_a: np.ndarray, hi_a: np.ndarray) -> np.ndarray:
-        return np.where(lo_a < min_b, min_b - hi_a, lo_a - max_b)
 
-    intersecting = ~np.any(interval_distance(min_a, max_a) > 0, axis=1)
-    projection = nx * (vx[first] - vx[second])[:, None] + ny * (vy[first] - vy[second])[:, None]
-    min_a = np.where(projection < 0, min_a + projection, min_a)
-    max_a = np.where(projection < 0, max_a, max_a + projection)
-    distance = interval_distance(min_a, max_a)
-    will_intersect = ~np.any(distance > 0, axis=1)
-    best = np.argmin(np.abs(distance), axis=1)  # first minimum, as the strict '<' update
-    rows = np.arange(first.size)
-    min_distance = np.abs(distance)[rows, best]
-    centre_x = (((ax[:, 0] + ax[:, 1]) + ax[:, 2]) + ax[:, 3]) / 4 - (((bx[:, 0] + bx[:, 1]) + bx[:, 2]) + bx[:, 3]) / 4
-    centre_y = (((ay[:, 0] + ay[:, 1]) + ay[:, 2]) + ay[:, 3]) / 4 - (((by[:, 0] + by[:, 1]) + by[:, 2]) + by[:, 3]) / 4
-    axis_x, axis_y = nx[rows, best], ny[rows, best]
-    sign = np.where(centre_x * axis_x + centre_y * axis_y > 0, 1.0, -1.0)
-    translation = np.stack([min_distance * (sign * axis_x), min_distance * (sign * axis_y)], axis=1)
-    return intersecting, will_intersect, translation
+def _separating_axes(
+    a: tuple[list[float], list[float]],
+    b: tuple[list[float], list[float]],
+    displacement_a: tuple[float, float],
+    displacement_b: tuple[float, float],
+) -> tuple[bool, bool, np.ndarray | None]:
+    """highway_env.utils.are_polygons_intersecting, on the 4 corners of each rectangle."""
+    ax, ay = a
+    bx, by = b
+    rvx, rvy = displacement_a[0] - displacement_b[0], displacement_a[1] - displacement_b[1]
+    intersecting = will_intersect = True
+    min_distance = math.inf
+    axis = (0.0, 0.0)
+    for px, py in (a, b):
+        for k in range(4):
+            following = (k + 1) % 4
+            nx, ny = -py[following] + py[k], px[following] - px[k]
+            norm = math.sqrt(nx * nx + ny * ny)  # np.linalg.norm
+            nx, ny = nx / norm, ny / norm
+            projected_a = [ax[q] * nx + ay[q] * ny for q in range(4)]
+            projected_b = [bx[q] * nx + by[q] * ny for q in range(4)]
+            min_a, max_a, min_b, max_b = min(projected_a), max(projected_a), min(projected_b), max(projected_b)
+            if (min_b - max_a if min_a < min_b else min_a - max_b) > 0:
+                intersecting = False
+            velocity_projection = nx * rvx + ny * rvy
+            if velocity_projection < 0:
+                min_a += velocity_projection
+            else:
+                max_a += velocity_projection
+            distance = min_b - max_a if min_a < min_b else min_a - max_b
+            if distance > 0:
+                will_intersect = False
+            if not intersecting and not will_intersect:
+                return False, False, None
+            if abs(distance) < min_distance:
+                min_distance = abs(distance)
+                dx = (((ax[0] + ax[1]) + ax[2]) + ax[3]) / 4 - (((bx[0] + bx[1]) + bx[2]) + bx[3]) / 4
+                dy = (((ay[0] + ay[1]) + ay[2]) + ay[3]) / 4 - (((by[0] + by[1]) + by[2]) + by[3]) / 4
+                axis = (nx, ny) if dx * nx + dy * ny > 0 else (-nx, -ny)
+    if not will_intersect:
+        return intersecting, False, None
+    return intersecting, True, np.array([min_distance * axis[0], min_distance * axis[1]])

@@ -79,3 +79,55 @@ def test_fast_switch_picks_the_road_class() -> None:
 def test_fast_must_be_a_bool() -> None:
     with pytest.raises(ValueError, match="fast=1"):
         MixedTrafficEnv("merge", config={"fast": 1})
+
+
+def _random_traffic(rng: np.random.Generator, m: int) -> tuple[Any, ...]:
+    """Rectangles packed close together (many pairs touching or nearly), as the collision stage sees them."""
+    points = np.stack([rng.uniform(0, 4 * m, m), rng.choice([0.0, 4.0, 8.0], m) + rng.normal(0, 1.2, m)], axis=1)
+    heading = rng.normal(0, 0.2, m)
+    speed = rng.uniform(0, 35, m)
+    length, width = rng.choice([5.0, 2.0], m), rng.choice([2.0, 1.8], m)
+    size = np.stack([np.sqrt(length**2 + width**2), length / 2, width / 2])
+    return points, heading, speed, size, length, width
+
+
+def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
+    """Both pre-filters (all pairs, sort and sweep) keep every pair highway-env's ``_is_colliding`` finds
+    touching, in Road.step's order, and the polygon test gives its results bit for bit."""
+    from highway_env.vehicle.objects import Obstacle
+
+    from mixedtraffic.fastsim_collisions import candidate_pairs, pair_table, polygons_intersecting
+
+    rng = np.random.default_rng(3)
+    dt = 1 / 15
+    touching_pairs = 0
+    for trial in range(40):
+        m = int(rng.integers(2, 30))
+        n = m - int(rng.integers(0, 2))  # sometimes one object at the end
+        points, heading, speed, size, length, width = _random_traffic(rng, m)
+        objects = []
+        for k in range(m):
+            o = Obstacle(None, points[k], heading[k], speed[k])
+            o.LENGTH, o.WIDTH = float(length[k]), float(width[k])
+            o.diagonal = float(size[0, k])
+            objects.append(o)
+        expected = {}
+        for a in range(n):
+            for b in range(a + 1, m):
+                now, soon, translation = objects[a]._is_colliding(objects[b], dt)
+                if now or soon:
+                    expected[(a, b)] = (now, soon, translation if soon else None)
+        touching_pairs += len(expected)
+        for table in (pair_table(size, n), None):  # all pairs at once, and sort and sweep
+            first, second = candidate_pairs(points, heading, speed, size, n, dt, table)
+            pairs = list(zip(first.tolist(), second.tolist(), strict=True))
+            assert pairs == sorted(pairs), "Road.step's order"
+            assert set(expected) <= set(pairs), f"trial {trial}: a touching pair was skipped"
+            results = polygons_intersecting(objects, first, second, dt)
+            got = {p: r for p, r in zip(pairs, results, strict=True) if r[0] or r[1]}
+            assert got.keys() == expected.keys()
+            for pair, (now, soon, translation) in expected.items():
+                assert got[pair][:2] == (now, soon)
+                if soon:
+                    assert np.array_equal(got[pair][2], translation), f"translation of {pair}"
+    assert touching_pairs > 50, "the random traffic should exercise intersecting pairs"
