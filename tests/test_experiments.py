@@ -74,7 +74,8 @@ def test_smoke_sweep_through_the_cli_writes_results_figures_report_and_resumes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "sensitivity"
-    args = ["sweep", "sensitivity", "--budget", "smoke", "--out", str(out), "--workers", "2", "--no-progress"]
+    args = ["sweep", "sensitivity", "--budget", "smoke", "--out", str(out), "--workers", "2", "--no-progress",
+            "--test-episodes", "1"]  # fmt: skip
     assert main(args) == 0
     jobs = len(sensitivity.jobs(study_budget("sensitivity", "smoke")))
     assert len(list(out.glob("jobs/*/result.json"))) == jobs

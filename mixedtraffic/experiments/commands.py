@@ -50,7 +50,7 @@ def study_budget(study: str, budget: str, **changes: Any) -> Budget:
 
 
 def _budget_from_card(study: str, card: dict[str, Any]) -> Budget:
-    base = study_budget(study, card["budget"])
+    base = study_budget(study, card["budget"])  # the named budget; the settings hold the changes
     known = {f.name for f in fields(base)}
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in card["settings"].items() if k in known}
     return base.scaled(**values)
@@ -60,7 +60,7 @@ def run_study(
     study: str,
     budget: Budget,
     out: str | Path,
-    budget_name: str = "custom",
+    budget_name: str = "course",
     backend: str = "local",
     workers: int | None = None,
     address: str | None = None,
@@ -68,11 +68,15 @@ def run_study(
 ) -> dict[str, Any]:
     """Run (or resume) a study at ``budget`` into ``out``, then aggregate it.
 
+    :param budget_name: the named budget ``budget`` derives from (recorded in ``study.json``)
     :return: ``{"ran", "skipped", "failures"}`` job names
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    card = {"study": study, "budget": budget_name, "settings": budget.to_json()}
+    named = study_budget(study, budget_name).to_json() if budget_name in BUDGET_NAMES else {}
+    settings = budget.to_json()
+    changed = sorted(k for k, v in settings.items() if named.get(k) != v)
+    card = {"study": study, "budget": budget_name, "changed": changed, "settings": settings}
     (out / STUDY_CARD).write_text(json.dumps(card, indent=2))
     module = study_module(study)
     jobs = module.jobs(budget)
@@ -98,7 +102,9 @@ def write_report(out: str | Path) -> Path:
     lines = [
         f"# {study} study",
         "",
-        f"Budget **{card['budget']}**: {settings}.",
+        f"Budget **{card['budget']}**"
+        + (f" (changed: {', '.join(card['changed'])})" if card.get("changed") else "")
+        + f": {settings}.",
         "",
         f"{finished} jobs finished" + (f"; failed: {', '.join(failed)}" if failed else "") + ".",
         "",
@@ -130,8 +136,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     changes = {k: v for k, v in (("train_episodes", args.train_episodes), ("test_episodes", args.test_episodes))
                if v is not None}  # fmt: skip
     budget = study_budget(args.study, args.budget, **changes)
-    name = args.budget if not changes else f"{args.budget} (changed: {changes})"
-    outcome = run_study(args.study, budget, args.out, name, args.backend, args.workers, args.address,
+    outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
                         progress=not args.no_progress)  # fmt: skip
     print(f"{args.study}: {len(outcome['ran'])} jobs ran, {len(outcome['skipped'])} already done, "
           f"{len(outcome['failures'])} failed; results in {args.out}")  # fmt: skip
