@@ -62,8 +62,8 @@ def test_steps_to_target_uses_the_moving_average() -> None:
 
 
 def test_safety_gain_is_positive_when_social_avs_crash_less() -> None:
-    social = [{"C": 10.0, "DT": 330.0, "MF": 20.0, "episodes": 50}]
-    egoistic = [{"C": 30.0, "DT": 300.0, "MF": 60.0, "episodes": 50}]
+    social = [{"C": 10.0, "C_low": 4.3, "C_high": 21.4, "DT": 330.0, "MF": 20.0, "episodes": 50}]
+    egoistic = [{"C": 30.0, "C_low": 19.1, "C_high": 43.8, "DT": 300.0, "MF": 60.0, "episodes": 50}]
     gain = sensitivity._gain(social, egoistic)
     assert gain["PG_safety"] == pytest.approx(20.0)
     assert gain["PG_efficiency"] == pytest.approx(10.0)

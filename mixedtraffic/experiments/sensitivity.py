@@ -119,19 +119,21 @@ def _tests(out: Path, budget: SensitivityBudget, policy: str, agents: int) -> di
 
 
 def _gain(social: list[dict[str, Any]], egoistic: list[dict[str, Any]]) -> dict[str, float]:
-    """PG_safety (with a 95% normal interval) and PG_efficiency, pooled over seeds."""
+    """PG_safety (with a conservative 95% interval) and PG_efficiency, pooled over seeds."""
     if not social or not egoistic:
         return {"PG_safety": math.nan, "PG_safety_low": math.nan, "PG_safety_high": math.nan,
                 "PG_efficiency": math.nan, "C_social": math.nan, "C_egoistic": math.nan}  # fmt: skip
     c_s, c_e = (float(np.mean([s["C"] for s in group])) for group in (social, egoistic))
     n_s, n_e = (sum(int(s["episodes"]) for s in group) for group in (social, egoistic))
     dt_s, dt_e = (float(np.mean([s["DT"] for s in group])) for group in (social, egoistic))
-    p_s, p_e = c_s / 100, c_e / 100
-    half = 100 * 1.96 * math.sqrt(p_s * (1 - p_s) / n_s + p_e * (1 - p_e) / n_e)
+    # conservative interval from the two Wilson intervals (never empty, even at 0 % vs 0 %)
+    low_s, high_s, low_e, high_e = (float(np.mean([s[k] for s in group]))
+                                    for group, k in ((social, "C_low"), (social, "C_high"),
+                                                     (egoistic, "C_low"), (egoistic, "C_high")))  # fmt: skip
     return {
         "PG_safety": c_e - c_s,
-        "PG_safety_low": c_e - c_s - half,
-        "PG_safety_high": c_e - c_s + half,
+        "PG_safety_low": low_e - high_s,
+        "PG_safety_high": high_e - low_s,
         "PG_efficiency": 100 * (dt_s - dt_e) / dt_e if dt_e else math.nan,
         "C_social": c_s,
         "C_egoistic": c_e,
