@@ -1,12 +1,14 @@
 """Environment throughput: stock highway-v0 vs MixedTrafficEnv with ``fast`` off and on.
 
-All three run in this one process, on the same seeds and the same random actions, at the same
-15 Hz simulation / 1 Hz policy with 4 controlled vehicles and 18 others (3 lanes). It prints
-steps/s and the ratios, a per-phase breakdown (simulation, observation, reward) of the fast path,
-and the fast path's cost per step and per vehicle at 10, 22, 44 and 88 vehicles.
+All run in this one process, on the same seeds and the same random actions, at the env's default
+configuration (4 controlled vehicles, 18 others, 2 lanes, 15 Hz simulation, 1 Hz policy). It
+prints steps/s and the ratios, the fast env with its default safety mask on (a separate cost),
+the same comparison on 3 lanes, a per-phase breakdown (simulation, observation, reward) of the
+fast path, and the fast path's cost per step and per vehicle at 10, 22, 44 and 88 vehicles.
 
-Each of the three runs three interleaved rounds and keeps its best, so that other load on the
-machine hurts all three alike. Our env runs without its safety mask (stock has none).
+Each configuration runs three interleaved rounds and keeps its best, so that other load on the
+machine hurts all alike; compare the ratios rather than the absolute figures. Our env runs
+without its safety mask in the comparison (stock has none).
 
 Run: ``python benchmarks/env_throughput.py [--steps 200]``. The equivalence of the two paths is
 checked by ``tests/test_fastsim.py``, not here.
@@ -26,16 +28,17 @@ import numpy as np
 
 import mixedtraffic  # noqa: F401  (registers mixedtraffic/merge-v0)
 
-CONTROLLED, OTHERS, LANES = 4, 18, 3
+_DEFAULTS = mixedtraffic.MixedTrafficEnv.default_config()
+CONTROLLED, OTHERS, LANES = _DEFAULTS["controlled_vehicles"], _DEFAULTS["humans_count"], _DEFAULTS["lanes_count"]
 FREQUENCIES = {"simulation_frequency": 15, "policy_frequency": 1}
 
 
-def stock_env() -> gym.Env:
+def stock_env(lanes: int = LANES) -> gym.Env:
     """highway-v0, multi-agent, with full nested config dicts (gym.make replaces nested dicts)."""
     config = {
         "controlled_vehicles": CONTROLLED,
         "vehicles_count": OTHERS,
-        "lanes_count": LANES,
+        "lanes_count": lanes,
         "duration": 20,
         **FREQUENCIES,
         "observation": {
@@ -50,19 +53,22 @@ def stock_env() -> gym.Env:
     return gym.make("highway-v0", config=config)
 
 
-def our_env(fast: bool, humans: int = OTHERS, dense: bool = False) -> gym.Env:
-    """Our merge env; ``dense``: 6 lanes and 13 m spawn spacing, so that 88 vehicles fit."""
+def our_env(
+    fast: bool, humans: int = OTHERS, dense: bool = False, lanes: int = LANES, safety: bool = False
+) -> gym.Env:
+    """Our merge env; ``dense``: 6 lanes and 13 m spawn spacing, so that 88 vehicles fit;
+    ``safety``: keep the default safety mask (else off, as stock highway-v0 has none)."""
     config = {
         "controlled_vehicles": CONTROLLED,
         "humans_count": humans,
-        "lanes_count": 6 if dense else LANES,
+        "lanes_count": 6 if dense else lanes,
         "spawn_spacing": 13.0 if dense else 25.0,
         "duration": 20,
         **FREQUENCIES,
         "fast": fast,
     }
-    if "safety" in mixedtraffic.MixedTrafficEnv.default_config():
-        config["safety"] = None  # stock highway-v0 has no safety mask either
+    if not safety:
+        config["safety"] = None
     return gym.make("mixedtraffic/merge-v0", config=config)
 
 
@@ -143,11 +149,18 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200, help="steps per fast run")
     args = parser.parse_args()
     slow_steps = max(20, args.steps // 5)
-    envs = {"stock": stock_env(), "plain": our_env(fast=False), "fast": our_env(fast=True)}
+    envs = {
+        "stock": stock_env(),
+        "plain": our_env(fast=False),
+        "fast": our_env(fast=True),
+        "fast+safety": our_env(fast=True, safety=True),
+        "stock 3 lanes": stock_env(lanes=3),
+        "fast 3 lanes": our_env(fast=True, lanes=3),
+    }
     best = dict.fromkeys(envs, 0.0)
     for _ in range(3):  # interleaved rounds, best of each: robust to other load on the machine
         for name, env in envs.items():
-            best[name] = max(best[name], run(env, args.steps if name == "fast" else slow_steps))
+            best[name] = max(best[name], run(env, args.steps if name.startswith("fast") else slow_steps))
     stock, plain, fast = best["stock"], best["plain"], best["fast"]
     print(f"{CONTROLLED} controlled + {OTHERS} others, {LANES} lanes, 15 Hz simulation, 1 Hz policy")
     print(f"  stock highway-v0        {stock:8.1f} steps/s")
@@ -155,6 +168,11 @@ def main() -> None:
     print(f"  mixedtraffic fast=True  {fast:8.1f} steps/s")
     print(f"  fast / stock            {fast / stock:8.1f} x")
     print(f"  fast / fast=False       {fast / plain:8.1f} x")
+    print(f"  fast=True, default safety mask on {best['fast+safety']:8.1f} steps/s")
+    stock3, fast3 = best["stock 3 lanes"], best["fast 3 lanes"]
+    print(f"  3 lanes: stock {stock3:.1f}, fast {fast3:.1f} steps/s, fast / stock {fast3 / stock3:.1f} x")
+    for env in envs.values():
+        env.close()
     phases(args.steps)
     scaling(max(20, args.steps // 2))
 

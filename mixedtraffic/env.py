@@ -466,11 +466,15 @@ class MixedTrafficEnv(AbstractEnv):
         if sides is not None:
             left, right = sides
         index = {id(v): i for i, v in enumerate(vehicles)}
+        heading = np.array([v.heading for v in vehicles], dtype=float)
+        speed = np.array([v.speed for v in vehicles], dtype=float)
+        # v.velocity (speed * [cos, sin] of the heading, elementwise), for all vehicles at once
+        velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1).reshape(-1, 2)
         self._scene_cache = Scene(
             position=np.array([v.position for v in vehicles], dtype=float),
-            velocity=np.array([v.velocity for v in vehicles], dtype=float),
-            heading=np.array([v.heading for v in vehicles], dtype=float),
-            speed=np.array([v.speed for v in vehicles], dtype=float),
+            velocity=velocity,
+            heading=heading,
+            speed=speed,
             length=np.array([v.LENGTH for v in vehicles], dtype=float),
             width=np.array([v.WIDTH for v in vehicles], dtype=float),
             kind=np.array(kind, dtype=np.int8),

@@ -15,7 +15,7 @@ STEPS = 15  # policy steps, i.e. 225 simulation frames per rollout
 BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
 
 
-def rollout(scenario: str, behaviour: str, fast: bool, seed: int = 7) -> list[dict[str, Any]]:
+def rollout(scenario: str, behaviour: str, fast: bool, seed: int = 7, lanes: int = 3) -> list[dict[str, Any]]:
     """States after each step of a long episode driven by seeded random actions."""
     env = MixedTrafficEnv(
         scenario,
@@ -24,7 +24,7 @@ def rollout(scenario: str, behaviour: str, fast: bool, seed: int = 7) -> list[di
             "behaviour": behaviour,
             "terminate_on": "never",
             "duration": 1000,
-            "lanes_count": 3,
+            "lanes_count": lanes,
         },
     )
     env.reset(seed=seed)
@@ -50,10 +50,7 @@ def rollout(scenario: str, behaviour: str, fast: bool, seed: int = 7) -> list[di
     return states
 
 
-@pytest.mark.parametrize("scenario", ["merge", "exit"])
-@pytest.mark.parametrize("behaviour", BEHAVIOURS)
-def test_fast_and_plain_simulations_drive_the_same_trajectories(scenario: str, behaviour: str) -> None:
-    plain, fast = rollout(scenario, behaviour, fast=False), rollout(scenario, behaviour, fast=True)
+def assert_same_trajectories(plain: list[dict[str, Any]], fast: list[dict[str, Any]]) -> None:
     for step, (expected, actual) in enumerate(zip(plain, fast, strict=True)):
         for key in ("position", "speed", "heading"):
             np.testing.assert_allclose(
@@ -61,6 +58,19 @@ def test_fast_and_plain_simulations_drive_the_same_trajectories(scenario: str, b
             )
         for key in ("lane", "target_lane", "crashed", "crash_events", "mission", "can_change"):
             assert actual[key] == expected[key], f"{key} differs at step {step}"
+
+
+@pytest.mark.parametrize("scenario", ["merge", "exit"])
+@pytest.mark.parametrize("behaviour", BEHAVIOURS)
+def test_fast_and_plain_simulations_drive_the_same_trajectories(scenario: str, behaviour: str) -> None:
+    assert_same_trajectories(rollout(scenario, behaviour, fast=False), rollout(scenario, behaviour, fast=True))
+
+
+@pytest.mark.parametrize("scenario", ["merge", "exit"])
+def test_fast_and_plain_agree_at_the_default_lane_count(scenario: str) -> None:
+    lanes = MixedTrafficEnv.default_config()["lanes_count"]
+    plain = rollout(scenario, "mixed", fast=False, seed=11, lanes=lanes)
+    assert_same_trajectories(plain, rollout(scenario, "mixed", fast=True, seed=11, lanes=lanes))
 
 
 def test_the_equivalence_rollouts_include_crashes_and_lane_changes() -> None:
