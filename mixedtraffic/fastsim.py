@@ -90,6 +90,9 @@ class _ActState(NamedTuple):
     sin: list[float]
     s: list[list[float]]  # longitudinal coordinate per lane id, per column [m]
     lane_ids: dict[int, int]  # id(lane) -> lane id
+    lane_of_index: dict[LaneIndex, int]  # lane index -> lane id
+    frame_lanes: list[Any]  # lane id -> lane
+    frame: _Frame
 
 
 class _PrecomputedCollisions:
@@ -132,11 +135,61 @@ class _FastIDM(_PrecomputedCollisions):
     DELTA: float
     DISTANCE_WANTED: float
     TIME_WANTED: float
+    LANE_CHANGE_DELAY: float
+    timer: float
+    speed: float
+    position: np.ndarray
+    lane_index: LaneIndex
+    target_lane_index: LaneIndex
 
     def set_behaviour(self, behaviour: DriverBehaviour) -> None:
         global _params_version
         super().set_behaviour(behaviour)  # type: ignore[misc]
         _params_version = next(_PARAMS_VERSION)
+
+    def change_lane_policy(self) -> None:
+        """IDMVehicle.change_lane_policy; the reachability test reads the frame's projection.
+
+        While FastRoad acts, every vehicle is a ControlledVehicle (it batches only those), so the
+        abort test's isinstance check always holds.
+        """
+        road = self.road
+        state: _ActState | None = getattr(road, "_act_state", None)
+        if state is None:
+            super().change_lane_policy()  # type: ignore[misc]
+            return
+        lane_index, target = self.lane_index, self.target_lane_index
+        if lane_index != target:  # a lane change is ongoing: abort it if another vehicle changes into it
+            if lane_index[:2] == target[:2]:
+                for v in road.vehicles:
+                    if v is not self and v.lane_index != target and v.target_lane_index == target:
+                        d = self.lane_distance_to(v)
+                        d_star = self.desired_gap(self, v)
+                        if 0 < d < d_star:
+                            self.target_lane_index = lane_index
+                            break
+            return
+        if not self.timer > self.LANE_CHANGE_DELAY:  # utils.do_every: DELAY < timer
+            return
+        self.timer = 0
+        network = road.network
+        column = state.columns[id(self)]
+        for side in network.side_lanes(lane_index):
+            lane_id = state.lane_of_index.get(side)
+            if lane_id is None:
+                reachable = network.get_lane(side).is_reachable_from(self.position)
+            else:  # AbstractLane.is_reachable_from
+                lane = state.frame_lanes[lane_id]
+                s, r = state.s[lane_id][column], state.frame.r_lists()[lane_id][column]
+                reachable = not lane.forbidden and (
+                    abs(r) <= 2 * lane.width_at(s) and 0 <= s < lane.length + lane.VEHICLE_LENGTH
+                )
+            if not reachable:
+                continue
+            if abs(self.speed) < 1:  # only change lane when moving
+                continue
+            if self.mobil(side):  # type: ignore[attr-defined]
+                self.target_lane_index = side
 
     def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
         state: _ActState | None = getattr(self.road, "_act_state", None)
@@ -325,7 +378,7 @@ class LaneTable:
             ids = np.broadcast_to(np.arange(lanes)[:, None], (lanes, n)).ravel()
             lane_heading = self.heading_at(ids, s.ravel()).reshape(lanes, n)
         angle = np.abs(_wrap_to_pi(heading - lane_heading))
-        distance = np.abs(r) + np.maximum(s - self.length_column, 0) + np.maximum(0 - s, 0) + 1.0 * angle
+        distance = np.abs(r) + np.maximum(s - self.length_column, 0) + np.maximum(0 - s, 0) + angle  # weight 1.0
         return distance.argmin(axis=0)
 
 
@@ -341,6 +394,7 @@ class _Frame:
         order = np.lexsort((-who, s, lane))  # per lane by s; ties: later vehicle first
         self.member_lane, self.member_s, self.member_who = lane[order], s[order], who[order]
         self._lists: tuple[list[float], list[int], list[int], list[list[float]]] | None = None
+        self._r_lists: list[list[float]] | None = None
 
     def _index_lists(self) -> tuple[list[float], list[int], list[int], list[list[float]]]:
         """The lane index as lists: member s, member column, per-lane bounds, and s per lane."""
@@ -348,6 +402,12 @@ class _Frame:
             bounds = np.searchsorted(self.member_lane, np.arange(len(self.s) + 1)).tolist()
             self._lists = (self.member_s.tolist(), self.member_who.tolist(), bounds, self.s.tolist())
         return self._lists
+
+    def r_lists(self) -> list[list[float]]:
+        """The lateral coordinates [m] as nested lists, per lane id then column."""
+        if self._r_lists is None:
+            self._r_lists = self.r.tolist()
+        return self._r_lists
 
     def s_lists(self) -> list[list[float]]:
         """The longitudinal coordinates [m] as nested lists, per lane id then column."""
@@ -461,9 +521,9 @@ class FastRoad(Road):
         self._params_key = (_params_version, list(vehicles))
         return params
 
-    def _frame_at(self, table: LaneTable, points: np.ndarray) -> _Frame:
+    def _frame_at(self, table: LaneTable, points: np.ndarray, moved: bool = False) -> _Frame:
         frame = self._frame
-        if frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
+        if moved or frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
             members = np.array([True] * len(self.vehicles) + [not isinstance(o, Landmark) for o in self.objects])
             frame = self._frame = _Frame(table, points, members)
         return frame
@@ -499,7 +559,15 @@ class FastRoad(Road):
         self._cos_sin = cos, sin
         self._everyone = everyone
         self._act_state = _ActState(
-            self._index, len(vehicles), cos.tolist(), sin.tolist(), frame.s_lists(), table.id_of_lane
+            self._index,
+            len(vehicles),
+            cos.tolist(),
+            sin.tolist(),
+            frame.s_lists(),
+            table.id_of_lane,
+            table.id_of,
+            table.lanes,
+            frame,
         )
         self._acting = True
         decided = []
@@ -703,7 +771,7 @@ class FastRoad(Road):
         for k in hit:
             vehicles[k].crashed, vehicles[k].impact = True, None
         # on_state_update: closest lane, from the projection the next act reuses
-        frame = self._frame_at(table, points)
+        frame = self._frame_at(table, points, moved=True)
         lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading).tolist()
         indices, lane_objects = table.indices, table.lanes
         rows = zip(vehicles, params["is_idm_list"], points[:n], strict=True)
