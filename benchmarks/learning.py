@@ -12,13 +12,16 @@ episode length.
 
 ``quality``: trains social (φ = 45°, mask on) and egoistic (φ = 0°, mask on) AVs, and a social
 one without the mask, in merge with aggressive HVs on the same episode budget, then evaluates
-each on the same seeded test episodes (mask on, and for the social+mask agent also mask off)
-and prints C %, MF %, DT with 95% CIs. Results go to ``<out>/quality.json``.
+each on the same 200 seeded test episodes (merge, aggressive HVs) with the mask it was trained
+with, then swaps the mask (social+mask tested without it, social-without-mask tested with it),
+optionally also scripted baselines, and prints C %, MF %, DT with 95% CIs. Trained runs are
+reused (resume), results accumulate in ``<out>/quality.json``.
 
 Run::
 
     python benchmarks/learning.py throughput [--steps 400]
-    python benchmarks/learning.py quality --episodes 600 --test-episodes 200 --out runs/bench
+    python benchmarks/learning.py quality --episodes 800 --test-episodes 200 --out runs/bench \
+        [--runs social_mask egoistic_mask social_nomask] [--scripted yielding blocking]
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from mixedtraffic.learning import SemiSequentialTrainer
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.metrics import EvaluationReport, evaluate
+from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
 from mixedtraffic.views import LearnerView
 
 ENV_ID = "mixedtraffic/merge-v0"
@@ -114,8 +118,9 @@ def quality(args: argparse.Namespace) -> None:
         "egoistic_mask": TrainingConfig(phi_degrees=0.0, safety_threshold=1.5, **common),
         "social_nomask": TrainingConfig(phi_degrees=45.0, safety_threshold=0.0, **common),
     }
-    results: dict[str, Any] = {"command": vars(args), "train": {}, "test": {}}
     path = out / "quality.json"
+    results: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"train": {}, "test": {}}
+    results.setdefault("commands", []).append(vars(args))
     for name in args.runs:
         config = runs[name]
         start = time.perf_counter()
@@ -128,19 +133,25 @@ def quality(args: argparse.Namespace) -> None:
         }
         print(name, results["train"][name], flush=True)
         path.write_text(json.dumps(results, indent=2, default=str))
+    # every policy meets the same test situation: merge, aggressive HVs, the same seeds
     test_situation = TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common).env_config()
-    tests = [(name, name, True) for name in args.runs]
+    tests: list[tuple[str, Any, bool]] = [
+        (name, out / name / "final", runs[name].safety_threshold > 0) for name in args.runs
+    ]
     if "social_mask" in args.runs:
-        tests.append(("social_mask, mask off at test", "social_mask", False))
+        tests.append(("social_mask, mask off at test", out / "social_mask" / "final", False))
     if "social_nomask" in args.runs:
-        tests.append(("social_nomask, mask on at test", "social_nomask", True))
-    for label, name, mask in tests:
+        tests.append(("social_nomask, mask on at test", out / "social_nomask" / "final", True))
+    scripted = {"yielding": Yielding(), "blocking": Blocking(), "keep-headway": KeepHeadway()}
+    for name in args.scripted:
+        tests.append((f"scripted {name}, mask on", scripted[name], True))
+    for label, policy, mask in tests:
         config = dict(test_situation)
         if not mask:
             config["safety"] = None
         start = time.perf_counter()
-        report = evaluate(out / name / "final", ENV_ID, config, args.test_episodes, args.test_seed, safe=mask)
-        results["test"][label] = {**report.summary(), "minutes": (time.perf_counter() - start) / 60}
+        report = evaluate(policy, ENV_ID, config, args.test_episodes, args.test_seed, safe=mask)
+        results["test"][label] = {**report.summary(), "mask": mask, "minutes": (time.perf_counter() - start) / 60}
         print(f"{label:32s} {_line(report)}", flush=True)
         path.write_text(json.dumps(results, indent=2, default=str))
     print(f"results: {path}")
@@ -166,6 +177,7 @@ def main() -> None:
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--test-seed", type=int, default=100_000)
     q.add_argument("--runs", nargs="+", default=["social_mask", "egoistic_mask", "social_nomask"])
+    q.add_argument("--scripted", nargs="*", default=[], choices=["yielding", "blocking", "keep-headway"])
     q.add_argument("--out", default="runs/bench_learning")
     q.add_argument("--no-progress", action="store_true")
     args = parser.parse_args()
