@@ -1,8 +1,9 @@
 """Command line: ``mixedtraffic demo | train | evaluate``.
 
-``mixedtraffic demo`` is the README's main job. It runs seeded episodes of the merge scenario
-with aggressive human drivers, once with cooperative AVs and once with AVs that only keep their
-headway, all through the TTC safety mask, and prints a per-episode metrics table and a summary.
+``mixedtraffic demo`` is the README's main job. It evaluates the shipped social (φ = 45°) and
+egoistic (φ = 0°) SafeDQN policies (:mod:`mixedtraffic.checkpoints`) on the same seeded merge
+episodes with aggressive human drivers, behind the TTC safety mask, prints C %, MF % and DT with
+95 % intervals, and writes one recorded rollout of each to a ``.rrd`` for ``mixedtraffic replay``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 import mixedtraffic
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
@@ -93,46 +93,57 @@ def _fmt(value: Any) -> str:
 
 
 def demo(args: argparse.Namespace) -> int:
-    """Cooperative vs headway-keeping AVs in merge with aggressive HVs, safety mask on."""
-    config = {"behaviour": args.behaviour, "safety": None}
-    env = gym.make(mixedtraffic.SCENARIO_IDS[args.scenario], config=config)
-    speeds = tuple(float(v) for v in env.unwrapped.config["av_target_speeds"])  # type: ignore[attr-defined]
-    mask = SafetyMask(threshold=args.threshold, target_speeds=speeds) if args.threshold > 0 else None
-    rows: list[dict[str, Any]] = []
-    policies = ("yielding", "blocking")
+    """The shipped social and egoistic AVs against aggressive HVs: metrics table and two .rrd."""
+    from dataclasses import replace
+
+    from mixedtraffic import checkpoints
+    from mixedtraffic.metrics import evaluate
+    from mixedtraffic.viz.rerun import record_rollout
+
+    out = Path(args.out)
     started = time.perf_counter()
-    with tqdm(total=len(policies) * args.episodes, desc="demo episodes", unit="ep") as bar:
-        for name in policies:
-            for episode in range(args.episodes):
-                row = {"policy": name, **run_episode(env, SCRIPTED[name], args.seed + episode, mask)}
-                rows.append(row)
-                bar.update()
-    print(f"\n{args.scenario}, {args.behaviour} human drivers, TTC mask threshold {args.threshold} s")
-    _print_table(
-        rows,
-        ["policy", "seed", "mission", "mission_time_s", "crash", "av_crash", "distance_m",
-         "av_return", "interventions"],
-    )  # fmt: skip
-    print("\nsummary")
-    summary = []
-    for name in policies:
-        mine = [r for r in rows if r["policy"] == name]
-        summary.append(
+    rows: list[dict[str, Any]] = []
+    recordings: list[Path] = []
+    for label in ("social", "egoistic"):
+        name = f"{args.scenario}-{label}"
+        trained = checkpoints.training_config(name)
+        config = replace(trained, behaviour=args.behaviour, safety_threshold=args.threshold)
+        env_config = config.env_config()
+        model = checkpoints.pretrained(name)
+        print(f"{name}: φ = {trained.phi_degrees:g}°, trained on {trained.behaviour} HVs, "
+              f"{checkpoints.card(name)['progress']['episodes']} episodes")  # fmt: skip
+        report = evaluate(
+            model, config.env_id, env_config, args.episodes, args.seed, progress=not args.no_progress
+        )
+        rows.append(
             {
-                "policy": name,
-                "episodes": len(mine),
-                "mission_failed_%": 100 * np.mean([r["mission"] != "accomplished" for r in mine]),
-                "crash_%": 100 * np.mean([r["crash"] for r in mine]),
-                "distance_m": float(np.mean([r["distance_m"] for r in mine])),
+                "AV policy": name,
+                "episodes": report.episodes,
+                "C %": str(report.crash),
+                "MF %": str(report.mission_failure),
+                "DT m": str(report.distance),
+                "AV crash %": f"{report.av_crash.value:.1f}",
+                "interventions/ep": report.interventions,
             }
         )
-    _print_table(summary, ["policy", "episodes", "mission_failed_%", "crash_%", "distance_m"])
-    print(f"\n{len(rows)} episodes in {time.perf_counter() - started:.1f} s")
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "demo_episodes.json").write_text(json.dumps(rows, indent=2))
-        print(f"episode records written to {out / 'demo_episodes.json'}")
+        env = gym.make(config.env_id, config=env_config)
+        speeds = tuple(float(v) for v in env.unwrapped.config["av_target_speeds"])  # type: ignore[attr-defined]
+        mask = SafetyMask(threshold=args.threshold, target_speeds=speeds) if args.threshold > 0 else None
+        path = out / f"{name}-seed{args.seed}.rrd"
+        rollout = record_rollout(env, model, path, seed=args.seed, mask=mask)
+        env.close()
+        recordings.append(path)
+        print(f"  recorded seed {args.seed}: mission {rollout.mission['status']} -> {path}")
+    mask_text = f"TTC mask {args.threshold:g} s" if args.threshold > 0 else "no safety mask"
+    print(f"\n{args.scenario}, {args.behaviour} human drivers, {mask_text}, test seeds "
+          f"{args.seed}..{args.seed + args.episodes - 1} (95 % intervals)")  # fmt: skip
+    _print_table(rows, list(rows[0]))
+    (out / "demo_summary.json").write_text(json.dumps(rows, indent=2))
+    print(f"\n{2 * args.episodes} test episodes and {len(recordings)} recordings in "
+          f"{time.perf_counter() - started:.0f} s; table in {out / 'demo_summary.json'}")  # fmt: skip
+    print("replay a recording in rerun's viewer:")
+    for path in recordings:
+        print(f"  mixedtraffic replay {path}")
     return 0
 
 
@@ -147,17 +158,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mixedtraffic", description=__doc__.split("\n")[0])
     parser.add_argument("--version", action="version", version=mixedtraffic.__version__)
     commands = parser.add_subparsers(dest="command", required=True)
-    demo_parser = commands.add_parser("demo", help="the main job: cooperative vs selfish AVs")
+    demo_parser = commands.add_parser(
+        "demo", help="the main job: shipped social vs egoistic AVs, metrics and .rrd recordings"
+    )
     demo_parser.add_argument("--scenario", choices=sorted(mixedtraffic.SCENARIO_IDS), default="merge")
     demo_parser.add_argument(
         "--behaviour",
         choices=["aggressive", "moderate", "conservative", "mixed"],
         default="aggressive",
     )
-    demo_parser.add_argument("--episodes", type=_positive_int, default=5)
-    demo_parser.add_argument("--seed", type=int, default=0)
+    demo_parser.add_argument("--episodes", type=_positive_int, default=40, help="test episodes per policy")
+    demo_parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
     demo_parser.add_argument("--threshold", type=float, default=1.5, help="TTC threshold [s]; 0 = off")
-    demo_parser.add_argument("--out", default=None, help="folder for the episode records (JSON)")
+    demo_parser.add_argument("--out", default="demo-output", help="folder for the .rrd recordings and the table")
+    demo_parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     demo_parser.set_defaults(func=demo)
     replay_parser = commands.add_parser("replay", help="open a recorded rollout (.rrd) in rerun's viewer")
     replay_parser.add_argument("file", help="a .rrd written by mixedtraffic.viz.rerun.record_rollout")
