@@ -344,9 +344,9 @@ NOTEBOOKS["03-aggressiveness"] = [
 # 03 · Why cooperation matters more with aggressive drivers
 
 Aggressive human drivers keep short gaps and never yield, so the merging driver finds no room
-unless the AVs make some. Here the AVs are scripted: **yielding** AVs open a gap, **keep-headway**
-AVs ignore the merge, **blocking** AVs close the gaps. (Learned social and egoistic AVs take
-their place once trained checkpoints ship.)
+unless the AVs make some. Here the AVs are the shipped learned policies, **social** (φ = 45°)
+and **egoistic** (φ = 0°), both trained by `mixedtraffic train` over mixed human drivers, beside
+two scripted extremes: **yielding** AVs open a gap, **blocking** AVs close the gaps.
 
 **Learning goals**
 - measure mission failure and crash rates across behaviours, with confidence intervals;
@@ -359,12 +359,14 @@ SEED = 0
 THRESHOLD = 1.5  # [s] safety mask for all AVs (0 = off)
 """),
     code("""
-from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic import checkpoints
+from mixedtraffic.policies import Blocking, Yielding
 from mixedtraffic.viz import plots
 from mixedtraffic.viz.compare import compare_policies, share_table
-from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+from mixedtraffic.viz.widgets import DEFAULT_LEARNED, PanelSettings, RolloutPanel
 
-POLICIES = {"yielding": Yielding(), "keep-headway": KeepHeadway(), "blocking": Blocking()}
+social, egoistic = checkpoints.pretrained("merge-social"), checkpoints.pretrained("merge-egoistic")
+POLICIES = {"social": social, "egoistic": egoistic, "yielding": Yielding(), "blocking": Blocking()}
 """),
     code("""
 rows = compare_policies(POLICIES, behaviours=("conservative", "moderate", "aggressive"),
@@ -380,7 +382,9 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 """),
     md("""
 Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the
-AVs do, and blocking AVs make it fail. Conservative HVs leave gaps, but a conservative merging
+AVs do, and blocking AVs make it fail. The learned pair sits between the scripted extremes; the
+shipped checkpoints had a small training budget (`mixedtraffic/checkpoints/README.md`), so look
+at the whiskers before calling their difference real. Conservative HVs leave gaps, but a conservative merging
 driver also needs a large one (b_safe = 2 m/s²), so even cooperative AVs do not always suffice.
 The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
 shown". Raise `EPISODES` in the parameters cell to narrow them.
@@ -388,11 +392,11 @@ shown". Raise `EPISODES` in the parameters cell to narrow them.
     md("""
 ## Graded aggressiveness
 
-The same comparison along the graded scale, from conservative (0) to aggressive (1) on both
+The learned pair along the graded scale, from conservative (0) to aggressive (1) on both
 axes at once.
 """),
     code("""
-graded_rows = compare_policies({"yielding": Yielding(), "blocking": Blocking()}, behaviours=(0.0, 0.5, 1.0),
+graded_rows = compare_policies({"social": social, "egoistic": egoistic}, behaviours=(0.0, 0.5, 1.0),
                                episodes=EPISODES, seed=SEED, threshold=THRESHOLD)
 plots.metric_bars(share_table(graded_rows, "mission_failed"), ylabel="mission failed [%]",
                   title="mission failure vs aggressiveness level");
@@ -400,10 +404,12 @@ plots.metric_bars(share_table(graded_rows, "mission_failed"), ylabel="mission fa
     md("""
 ## Try it
 
-Set the human drivers, then compare `yielding` and `blocking` on the same seed.
+Set the human drivers, then compare `social (merge)` and `egoistic (merge)` (or the scripted
+`yielding` and `blocking`) on the same seed.
 """),
     code("""
-RolloutPanel(PanelSettings(), controls=("policy", "behaviour", "lateral", "longitudinal", "seed"))
+RolloutPanel(PanelSettings(policy=DEFAULT_LEARNED, behaviour="aggressive"),
+             controls=("policy", "behaviour", "lateral", "longitudinal", "seed"))
 """),
     md("""
 ## Exercises
@@ -508,6 +514,152 @@ RolloutPanel(PanelSettings(threshold=THRESHOLD), controls=("policy", "behaviour"
 1. In the hand-built scene, move the slow car to 35 m ahead. Which actions become safe again? Why not FASTER?
 2. Plot the crash rate of random AVs against the threshold (0, 0.5, 1, 1.5, 3 s). Where does it flatten?
 3. A large threshold is safe but costly: measure the yielding AVs' mission failures at 1.5 s and at 3 s.
+"""),
+]
+
+NOTEBOOKS["05-semi-sequential-training"] = [
+    md("""
+# 05 · Semi-sequential training: one network, a rotating learner
+
+All AVs share one Q-network (paper §6). Training them all at once makes each AV's world move
+under its feet. Semi-sequential training keeps it still: one AV, the **learner**, acts and
+learns with the live weights w⁺; the other AVs, its **partners**, drive with a **frozen copy**
+w⁻. Every `rotation_steps` env steps the copy catches up (w⁻ ← w⁺) and the learner role passes
+to the next AV.
+
+**Learning goals**
+- run `mixedtraffic train`'s training loop from a notebook on a small budget, with live progress;
+- see the learner rotation and the frozen copy in a real run;
+- compare your network with the shipped checkpoint on the same seeded test episodes.
+"""),
+    parameters("""
+EPISODES = 6 if SMOKE else 120  # training budget [episodes]
+ROTATION_STEPS = 10 if SMOKE else 300  # [env steps] between syncs w⁻ ← w⁺ and learner rotations
+DQN = {"prefill_episodes": 1, "batch_size": 8} if SMOKE else {"prefill_episodes": 10}  # SafeDQN overrides
+HUMANS = 6 if SMOKE else 18  # HVs, the mission vehicle included
+DURATION = 5.0 if SMOKE else 20.0  # [s] episode length
+TEST_EPISODES = 2 if SMOKE else 20  # test episodes per policy
+SEED = 0
+OUT = os.path.join(os.environ.get("MIXEDTRAFFIC_OUT", "runs"), "05")  # the run folder
+"""),
+    code("""
+import csv
+import shutil
+from pathlib import Path
+
+import torch
+
+from mixedtraffic import checkpoints
+from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning.training import run_training
+from mixedtraffic.metrics import evaluate
+from mixedtraffic.viz import plots
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel, register_policy
+"""),
+    md("""
+## A small training run
+
+`TrainingConfig` holds everything a run depends on; `mixedtraffic train` builds the same object
+from its options. Here: social AVs (φ = 45°) with the safety mask, over mixed human drivers.
+"""),
+    code("""
+config = TrainingConfig(scenario="merge", behaviour="mixed", phi_degrees=45, humans=HUMANS,
+                        duration=DURATION, episodes=EPISODES, rotation_steps=ROTATION_STEPS,
+                        checkpoint_every=max(1, EPISODES // 2), seed=SEED, dqn=DQN)
+config
+"""),
+    md("""
+The bar shows episodes, ε, the mean return of the last 20 episodes, the crash share of the
+last 100 and env steps per second. The run folder gets `episodes.csv`, a resumable
+`checkpoint/` and the `final/` checkpoint.
+"""),
+    code("""
+shutil.rmtree(OUT, ignore_errors=True)  # a fresh run folder
+trainer = run_training(config, OUT)
+model = trainer.model
+print(f"{model.completed_episodes} episodes, {model.num_timesteps} env steps, {trainer.syncs} syncs w⁻ ← w⁺")
+"""),
+    md("""
+## The learner rotation
+
+Each line of `episodes.csv` names the AV that learned in that episode. The role moves on after
+each sync, at the next episode start, so that one episode's transitions belong to one AV.
+"""),
+    code("""
+with open(Path(OUT) / "episodes.csv") as handle:
+    log = list(csv.DictReader(handle))
+episode = [int(row["episode"]) for row in log]
+plots.learning_curves({"learner AV": (episode, [int(row["learner"]) for row in log])}, ylabel="learner AV index");
+"""),
+    code("""
+plots.learning_curves({"training return": (episode, [float(row["return"]) for row in log])},
+                      smooth=min(10, len(log)), ylabel="return of the learner AV");
+"""),
+    md("""
+## The frozen copy
+
+The partners' network w⁻ is a copy of w⁺ taken at the last sync; w⁺ has moved on since.
+`trainer.sync()` is what the rotation callback calls.
+"""),
+    code("""
+def distance(a, b):
+    return float((torch.nn.utils.parameters_to_vector(a.parameters())
+                  - torch.nn.utils.parameters_to_vector(b.parameters())).norm())
+
+print(f"|w⁺ − w⁻| = {distance(model.q_net, trainer.frozen_network):.4f} (learner AV now: {trainer.learner})")
+trainer.sync()
+print(f"after sync: |w⁺ − w⁻| = {distance(model.q_net, trainer.frozen_network):.4f}")
+"""),
+    md("""
+## Compare with the shipped checkpoints
+
+The package ships social and egoistic checkpoints trained by `mixedtraffic train`; each folder
+records the command that made it.
+"""),
+    code("""
+print((checkpoints.pretrained_path("merge-social") / "COMMAND.txt").read_text())
+"""),
+    code("""
+test = {"behaviour": "aggressive", "humans_count": HUMANS, "duration": DURATION, "safety": {"threshold": 1.5}}
+policies = {"yours (social)": model, "shipped social": checkpoints.pretrained("merge-social"),
+            "shipped egoistic": checkpoints.pretrained("merge-egoistic")}
+reports = {name: evaluate(policy, "mixedtraffic/merge-v0", test, TEST_EPISODES, seed=100_000)
+           for name, policy in policies.items()}
+for name, report in reports.items():
+    print(f"{name:17} {report}")
+"""),
+    code("""
+table = {metric: {name: (e.value, e.low, e.high) for name, e in
+                  ((name, getattr(report, attribute)) for name, report in reports.items())}
+         for metric, attribute in (("C: crash", "crash"), ("MF: mission failed", "mission_failure"))}
+plots.metric_bars(table, ylabel="% of test episodes",
+                  title=f"aggressive HVs, {TEST_EPISODES} test episodes per bar (95 % Wilson CI)");
+"""),
+    md("""
+With few test episodes the whiskers are wide: overlapping bars mean "not shown yet", not
+"equal". Your run and the shipped one differ in budget (see `checkpoints/README.md`).
+
+## Try it
+
+Your network joins the policy chooser under its own name.
+"""),
+    code("""
+register_policy("yours (notebook 05)", lambda: model)
+RolloutPanel(PanelSettings(policy="yours (notebook 05)", behaviour="aggressive",
+                           config={"humans_count": HUMANS, "duration": DURATION}),
+             controls=("policy", "behaviour", "seed"))
+"""),
+    md("""
+## Exercises
+
+1. Train again with `share_experience=True` in the `TrainingConfig`: the partners' transitions
+   go into the buffer too. Does the return curve rise sooner on the same budget?
+2. Set `ROTATION_STEPS` to 50, then to 5000. What does the learner plot show, and which run
+   is steadier?
+3. Continue this run for more episodes: raise `episodes` in the config and call
+   `run_training(config, OUT, resume=True)`. Where does it restart from?
+4. Train an egoistic run (`phi_degrees=0`) and compare its MF with your social one. How many
+   test episodes separate them?
 """),
 ]
 

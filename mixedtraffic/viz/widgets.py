@@ -12,16 +12,20 @@ The logic is in plain functions that tests call directly:
   and the animation's HTML;
 - :class:`RolloutPanel` only lays out the widgets and calls them (``panel.on_run()``).
 
-Policies are looked up by name in :data:`POLICIES`. The scripted baselines are there; a learned
-policy joins with ``register_policy("social (merge)", lambda: load_my_checkpoint())``, where the
-factory returns anything :func:`~mixedtraffic.viz.rollout.as_policy` accepts (an SB3 model with
-``predict`` included).
+Policies are looked up by name in :data:`POLICIES`. The scripted baselines are there, and so
+are the shipped checkpoints of :mod:`mixedtraffic.checkpoints` as "social (merge)",
+"egoistic (merge)", "social (exit)" and "egoistic (exit)" (:data:`LEARNED_POLICIES`;
+:data:`DEFAULT_LEARNED` is the one a panel about learned AVs starts with). Another learned policy
+joins with ``register_policy("mine", lambda: load_my_checkpoint())``, where the factory returns
+anything :func:`~mixedtraffic.viz.rollout.as_policy` accepts (an SB3 model with ``predict``
+included).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
+from functools import cache, partial
 from html import escape
 from typing import Any
 
@@ -40,6 +44,8 @@ from mixedtraffic.viz.rollout import Rollout, run_rollout
 __all__ = [
     "BEHAVIOUR_CHOICES",
     "CONTROLS",
+    "DEFAULT_LEARNED",
+    "LEARNED_POLICIES",
     "POLICIES",
     "PanelResult",
     "PanelSettings",
@@ -85,6 +91,32 @@ def register_policy(name: str, factory: Callable[[], Any]) -> None:
 def available_policies() -> list[str]:
     """Names of the registered policies."""
     return list(POLICIES)
+
+
+@cache
+def _shipped(name: str) -> Any:
+    from mixedtraffic import checkpoints
+
+    return checkpoints.pretrained(name)
+
+
+def _register_shipped() -> dict[str, str]:
+    """Offer every shipped checkpoint as "<social|egoistic> (<scenario>)"; loaded on first use."""
+    from mixedtraffic import checkpoints
+
+    labels = {}
+    for name in checkpoints.list_pretrained():
+        scenario, _, kind = name.partition("-")
+        labels[f"{kind} ({scenario})"] = name
+        register_policy(f"{kind} ({scenario})", partial(_shipped, name))
+    return labels
+
+
+LEARNED_POLICIES: dict[str, str] = _register_shipped()
+"""Chooser label -> shipped checkpoint name (see :mod:`mixedtraffic.checkpoints`)."""
+
+DEFAULT_LEARNED = "social (merge)" if "social (merge)" in LEARNED_POLICIES else "yielding"
+"""The policy a panel about learned AVs starts with."""
 
 
 @dataclass(frozen=True)
