@@ -20,7 +20,8 @@ BUDGET_S = 120.0  # [s] per notebook at the smoke budgets, on 2 cores
 
 
 def test_there_are_notebooks() -> None:
-    assert len(NOTEBOOKS) >= 6
+    numbers = {p.name[:2] for p in NOTEBOOKS}
+    assert {"00", "01", "02", "03", "04", "05", "06", "07"} <= numbers, "one notebook per topic"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
