@@ -1,0 +1,90 @@
+"""The pretrained checkpoints shipped in ``mixedtraffic/checkpoints`` and the demo that uses them."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import mixedtraffic
+from mixedtraffic import checkpoints
+from mixedtraffic.cli import build_parser, main
+from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError
+from mixedtraffic.learning.commands import training_config
+
+REQUIRED = ("merge-social", "merge-egoistic", "exit-social", "exit-egoistic")
+
+
+def test_social_and_egoistic_ship_for_both_scenarios() -> None:
+    assert set(REQUIRED) <= set(checkpoints.list_pretrained())
+    for name in REQUIRED:
+        config = checkpoints.training_config(name)
+        scenario, _, kind = name.partition("-")
+        assert config.scenario == scenario
+        assert config.phi_degrees == (45.0 if kind == "social" else 0.0)
+        assert config.safety_threshold > 0, "trained with the safety mask on"
+        assert config.behaviour == "mixed", "trained over mixed human behaviours"
+
+
+@pytest.mark.parametrize("name", REQUIRED)
+def test_recorded_command_made_the_checkpoint(name: str) -> None:
+    command = (checkpoints.pretrained_path(name) / "COMMAND.txt").read_text().splitlines()[0]
+    argv = shlex.split(command)
+    assert argv[0] == "mixedtraffic"
+    args = build_parser().parse_args(argv[1:])
+    assert args.command == "train"
+    card = checkpoints.card(name)
+    assert training_config(args).to_json() == card["config"]
+    assert card["progress"]["episodes"] == card["config"]["episodes"], "trained to its budget"
+    assert card["library_version"] == mixedtraffic.__version__
+
+
+def test_checkpoints_are_small() -> None:
+    files = [p for p in checkpoints.FOLDER.rglob("*") if p.is_file()]
+    assert not [p.name for p in files if p.name in ("replay.pkl", "frozen.pt")], "no resume state"
+    assert sum(p.stat().st_size for p in files) < 5e6  # [bytes]
+
+
+def test_a_shipped_policy_drives_the_default_env() -> None:
+    env = gym.make("mixedtraffic/merge-v0", config={"humans_count": 6, "duration": 3})
+    observations, _ = env.reset(seed=1)
+    model = checkpoints.pretrained("merge-social", env)
+    actions, _ = model.predict(np.stack(observations), deterministic=True)
+    assert actions.shape == (4,)
+    assert set(actions.tolist()) <= set(range(5))
+    env.close()
+
+
+def test_a_mismatched_env_is_refused_by_name() -> None:
+    env = gym.make("mixedtraffic/merge-v0", config={"observation": {"vehicles_count": 4}})
+    with pytest.raises(IncompatibleCheckpointError, match="observation shape"):
+        checkpoints.pretrained("merge-social", env)
+    env.close()
+    with pytest.raises(ValueError, match="merge-social"):
+        checkpoints.pretrained_path("merge-altruistic")
+
+
+def test_the_widgets_offer_the_shipped_policies() -> None:
+    from mixedtraffic.viz import widgets
+
+    assert {"social (merge)", "egoistic (merge)", "social (exit)", "egoistic (exit)"} <= set(
+        widgets.available_policies()
+    )
+    assert widgets.DEFAULT_LEARNED == "social (merge)"
+    assert hasattr(widgets.POLICIES["egoistic (exit)"](), "predict")
+
+
+@pytest.mark.slow
+def test_demo_prints_the_table_and_writes_two_recordings(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["demo", "--episodes", "1", "--out", str(tmp_path), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "merge-social" in printed and "merge-egoistic" in printed
+    assert "C %" in printed and "MF %" in printed and "DT m" in printed
+    recordings = sorted(tmp_path.glob("*.rrd"))
+    assert [p.name.split("-seed")[0] for p in recordings] == ["merge-egoistic", "merge-social"]
+    assert f"mixedtraffic replay {recordings[0]}" in printed
