@@ -1,4 +1,4 @@
-"""Command line: ``mixedtraffic demo | train | evaluate``.
+"""Command line: ``mixedtraffic demo | replay | train | evaluate | sweep | report``.
 
 ``mixedtraffic demo`` is the README's main job. It evaluates the shipped social (φ = 45°) and
 egoistic (φ = 0°) SafeDQN policies (:mod:`mixedtraffic.checkpoints`) on the same seeded merge
