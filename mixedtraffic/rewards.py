@@ -62,6 +62,7 @@ from mixedtraffic.reward_terms import (
 from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION
 
 __all__ = [
+    "DEFAULT_MISSION_WEIGHT",
     "DEFAULT_PHI",
     "LANE_CHANGE_ACTIONS",
     "Cooperation",
@@ -230,9 +231,17 @@ class MissionBonus(_DistanceWeighted):
         )
 
 
+DEFAULT_MISSION_WEIGHT = 200.0
+"""w of the default social sum. Sympathy sums over every observed HV at every step, so with the
+term's own w = 10 one accomplished mission is worth far less than the speed and sympathy an AV
+gives up by yielding: measured with the scripted AVs (merge, aggressive HVs, mask on, 4 seeds),
+yielding then earns 13.6 against 24.1 for blocking even at φ = 45°. With w = 200 yielding earns
+30.4 against 24.1 at φ = 45°, while at φ = 0 blocking still pays more (10.3 against 0.7)."""
+
+
 def default_social() -> RewardTerm:
-    """The social sum: ``Cooperation() + Sympathy() + MissionBonus()``."""
-    return Cooperation() + Sympathy() + MissionBonus()
+    """The social sum: ``Cooperation() + Sympathy() + MissionBonus(weight=200)``."""
+    return Cooperation() + Sympathy() + MissionBonus(weight=DEFAULT_MISSION_WEIGHT)
 
 
 @dataclass(frozen=True, repr=False)

@@ -293,7 +293,9 @@ Read the two curves before you trust a reward: does the episode in which the mis
 earn more? Slowing down to open a gap costs the yielding AVs their speed term, and slows the
 HVs behind them, which costs sympathy; the mission bonus is paid once, divided by the distance
 to the merging driver. Whether cooperation pays is a property of the reward's weights, not of φ
-alone, and it is what a learned AV will optimise.
+alone, and it is what a learned AV will optimise. That is why the default social sum uses a
+mission weight w = 200 (`rewards.DEFAULT_MISSION_WEIGHT`) rather than the term's own 10: with 10,
+yielding never paid, whatever φ.
 """),
     md("""
 ## A term of your own
@@ -332,9 +334,10 @@ RolloutPanel(PanelSettings(phi_degrees=0), controls=("policy", "phi", "seed"), a
 ## Exercises
 
 1. Which terms make the gap between the two curves? Compare the decompositions of `yielding` and `blocking`.
-2. Raise the mission bonus weight w with
+2. Change the mission bonus weight w with
    `SVOReward.from_degrees(45, social=Cooperation() + Sympathy() + MissionBonus(weight=w))`
-   and rerun both episodes with that reward. From which w does the yielding episode earn more?
+   (the default is 200) and rerun both episodes with that reward. Below which w does the
+   yielding episode stop earning more?
 3. Write a `Comfort` term that penalises `|acceleration|` linearly, and check its values in the decomposition.
 """),
 ]

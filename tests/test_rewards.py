@@ -11,6 +11,7 @@ import pytest
 
 import mixedtraffic.rewards as rewards
 from mixedtraffic.rewards import (
+    DEFAULT_MISSION_WEIGHT,
     Cooperation,
     Crash,
     LaneChange,
@@ -191,7 +192,7 @@ def test_phi_zero_is_exactly_the_ego_utility() -> None:
 def test_phi_half_pi_is_exactly_the_social_sum() -> None:
     ctx = context(busy_scene(), mission_accomplished_at=0.0)
     reward = SVOReward(math.pi / 2)
-    social = Cooperation() + Sympathy() + MissionBonus()
+    social = Cooperation() + Sympathy() + MissionBonus(weight=DEFAULT_MISSION_WEIGHT)
     for agent in (0, 1):
         assert reward(ctx, agent) == social(ctx, agent)
     assert SVOReward.from_degrees(90)(ctx, 0) == social(ctx, 0)
@@ -264,7 +265,7 @@ def test_repr_reads_like_the_formula() -> None:
     text = repr(SVOReward.from_degrees(30))
     assert text.startswith("cos(30°)·[speed[20–30 m/s] − 5·crash − 0.05·lane_change")
     assert "sin(30°)·[cooperation(Σ_AV≤100m 1/d̂^1·(speed[20–30 m/s] − 5·crash)" in text
-    assert "mission_bonus(Σ_any≤100m 10/d̂^1·accomplished[1 step]; d₀=5 m)" in text
+    assert "mission_bonus(Σ_any≤100m 200/d̂^1·accomplished[1 step]; d₀=5 m)" in text
 
 
 # ---------------------------------------------------------------- a term of your own
