@@ -387,8 +387,8 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the
 AVs do, and blocking AVs make it fail. The learned pair had a small training budget (300
 episodes, `mixedtraffic/checkpoints/README.md`): on 40 test episodes with aggressive HVs the
-shipped social AVs failed the merge *more* often than the egoistic ones (75 % vs 40 %), the
-opposite of the paper's result after 10,000 episodes. Check your bars against that, and look at
+shipped social AVs failed the merge about as often as the egoistic ones (37.5 % vs 40 %) and
+crashed more, not the clear gain the paper reports after 10,000 episodes. Check your bars against that, and look at
 the whiskers before calling any difference real. Conservative HVs leave gaps, but a conservative merging
 driver also needs a large one (b_safe = 2 m/s²), so even cooperative AVs do not always suffice.
 The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
