@@ -309,7 +309,6 @@ class MixedTrafficEnv(AbstractEnv):
         actions = self._check_action(action)
         self.time += 1 / self.config["policy_frequency"]
         self._policy_steps += 1
-        crashed_before = self._crashed_mask()
         previous_scene = self.scene()
         self._simulate(actions)
         self._update_events()
@@ -320,7 +319,7 @@ class MixedTrafficEnv(AbstractEnv):
             scene=scene,
             actions=np.asarray(actions, dtype=int),
             mission_accomplished_at=self._mission_time if self._mission_status == "accomplished" else None,
-            new_crashes=scene.crashed & ~crashed_before,
+            new_crashes=scene.crashed & ~previous_scene.crashed,
             dt=1 / self.config["policy_frequency"],
             previous_scene=previous_scene,
         )
@@ -359,9 +358,6 @@ class MixedTrafficEnv(AbstractEnv):
                 )
             checked.append(int(value))
         return tuple(checked)
-
-    def _crashed_mask(self) -> np.ndarray:
-        return np.array([v.crashed for v in self.road.vehicles], dtype=bool)
 
     def _update_events(self) -> None:
         for vehicle in self.road.vehicles:
