@@ -25,6 +25,7 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from mixedtraffic import metrics
 from mixedtraffic.viz.rollout import Rollout
 
 __all__ = [
@@ -50,15 +51,13 @@ Interval = tuple[float, float, float]
 # ---------------------------------------------------------------------- intervals
 
 
-def wilson_interval(successes: int, trials: int, z: float = 1.96) -> Interval:
-    """Share of ``successes`` in ``trials`` with its Wilson score interval, all in [0, 1]."""
+def wilson_interval(successes: int, trials: int) -> Interval:
+    """Share of ``successes`` in ``trials`` with its 95 % Wilson score interval, all in [0, 1]
+    (:func:`mixedtraffic.metrics.wilson_interval`, as fractions)."""
     if trials <= 0:
         raise ValueError(f"trials={trials!r} must be positive")
-    p = successes / trials
-    denominator = 1 + z**2 / trials
-    centre = (p + z**2 / (2 * trials)) / denominator
-    half = z * np.sqrt(p * (1 - p) / trials + z**2 / (4 * trials**2)) / denominator
-    return p, max(0.0, centre - half), min(1.0, centre + half)
+    estimate = metrics.wilson_interval(successes, trials)
+    return estimate.value / 100, estimate.low / 100, estimate.high / 100
 
 
 def mean_interval(values: Sequence[float] | np.ndarray, z: float = 1.96) -> Interval:
