@@ -78,6 +78,15 @@ class RewardContext:
             self._cache[key] = compute()
         return self._cache[key]
 
+    def value(self, term: RewardTerm, agent: int) -> float:
+        """``term(self, agent)``, computed once per context: the reward and its
+        :meth:`~RewardTerm.decompose` (``info["reward_terms"]``) share the leaf values."""
+        # keyed by identity (terms need not be hashable); the entry holds the term, so that its
+        # id cannot be reused by another term while this context lives
+        entry = self.cached(("value", id(term), agent), lambda: (term, float(term(self, agent))))
+        value: float = entry[1]
+        return value
+
     def per_vehicle_values(self, term: RewardTerm) -> np.ndarray:
         """(n,) ``term.values(self)``, computed once per context for hashable terms (terms
         equal by value share the entry)."""
@@ -146,7 +155,7 @@ class RewardTerm:
 
     def decompose(self, ctx: RewardContext, agent: int) -> dict[str, float]:
         """Each leaf term's weighted value; the values add up to ``self(ctx, agent)``."""
-        return {self.name: float(self(ctx, agent))}
+        return {self.name: ctx.value(self, agent)}
 
     def formula(self) -> str:
         """The term as it would be written in the reward formula."""
@@ -213,7 +222,7 @@ class Sum(RewardTerm):
     name: str = "sum"
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
-        return float(sum(term(ctx, agent) for term in self.terms))
+        return float(sum(ctx.value(term, agent) for term in self.terms))
 
     def decompose(self, ctx: RewardContext, agent: int) -> dict[str, float]:
         parts: dict[str, float] = {}
@@ -263,7 +272,7 @@ class Scaled(RewardTerm):
             object.__setattr__(self, "name", self.term.name)
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
-        return self.weight * self.term(ctx, agent) + 0.0  # + 0.0: no -0.0 in printouts
+        return self.weight * ctx.value(self.term, agent) + 0.0  # + 0.0: no -0.0 in printouts
 
     def decompose(self, ctx: RewardContext, agent: int) -> dict[str, float]:
         parts = self.term.decompose(ctx, agent)

@@ -301,7 +301,7 @@ class SVOReward(RewardTerm):
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
         c, s = self.weights
-        return c * self.ego(ctx, agent) + s * self.social(ctx, agent)
+        return c * ctx.value(self.ego, agent) + s * ctx.value(self.social, agent)
 
     def decompose(self, ctx: RewardContext, agent: int) -> dict[str, float]:
         """``ego/<term>`` and ``social/<term>`` (weighted values inside r_i and inside the social
