@@ -213,3 +213,49 @@ def test_extractor_follows_the_observation_shape(shape: tuple[int, ...], extract
     model = corridor_model(Shaped())
     assert isinstance(model.q_net.features_extractor, extractor)
     assert model.q_values(np.zeros((3, *shape), np.float32)).shape == (3, 5)
+
+
+def test_float16_replay_halves_memory_and_samples_float32() -> None:
+    space = spaces.Box(0.0, 1.5, (5, 2, 4, 6), np.float32)
+    rng = np.random.default_rng(0)
+    observations = rng.uniform(0.0, 1.5, (20, *space.shape)).astype(np.float32)
+    half = BalancedReplayBuffer(20, space, spaces.Discrete(5), device="cpu", observation_dtype="float16")
+    full = BalancedReplayBuffer(20, space, spaces.Discrete(5), device="cpu")
+    assert half.observations.nbytes * 2 == full.observations.nbytes
+    assert half.rare.observations.dtype == np.float16
+    for i in range(20):
+        half.add_transition(observations[i], observations[(i + 1) % 20], 1, float(i), False, rare=i == 3)
+    sample = half.sample(16)
+    assert sample.observations.dtype == th.float32 and sample.next_observations.dtype == th.float32
+    for obs, next_obs, reward in zip(sample.observations, sample.next_observations, sample.rewards, strict=True):
+        i = int(reward.item())  # the reward is the row's index
+        assert np.allclose(obs.numpy(), observations[i], atol=1e-3)
+        assert np.allclose(next_obs.numpy(), observations[(i + 1) % 20], atol=1e-3)
+    with pytest.raises(ValueError, match="observation_dtype"):
+        BalancedReplayBuffer(20, space, spaces.Discrete(5), device="cpu", observation_dtype="int8")
+
+
+@pytest.mark.parametrize(
+    ("shape", "replay_dtype", "stored"),
+    [((5, 3, 8, 12), "auto", np.float16), ((11, 8), "auto", np.float32), ((5, 3, 8, 12), "float32", np.float32)],
+)
+def test_replay_dtype_auto_stores_image_observations_in_float16(
+    shape: tuple[int, ...], replay_dtype: str, stored: type
+) -> None:
+    class Shaped(MaskedCorridor):
+        def __init__(self) -> None:
+            super().__init__()
+            self.observation_space = spaces.Box(0.0, 1.0, shape, np.float32)
+
+        def _observation(self) -> np.ndarray:
+            return np.full(shape, self.state / 4, np.float32)
+
+    model = corridor_model(Shaped(), replay_dtype=replay_dtype)
+    assert model.replay_buffer is not None and model.replay_buffer.observations.dtype == stored
+    model.learn(20)  # trains on float32 batches whatever the storage
+    assert model.q_values(np.zeros((2, *shape), np.float32)).shape == (2, 5)
+
+
+def test_replay_dtype_must_be_known() -> None:
+    with pytest.raises(ValueError, match="replay_dtype"):
+        corridor_model(replay_dtype="half")

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3 import DQN
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
@@ -60,6 +61,15 @@ PAPER_HYPERPARAMETERS: dict[str, Any] = {
     "exploration_initial_eps": 1.0,
     "exploration_final_eps": 0.05,
 }
+
+
+def _storage_dtype(replay_dtype: str, space: Any) -> str | None:
+    """The replay buffer's observation dtype for ``replay_dtype`` (see :class:`SafeDQN`)."""
+    if replay_dtype != "auto":
+        return replay_dtype
+    if isinstance(space, spaces.Box) and len(space.shape) >= 3 and space.dtype == np.float32:
+        return "float16"
+    return None
 
 
 _FUSED_ADAM = tuple(int(p) for p in th.__version__.split(".")[:2]) >= (2, 4)  # fused Adam on CPU
@@ -88,6 +98,9 @@ class SafeDQN(DQN):
     :param rare_fraction: share of each batch drawn from the rare buffer
     :param rare_buffer_size: capacity of the rare buffer [transitions]
     :param prefill_episodes: episodes collected (masked random actions) before learning starts
+    :param replay_dtype: dtype of the stored observations: "float16", "float32", or "auto"
+        (float16 for image-like observations such as VelocityMap histories, which halves the
+        buffer's memory; the observation space's own dtype otherwise)
     :param share_experience: store the partners' ``info["partner_transitions"]`` too
     :param extractor: "auto", "mlp", "conv3d" or "conv2d" when ``policy_kwargs`` has none
     :param net_arch: hidden layers of the Q head on top of the features
@@ -116,6 +129,7 @@ class SafeDQN(DQN):
         rare_fraction: float = 0.25,
         rare_buffer_size: int = 1_000,
         prefill_episodes: int = 50,
+        replay_dtype: str = "auto",
         share_experience: bool = False,
         extractor: str = "auto",
         net_arch: list[int] | None = None,
@@ -128,6 +142,8 @@ class SafeDQN(DQN):
             raise ValueError(f"prefill_episodes={prefill_episodes!r} must be an integer >= 0")
         if "learning_starts" in kwargs:
             raise ValueError("learning_starts is set by prefill_episodes; pass prefill_episodes instead")
+        if replay_dtype not in ("auto", "float16", "float32"):
+            raise ValueError(f"replay_dtype={replay_dtype!r} must be 'auto', 'float16' or 'float32'")
         super().__init__(
             policy,
             env,  # type: ignore[arg-type]
@@ -157,6 +173,7 @@ class SafeDQN(DQN):
         self.unsafe_reward = float(unsafe_reward)
         self.prefill_episodes = prefill_episodes
         self.share_experience = share_experience
+        self.replay_dtype = replay_dtype
         self.extractor = extractor
         self.net_arch = list(net_arch) if net_arch is not None else [64]
         self.episode_budget: int | None = None  # total episodes, if the budget is in episodes:
@@ -177,6 +194,9 @@ class SafeDQN(DQN):
             kwargs["features_extractor_class"] = extractor_for(self.observation_space, self.extractor)
         kwargs.setdefault("net_arch", self.net_arch)
         kwargs.setdefault("optimizer_class", th.optim.Adam)
+        self.replay_buffer_kwargs.setdefault(
+            "observation_dtype", _storage_dtype(self.replay_dtype, self.observation_space)
+        )
         if kwargs["optimizer_class"] is th.optim.Adam and _FUSED_ADAM:
             # one fused kernel instead of a loop over the 16 parameter tensors: about 20 % less
             # time per gradient step on a CPU (same update rule)

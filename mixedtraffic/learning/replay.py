@@ -56,6 +56,9 @@ class BalancedReplayBuffer(ReplayBuffer):
     :param rare_size: capacity of the rare buffer [transitions]
     :param rare_fraction: share f of each batch drawn from the rare buffer, in [0, 1); 0 turns
         balancing off
+    :param observation_dtype: dtype the observations are stored in ("float16" halves the memory
+        of VelocityMap histories: 8,000 transitions of the default (5, 4, 28, 90) take 1.6 GB
+        instead of 3.2 GB); sampled batches are always float32. None: the observation space's dtype
     """
 
     def __init__(
@@ -69,6 +72,7 @@ class BalancedReplayBuffer(ReplayBuffer):
         handle_timeout_termination: bool = True,
         rare_size: int = 1000,
         rare_fraction: float = 0.25,
+        observation_dtype: str | None = None,
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("optimize_memory_usage=True is not supported by BalancedReplayBuffer")
@@ -76,6 +80,17 @@ class BalancedReplayBuffer(ReplayBuffer):
             raise ValueError(f"rare_fraction={rare_fraction!r} must lie in [0, 1)")
         if isinstance(rare_size, bool) or not isinstance(rare_size, int) or rare_size < 1:
             raise ValueError(f"rare_size={rare_size!r} must be an integer >= 1")
+        self.observation_dtype = observation_dtype
+        if observation_dtype is not None:
+            if not isinstance(observation_space, spaces.Box):
+                raise ValueError(f"observation_dtype={observation_dtype!r} needs a Box observation space")
+            if observation_dtype not in ("float16", "float32"):
+                raise ValueError(f"observation_dtype={observation_dtype!r} must be 'float16', 'float32' or None")
+            observation_space = spaces.Box(
+                observation_space.low.astype(observation_dtype),
+                observation_space.high.astype(observation_dtype),
+                dtype=np.dtype(observation_dtype).type,
+            )
         super().__init__(
             buffer_size,
             observation_space,
@@ -159,9 +174,13 @@ class BalancedReplayBuffer(ReplayBuffer):
         """A batch of ``batch_size``: a share ``rare_fraction`` from the rare buffer, if any."""
         rare_count = round(self.rare_fraction * batch_size) if self.rare.size() > 0 else 0
         main = super().sample(batch_size - rare_count, env=env)
-        if rare_count == 0:
-            return main
-        extra = self.rare.sample(rare_count, env=env)
-        return ReplayBufferSamples(
-            *(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True))
-        )
+        if rare_count > 0:
+            extra = self.rare.sample(rare_count, env=env)
+            main = ReplayBufferSamples(
+                *(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True))
+            )
+        if main.observations.dtype == th.float16:
+            main = main._replace(
+                observations=main.observations.float(), next_observations=main.next_observations.float()
+            )
+        return main
