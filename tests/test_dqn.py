@@ -59,6 +59,18 @@ class MaskedCorridor(gym.Env[np.ndarray, int]):
         return 0.1 * np.arange(5.0)
 
 
+class ShapedCorridor(MaskedCorridor):
+    """The corridor with observations of any shape (filled with state / 4)."""
+
+    def __init__(self, shape: tuple[int, ...]) -> None:
+        super().__init__()
+        self.shape = shape
+        self.observation_space = spaces.Box(0.0, 1.0, shape, np.float32)
+
+    def _observation(self) -> np.ndarray:
+        return np.full(self.shape, self.state / 4, np.float32)
+
+
 class Table(nn.Module):
     """Q(s, ·) = one_hot(s) @ values: a Q-network whose values are set by hand."""
 
@@ -202,15 +214,7 @@ def test_rare_events_are_recognised_from_info() -> None:
     [((11, 8), KinematicsMLP), ((5, 3, 8, 12), VelocityMapConv3D), ((5, 8, 12), StackedConv2D)],
 )
 def test_extractor_follows_the_observation_shape(shape: tuple[int, ...], extractor: type) -> None:
-    class Shaped(MaskedCorridor):
-        def __init__(self) -> None:
-            super().__init__()
-            self.observation_space = spaces.Box(0.0, 1.0, shape, np.float32)
-
-        def _observation(self) -> np.ndarray:
-            return np.full(shape, self.state / 4, np.float32)
-
-    model = corridor_model(Shaped())
+    model = corridor_model(ShapedCorridor(shape))
     assert isinstance(model.q_net.features_extractor, extractor)
     assert model.q_values(np.zeros((3, *shape), np.float32)).shape == (3, 5)
 
@@ -242,15 +246,7 @@ def test_float16_replay_halves_memory_and_samples_float32() -> None:
 def test_replay_dtype_auto_stores_image_observations_in_float16(
     shape: tuple[int, ...], replay_dtype: str, stored: type
 ) -> None:
-    class Shaped(MaskedCorridor):
-        def __init__(self) -> None:
-            super().__init__()
-            self.observation_space = spaces.Box(0.0, 1.0, shape, np.float32)
-
-        def _observation(self) -> np.ndarray:
-            return np.full(shape, self.state / 4, np.float32)
-
-    model = corridor_model(Shaped(), replay_dtype=replay_dtype)
+    model = corridor_model(ShapedCorridor(shape), replay_dtype=replay_dtype)
     assert model.replay_buffer is not None and model.replay_buffer.observations.dtype == stored
     model.learn(20)  # trains on float32 batches whatever the storage
     assert model.q_values(np.zeros((2, *shape), np.float32)).shape == (2, 5)
