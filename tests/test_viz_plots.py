@@ -46,6 +46,10 @@ def test_mean_interval_narrows_with_more_values() -> None:
     few, many = plots.mean_interval(rng.normal(size=10)), plots.mean_interval(rng.normal(size=1000))
     assert many[2] - many[1] < few[2] - few[1]
     assert plots.mean_interval([3.0]) == (3.0, 3.0, 3.0)
+    # one definition: the same Student-t interval as the metrics module (2.776 for 5 values)
+    values = [1.0, 2.0, 3.0, 4.0, 5.0]
+    mean, low, high = plots.mean_interval(values)
+    assert mean == 3.0 and high - mean == pytest.approx(2.776 * np.std(values, ddof=1) / np.sqrt(5), rel=1e-3)
 
 
 def test_heatmap_log_scale_and_shape_check() -> None:

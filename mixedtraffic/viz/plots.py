@@ -60,14 +60,14 @@ def wilson_interval(successes: int, trials: int) -> Interval:
     return estimate.value / 100, estimate.low / 100, estimate.high / 100
 
 
-def mean_interval(values: Sequence[float] | np.ndarray, z: float = 1.96) -> Interval:
-    """Mean of ``values`` with its normal-approximation interval (zero width for one value)."""
+def mean_interval(values: Sequence[float] | np.ndarray) -> Interval:
+    """Mean of ``values`` with its 95 % interval (:func:`mixedtraffic.metrics.mean_interval`:
+    Student t for small samples; zero width for one value)."""
     data = np.asarray(values, dtype=float)
     if data.size == 0:
         raise ValueError("values must not be empty")
-    mean = float(data.mean())
-    half = z * float(data.std(ddof=1)) / np.sqrt(data.size) if data.size > 1 else 0.0
-    return mean, mean - half, mean + half
+    estimate = metrics.mean_interval(data)
+    return estimate.value, estimate.low, estimate.high
 
 
 def _axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
