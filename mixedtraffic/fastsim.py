@@ -304,6 +304,11 @@ class LaneTable:
         self.sine_heading, self.sine_pulsation = self.heading[sine, None], self.pulsation[sine, None]
         self.sine_phase = self.phase[sine, None]
         self.sine_slope = (self.amplitude * self.pulsation)[sine, None]
+        self.sine_amplitude = self.amplitude[sine, None]
+        # the sine rows as a slice when they are consecutive (a view, not a copy)
+        self.sine_rows: slice | np.ndarray = (
+            slice(int(sine[0]), int(sine[-1]) + 1) if sine.size and np.all(np.diff(sine) == 1) else sine
+        )
         self.only_straight = bool(np.all(self.kind == _STRAIGHT))
         self.length_column = self.length[:, None]
         self.on_lateral = (self.width / 2 + 1)[:, None]
@@ -312,9 +317,19 @@ class LaneTable:
         self.limit_low = np.where(limited, 0.0, -np.inf)  # np.clip(v, 0, limit) on limited lanes only
         self.limit_high = np.where(limited, self.speed_limit, np.inf)
         self.end = self.length - self.vehicle_length / 2  # after_end threshold
+        self.end_list: list[float] = self.end.tolist()
+        self.heading_list: list[float] = self.heading.tolist()
+        self.straight_list: list[bool] = (self.kind == _STRAIGHT).tolist()
+        self.limit_low_list: list[float] = self.limit_low.tolist()
+        self.limit_high_list: list[float] = self.limit_high.tolist()
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Longitudinal and lateral coordinates [m] of ``points`` (m, 2) on every lane: (L, m) each."""
+        s, r, _ = self.project_waves(points)
+        return s, r
+
+    def project_waves(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """:meth:`project`, and the sine rows' phase ``pulsation * s + phase`` (None if no sine lane)."""
         m, lanes = points.shape[0], len(self.lanes)
         x, y = points[:, 0], points[:, 1]
         if self.only_linear:
@@ -328,10 +343,11 @@ class LaneTable:
                 dx, dy = x - self.start_x[lin], y - self.start_y[lin]
                 s[lin] = dx * self.direction_x[lin] + dy * self.direction_y[lin]
                 r[lin] = dx * self.lateral_x[lin] + dy * self.lateral_y[lin]
-        sine = self.sine
-        if sine.size:
-            wave = self.pulsation[sine, None] * s[sine] + self.phase[sine, None]
-            r[sine] = r[sine] - self.amplitude[sine, None] * np.sin(wave)
+        wave = None
+        if self.sine.size:
+            sine = self.sine_rows
+            wave = self.sine_pulsation * s[sine] + self.sine_phase
+            r[sine] = r[sine] - self.sine_amplitude * np.sin(wave)
         circ = self.circular
         if circ.size:
             dx = x[None, :] - self.center[circ, 0, None]
@@ -341,7 +357,7 @@ class LaneTable:
             distance = np.sqrt(dx * dx + dy * dy)
             s[circ] = self.turn[circ, None] * (phi - start) * self.radius[circ, None]
             r[circ] = self.turn[circ, None] * (self.radius[circ, None] - distance)
-        return s, r
+        return s, r, wave
 
     def heading_at(self, lane_ids: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Each lane's ``heading_at(s)`` [rad], elementwise over ``lane_ids`` and ``s``."""
@@ -359,20 +375,22 @@ class LaneTable:
             out[circ] = phi + np.pi / 2 * self.turn[ids]
         return out
 
-    def closest(self, s: np.ndarray, r: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    def closest(self, s: np.ndarray, r: np.ndarray, heading: np.ndarray, wave: np.ndarray | None = None) -> np.ndarray:
         """``RoadNetwork.get_closest_lane_index`` for every column: the lane ids (n,).
 
         :param s: (L, n) longitudinal coordinates [m]
         :param r: (L, n) lateral coordinates [m]
         :param heading: (n,) headings [rad]
+        :param wave: the sine rows' ``pulsation * s + phase`` (n columns), from :meth:`project_waves`
         """
         lanes, n = s.shape
         if self.only_linear:
             lane_heading = self.heading[:, None]
-            sine = self.sine
-            if sine.size:  # SineLane.heading_at on the sine rows
+            if self.sine.size:  # SineLane.heading_at on the sine rows
+                sine = self.sine_rows
                 lane_heading = np.repeat(lane_heading, n, axis=1)
-                wave = self.sine_pulsation * s[sine] + self.sine_phase
+                if wave is None:
+                    wave = self.sine_pulsation * s[sine] + self.sine_phase
                 lane_heading[sine] = self.sine_heading + np.arctan(self.sine_slope * np.cos(wave))
         else:
             ids = np.broadcast_to(np.arange(lanes)[:, None], (lanes, n)).ravel()
@@ -385,13 +403,18 @@ class LaneTable:
 class _Frame:
     """The projection of all vehicles and objects at one set of positions, and its lane index."""
 
-    def __init__(self, table: LaneTable, points: np.ndarray, members: np.ndarray) -> None:
+    def __init__(self, table: LaneTable, points: np.ndarray, members: np.ndarray | None) -> None:
         self.points = points.copy()
-        self.s, self.r = table.project(points)
-        on = (np.abs(self.r) <= table.on_lateral) & (self.s >= table.on_low) & (self.s < table.on_high) & members
+        self.s, self.r, self.wave = table.project_waves(points)
+        on = (np.abs(self.r) <= table.on_lateral) & (self.s >= table.on_low) & (self.s < table.on_high)
+        if members is not None:
+            on &= members
         lane, who = np.nonzero(on)
+        # reversed, so that within a lane the later vehicle comes first: the stable sort keeps it
+        # first among equal s (highway-env's tie order)
+        lane, who = lane[::-1], who[::-1]
         s = self.s[lane, who]
-        order = np.lexsort((-who, s, lane))  # per lane by s; ties: later vehicle first
+        order = np.lexsort((s, lane))  # per lane by s; ties: later vehicle first
         self.member_lane, self.member_s, self.member_who = lane[order], s[order], who[order]
         self._lists: tuple[list[float], list[int], list[int], list[list[float]]] | None = None
         self._r_lists: list[list[float]] | None = None
@@ -450,14 +473,22 @@ class FastRoad(Road):
         self._acting = False
         self._pending: tuple[Any, ...] | None = None
         self._params_key: tuple[Any, ...] | None = None
-        self._params: dict[str, np.ndarray] = {}
+        self._params: dict[str, Any] = {}
         self._index: dict[int, int] = {}
         self._collision_results: dict[tuple[int, int], Any] | None = None
         self._act_state: _ActState | None = None
         self._everyone: list[Any] = []
         self._pairs_key: tuple[Any, list[Any]] | None = None
-        self._pairs: tuple[np.ndarray, PairTable | None] = (np.zeros((3, 0)), None)
-        self._cos_sin: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
+        self._pairs: tuple[np.ndarray, PairTable | None, tuple[list[float], list[float]]] = (
+            np.zeros((3, 0)),
+            None,
+            ([], []),
+        )
+        self._headings: tuple[list[Any], list[Any], np.ndarray, list[float], list[float]] | None = None
+        self._cos_sin_lists: tuple[list[float], list[float]] = ([], [])
+        self._everyone_key: tuple[list[Any], list[Any]] | None = None
+        self._members_key: tuple[int, list[Any]] | None = None
+        self._members_mask: np.ndarray | None = None
 
     # ------------------------------------------------------------------ set-up
 
@@ -478,7 +509,7 @@ class FastRoad(Road):
             return False
         return self.lane_table().supported
 
-    def _vehicle_params(self) -> dict[str, np.ndarray]:
+    def _vehicle_params(self) -> dict[str, Any]:
         key = self._params_key  # the vehicles themselves (not ids, which can be reused)
         if key is not None and key[0] == _params_version and key[1] == self.vehicles:
             return self._params
@@ -512,21 +543,45 @@ class FastRoad(Road):
         params = self._params
         params["half_length"] = params["length"] / 2
         params["is_idm_list"] = is_idm.tolist()
+        params["idm_list"] = params["idm"].tolist()
+        params["acc_max_list"] = params["acc_max"].tolist()
         params["minus_kp_lateral"] = -params["kp_lateral"]
         params["minus_max_steering"] = -params["max_steering"]
+        for name in ("tau_pursuit", "minus_kp_lateral", "kp_heading", "half_length"):
+            params[name + "_list"] = params[name].tolist()
         ab = -params["acc_comfort"] * params["dec_comfort"]
         params["idm_table"] = np.stack(
             [params["acc_comfort"], params["delta"], params["distance_wanted"], params["time_wanted"], 2 * np.sqrt(ab)]
         )
+        params["idm_lists"] = params["idm_table"].tolist()
         self._params_key = (_params_version, list(vehicles))
         return params
 
     def _frame_at(self, table: LaneTable, points: np.ndarray, moved: bool = False) -> _Frame:
         frame = self._frame
         if moved or frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
-            members = np.array([True] * len(self.vehicles) + [not isinstance(o, Landmark) for o in self.objects])
-            frame = self._frame = _Frame(table, points, members)
+            frame = self._frame = _Frame(table, points, self._members())
         return frame
+
+    def _members(self) -> np.ndarray | None:
+        """Which columns the lane index holds (None: all): the vehicles, and the objects but landmarks."""
+        n, objects = len(self.vehicles), self.objects
+        key = self._members_key
+        if key is None or key[0] != n or key[1] != objects:
+            landmarks = [isinstance(o, Landmark) for o in objects]
+            members = np.array([True] * n + [not landmark for landmark in landmarks]) if any(landmarks) else None
+            self._members_key, self._members_mask = (n, list(objects)), members
+        return self._members_mask
+
+    def _same_headings(self, headings: list[Any], object_headings: list[Any]) -> bool:
+        """Whether the vehicles still hold ``headings`` (the very objects) and the objects theirs."""
+        vehicles, objects = self.vehicles, self.objects
+        if len(vehicles) != len(headings) or len(objects) != len(object_headings):
+            return False
+        for v, h in zip(vehicles, headings, strict=True):
+            if v.heading is not h:
+                return False
+        return all(o.heading is h for o, h in zip(objects, object_headings, strict=True))
 
     def _points(self) -> np.ndarray:
         return np.array([o.position for o in [*self.vehicles, *self.objects]], dtype=float).reshape(-1, 2)
@@ -541,33 +596,36 @@ class FastRoad(Road):
             return
         table, params = self._table, self._vehicle_params()
         assert table is not None  # _batchable built it
-        vehicles = self.vehicles
+        vehicles, objects = self.vehicles, self.objects
+        id_of = table.id_of
         try:
-            targets = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=int)
+            target_list = [id_of[v.target_lane_index] for v in vehicles]
         except KeyError:
             super().act()
             return
         frame = self._frame_at(table, self._points())
-        after_end = (frame.s[targets, params["columns"]] > table.end[targets]).tolist()
-        everyone = [*vehicles, *self.objects]
-        self._index = {id(v): k for k, v in enumerate(everyone)}
-        speed = np.array([float(v.speed) for v in vehicles])
-        heading = np.array([v.heading for v in vehicles], dtype=float)
+        s_lists, end = frame.s_lists(), table.end_list
+        after_end = [s_lists[t][k] > end[t] for k, t in enumerate(target_list)]
+        key = self._everyone_key
+        if key is None or key[0] != vehicles or key[1] != objects:
+            self._everyone = [*vehicles, *objects]
+            self._index = {id(v): k for k, v in enumerate(self._everyone)}
+            self._everyone_key = (list(vehicles), list(objects))
+        speed_list = [float(v.speed) for v in vehicles]
         crashed_list = [v.crashed for v in vehicles]
-        everyone_heading = np.concatenate([heading, [float(o.heading) for o in self.objects]])
-        cos, sin = np.cos(everyone_heading), np.sin(everyone_heading)
-        self._cos_sin = cos, sin
-        self._everyone = everyone
+        handoff = self._headings
+        if handoff is not None and self._same_headings(handoff[0], handoff[1]):
+            everyone_heading, cos, sin = handoff[2:]
+        else:
+            headings = [v.heading for v in vehicles]
+            if objects:
+                headings += [float(o.heading) for o in objects]
+            everyone_heading = np.array(headings, dtype=float)
+            cos, sin = np.cos(everyone_heading).tolist(), np.sin(everyone_heading).tolist()
+        heading = everyone_heading[: len(vehicles)]
+        self._cos_sin_lists = cos, sin
         self._act_state = _ActState(
-            self._index,
-            len(vehicles),
-            cos.tolist(),
-            sin.tolist(),
-            frame.s_lists(),
-            table.id_of_lane,
-            table.id_of,
-            table.lanes,
-            frame,
+            self._index, len(vehicles), cos, sin, s_lists, table.id_of_lane, id_of, table.lanes, frame
         )
         self._acting = True
         decided = []
@@ -592,104 +650,164 @@ class FastRoad(Road):
             self._acting = False
             self._act_state = None
         try:
-            id_of = table.id_of
             for k in decided:  # only a vehicle's own decisions change its target lane
-                targets[k] = id_of[vehicles[k].target_lane_index]
-            current = np.array([id_of[v.lane_index] for v in vehicles], dtype=int)
-            own_lane = np.array([table.id_of_lane[id(v.lane)] for v in vehicles], dtype=int)
+                target_list[k] = id_of[vehicles[k].target_lane_index]
+            current = [id_of[v.lane_index] for v in vehicles]
+            id_of_lane = table.id_of_lane
+            own_lane = [id_of_lane[id(v.lane)] for v in vehicles]
         except KeyError as error:  # next_lane always resolves a lane id, so this is a bug
             raise RuntimeError(f"lane {error} is not in the road network") from None
-        target_speed = np.array([float(getattr(v, "target_speed", 0)) for v in vehicles])
-        steering = self._steering(table, frame, params, targets, speed, heading)
-        acceleration = params["kp_a"] * (target_speed - speed)
-        idm = params["idm"]
-        crashed = np.array(crashed_list, dtype=bool)
-        drivers = idm[~crashed[idm]]
-        if drivers.size:
+        target_speed = [float(getattr(v, "target_speed", 0)) for v in vehicles]
+        speed = np.array(speed_list)
+        steering = self._steering(table, frame, params, target_list, speed_list, heading)
+        acceleration = params["kp_a"] * (np.array(target_speed) - speed)
+        drivers = [k for k in params["idm_list"] if not crashed_list[k]]
+        if drivers:
             acceleration[drivers] = self._idm(
-                table, frame, params, drivers, current, targets, own_lane, speed, heading, target_speed
+                table, frame, params, drivers, current, target_list, own_lane, speed_list, target_speed
             )
+        crashed = np.array(crashed_list, dtype=bool)
         self._pending = (list(vehicles), steering, acceleration, frame.points[: len(vehicles)], speed, heading, crashed)
 
     def _steering(
         self,
         table: LaneTable,
         frame: _Frame,
-        params: dict[str, np.ndarray],
-        targets: np.ndarray,
-        speed: np.ndarray,
+        params: dict[str, Any],
+        targets: list[int],
+        speed: list[float],
         heading: np.ndarray,
     ) -> np.ndarray:
-        """ControlledVehicle.steering_control for all vehicles [rad] (np.clip as minimum/maximum)."""
-        columns = params["columns"]
-        s, r = frame.s[targets, columns], frame.r[targets, columns]
-        ahead = s + speed * params["tau_pursuit"]
-        if table.only_straight or not table.kind[targets].any():
-            future_heading = table.heading[targets]
-        else:
-            future_heading = table.heading_at(targets, ahead)
-        speed_not_zero = _not_zero(speed)
-        lateral_speed_command = params["minus_kp_lateral"] * r
-        heading_command = np.arcsin(np.minimum(np.maximum(lateral_speed_command / speed_not_zero, -1), 1))
-        heading_ref = future_heading + np.minimum(np.maximum(heading_command, -np.pi / 4), np.pi / 4)
-        heading_rate_command = params["kp_heading"] * _wrap_to_pi(heading_ref - heading)
-        slip = params["half_length"] / speed_not_zero * heading_rate_command
-        slip_angle = np.arcsin(np.minimum(np.maximum(slip, -1), 1))
-        limit = params["max_steering"]
-        return np.minimum(np.maximum(np.arctan(2 * np.tan(slip_angle)), params["minus_max_steering"]), limit)
+        """ControlledVehicle.steering_control for all vehicles [rad] (np.clip as maximum then minimum).
+
+        The arithmetic on Python floats, in highway-env's order; the trigonometry with numpy's own
+        functions, on arrays.
+        """
+        s_lists, r_lists = frame.s_lists(), frame.r_lists()
+        lane_heading, straight = table.heading_list, table.straight_list
+        tau, minus_kp_lateral = params["tau_pursuit_list"], params["minus_kp_lateral_list"]
+        heading_list = heading.tolist()
+        future_heading, not_zero_speed, commands, curved = [], [], [], []
+        for k, (t, v) in enumerate(zip(targets, speed, strict=True)):
+            if straight[t]:
+                future_heading.append(lane_heading[t])
+            else:
+                future_heading.append(0.0)
+                curved.append(k)
+            if not abs(v) > 1e-2:  # not_zero
+                v = 1e-2 if v >= 0 else -1e-2
+            not_zero_speed.append(v)
+            command = minus_kp_lateral[k] * r_lists[t][k] / v
+            if command < -1:
+                command = -1
+            if command > 1:
+                command = 1
+            commands.append(command)
+        if curved:  # lane.heading_at(s + speed * TAU_PURSUIT)
+            ids = np.array([targets[k] for k in curved])
+            ahead = np.array([s_lists[targets[k]][k] + speed[k] * tau[k] for k in curved])
+            for k, h in zip(curved, table.heading_at(ids, ahead).tolist(), strict=True):
+                future_heading[k] = h
+        heading_command = np.arcsin(np.array(commands, dtype=float)).tolist()
+        kp_heading, half_length = params["kp_heading_list"], params["half_length_list"]
+        quarter, pi, two_pi = np.pi / 4, np.pi, 2 * np.pi
+        slips = []
+        for k, command in enumerate(heading_command):
+            if -quarter > command:
+                command = -quarter
+            if quarter < command:
+                command = quarter
+            heading_ref = future_heading[k] + command
+            heading_rate_command = kp_heading[k] * (((heading_ref - heading_list[k] + pi) % two_pi) - pi)
+            slip = half_length[k] / not_zero_speed[k] * heading_rate_command
+            if slip < -1:
+                slip = -1
+            if slip > 1:
+                slip = 1
+            slips.append(slip)
+        slip_angle = np.arcsin(np.array(slips, dtype=float))
+        steering = np.maximum(np.arctan(2 * np.tan(slip_angle)), params["minus_max_steering"])
+        return np.minimum(steering, params["max_steering"])
 
     def _idm(
         self,
         table: LaneTable,
         frame: _Frame,
-        params: dict[str, np.ndarray],
-        drivers: np.ndarray,
-        current: np.ndarray,
-        targets: np.ndarray,
-        own_lane: np.ndarray,
-        speed: np.ndarray,
-        heading: np.ndarray,
-        target_speed: np.ndarray,
-    ) -> np.ndarray:
-        """IDMVehicle.act's longitudinal command for ``drivers`` [m/s²].
+        params: dict[str, Any],
+        drivers: list[int],
+        current: list[int],
+        targets: list[int],
+        own_lane: list[int],
+        speed: list[float],
+        target_speed: list[float],
+    ) -> list[float]:
+        """IDMVehicle.act's longitudinal command for ``drivers`` [m/s²], in drivers' order.
 
-        One IDM evaluation for every (driver, current lane) and (changing driver, target lane).
+        One IDM evaluation for every (driver, current lane) and (changing driver, target lane), on
+        Python floats with highway-env's operations in its order (a few dozen evaluations: numpy's
+        per-call cost would dominate); only the powers go through numpy's own ``np.power``.
         """
-        changing = drivers[current[drivers] != targets[drivers]]
-        if changing.size:
-            egos = np.concatenate([drivers, changing])
-            lanes = np.concatenate([current[drivers], targets[changing]])
-        else:
-            egos, lanes = drivers, current[drivers]
-        fronts = np.array(frame.fronts(lanes.tolist(), egos.tolist()), dtype=np.intp)
-        cos, sin = self._cos_sin
+        changing = [k for k in drivers if current[k] != targets[k]]
+        egos = drivers + changing
+        fronts = frame.fronts([current[k] for k in drivers] + [targets[k] for k in changing], egos)
+        cos, sin = self._cos_sin_lists
         objects = self.objects
-        everyone_speed = np.concatenate([speed, [float(o.speed) for o in objects]]) if objects else speed
-        vx, vy = everyone_speed * cos, everyone_speed * sin
-        acc_comfort, delta, distance_wanted, time_wanted, two_sqrt_ab = params["idm_table"][:, egos]
-        lane = own_lane[egos]
-        wanted = np.minimum(np.maximum(target_speed[egos], table.limit_low[lane]), table.limit_high[lane])
-        wanted = np.abs(wanted)
-        wanted = np.where(wanted > 1e-2, wanted, 1e-2)  # abs(not_zero(wanted))
-        v = speed[egos]
-        free = acc_comfort * (1 - np.power(np.where(v < 0, 0, v) / wanted, delta))
-        has_front = fronts >= 0
-        f = np.where(has_front, fronts, 0)
-        s = frame.s
-        gap = s[lane, f] - s[lane, egos]
-        ce, se = cos[egos], sin[egos]
-        dv = (vx[egos] - vx[f]) * ce + (vy[egos] - vy[f]) * se
-        d_star = distance_wanted + v * time_wanted + v * dv / two_sqrt_ab
-        interaction = acc_comfort * np.power(d_star / _not_zero(gap), 2)
-        acceleration = np.where(has_front, free - interaction, free)
-        if changing.size:
-            n_drivers = drivers.size
-            rows = np.searchsorted(drivers, changing)
-            on_target, on_current = acceleration[n_drivers:], acceleration[rows]
-            acceleration = acceleration[:n_drivers]
-            acceleration[rows] = np.where(on_target < on_current, on_target, on_current)
-        limit = params["acc_max"][drivers]
-        return np.minimum(np.maximum(acceleration, -limit), limit)
+        everyone_speed = speed + [float(o.speed) for o in objects] if objects else speed
+        acc_comfort, delta, distance_wanted, time_wanted, two_sqrt_ab = params["idm_lists"]
+        low, high = table.limit_low_list, table.limit_high_list
+        s = frame.s_lists()
+        bases, exponents, ratios = [], [], []
+        for e, f in zip(egos, fronts, strict=True):
+            lane = own_lane[e]
+            wanted, bound = target_speed[e], low[lane]  # np.clip on limited lanes, as np.maximum/minimum
+            if bound > wanted:
+                wanted = bound
+            bound = high[lane]
+            if bound < wanted:
+                wanted = bound
+            wanted = abs(wanted)
+            if not wanted > 1e-2:  # abs(not_zero(wanted))
+                wanted = 1e-2
+            v = speed[e]
+            bases.append((0.0 if v < 0 else v) / wanted)
+            exponents.append(delta[e])
+            if f >= 0:
+                row = s[lane]
+                gap = row[f] - row[e]
+                ce, se, vf = cos[e], sin[e], everyone_speed[f]
+                dv = (v * ce - vf * cos[f]) * ce + (v * se - vf * sin[f]) * se
+                d_star = distance_wanted[e] + v * time_wanted[e] + v * dv / two_sqrt_ab[e]
+                if not abs(gap) > 1e-2:  # not_zero
+                    gap = 1e-2 if gap >= 0 else -1e-2
+                ratios.append(d_star / gap)
+        free = np.power(np.array(bases), np.array(exponents)).tolist()
+        interaction = np.power(np.array(ratios), 2).tolist() if ratios else []
+        acceleration, q = [], 0
+        for e, f, power in zip(egos, fronts, free, strict=True):
+            comfort = acc_comfort[e]
+            a = comfort * (1 - power)
+            if f >= 0:
+                a = a - comfort * interaction[q]
+                q += 1
+            acceleration.append(a)
+        n_drivers = len(drivers)
+        if changing:
+            at_of = {k: at for at, k in enumerate(drivers)}
+            for extra, k in enumerate(changing, start=n_drivers):
+                at = at_of[k]
+                on_target, on_current = acceleration[extra], acceleration[at]
+                acceleration[at] = on_target if on_target < on_current else on_current
+        acc_max = params["acc_max_list"]
+        out = []
+        for k, a in zip(drivers, acceleration[:n_drivers], strict=True):
+            limit = acc_max[k]
+            bound = -limit  # np.maximum then np.minimum: a NaN stays
+            if bound > a:
+                a = bound
+            if limit < a:
+                a = limit
+            out.append(a)
+        return out
 
     def frame_lane_distance(self, vehicle: Any, other: Any, lane: Any) -> float | None:
         """``vehicle.lane_distance_to(other, lane)`` [m] from the frame's projection (during ``act``)."""
@@ -772,41 +890,64 @@ class FastRoad(Road):
             vehicles[k].crashed, vehicles[k].impact = True, None
         # on_state_update: closest lane, from the projection the next act reuses
         frame = self._frame_at(table, points, moved=True)
-        lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading).tolist()
+        wave = None if frame.wave is None else frame.wave[:, :n]
+        lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading, wave).tolist()
         indices, lane_objects = table.indices, table.lanes
-        rows = zip(vehicles, params["is_idm_list"], points[:n], strict=True)
-        for k, (vehicle, is_idm, vehicle_position) in enumerate(rows):
+        headings = list(new_heading)  # np.float64, as Vehicle.step leaves them
+        rows = zip(vehicles, params["is_idm_list"], points[:n], headings, new_speed, lanes, strict=True)
+        for k, (vehicle, is_idm, vehicle_position, vehicle_heading, vehicle_speed, lane) in enumerate(rows):
             if is_idm:
                 vehicle.timer += dt
             vehicle.position = vehicle_position  # a row of this step's own array (the frame holds a copy)
-            vehicle.heading = new_heading[k]
-            vehicle.speed = new_speed[k]
+            vehicle.heading = vehicle_heading
+            vehicle.speed = vehicle_speed
             vehicle.action = {"steering": steering_list[k], "acceleration": acceleration_list[k]}
-            lane = lanes[k]
             vehicle.lane_index = indices[lane]
             vehicle.lane = lane_objects[lane]
-        self._collisions(frame.points, new_heading, np.asarray(new_speed), dt)
+        objects = self.objects
+        if objects:
+            object_headings = [o.heading for o in objects]
+            everyone_heading = np.concatenate([new_heading, [float(h) for h in object_headings]])
+            everyone_speed = new_speed + [float(o.speed) for o in objects]
+        else:
+            object_headings, everyone_heading, everyone_speed = [], new_heading, new_speed
+        cos, sin = np.cos(everyone_heading).tolist(), np.sin(everyone_heading).tolist()
+        # the next act reads these headings' cos and sin while the vehicles still hold them
+        self._headings = (headings, object_headings, everyone_heading, cos, sin)
+        self._collisions(frame.points, everyone_heading, everyone_speed, cos, sin, dt)
 
-    def _collisions(self, points: np.ndarray, heading: np.ndarray, speed: np.ndarray, dt: float) -> None:
-        """Road.step's pairwise collision checks on the pairs :func:`candidate_pairs` leaves."""
+    def _collisions(
+        self,
+        points: np.ndarray,
+        heading: np.ndarray,
+        speed: list[float],
+        cos: list[float],
+        sin: list[float],
+        dt: float,
+    ) -> None:
+        """Road.step's pairwise collision checks on the pairs :func:`candidate_pairs` leaves.
+
+        Of the vehicles then the objects: ``heading`` [rad] and ``speed`` [m/s], and the heading's
+        ``np.cos`` and ``np.sin``.
+        """
         vehicles, objects = self.vehicles, self.objects
         n = len(vehicles)
-        params = self._vehicle_params()
-        if objects:
-            heading = np.concatenate([heading, [float(o.heading) for o in objects]])
-            speed = np.concatenate([speed, [float(o.speed) for o in objects]])
+        params = self._params
         key = (params["size"], list(objects))
         if self._pairs_key is None or self._pairs_key[0] is not key[0] or self._pairs_key[1] != key[1]:
             size = params["size"]
             if objects:
                 size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in objects]])
-            self._pairs_key, self._pairs = key, (size.T.copy(), pair_table(size.T, n))
-        size, table = self._pairs
-        first, second = candidate_pairs(points, heading, speed, size, n, dt, table)
+            halves = (size[:, 1].tolist(), size[:, 2].tolist())
+            self._pairs_key, self._pairs = key, (size.T.copy(), pair_table(size.T, n), halves)
+        size, table, halves = self._pairs
+        first, second = candidate_pairs(
+            points, heading, np.array(speed), size, n, dt, table, lists=(cos, sin, speed, *halves)
+        )
         if first.size == 0:
             return
         everyone = [*vehicles, *objects]
-        results = polygons_intersecting(everyone, first, second, dt)
+        results = polygons_intersecting(everyone, first, second, dt, (cos, sin, speed))
         touching = [k for k, (now, soon, _) in enumerate(results) if now or soon]  # others: nothing happens
         if not touching:
             return

@@ -65,6 +65,7 @@ def candidate_pairs(
     n: int,
     dt: float,
     table: PairTable | None = None,
+    lists: tuple[list[float], list[float], list[float], list[float], list[float]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The pairs (first, second), first < second, first a vehicle, that need the polygon test.
 
@@ -77,6 +78,8 @@ def candidate_pairs(
     :param n: number of vehicles (the first n entries)
     :param dt: timestep [s]
     :param table: :func:`pair_table` of ``size`` (all pairs at once), or None (sort and sweep)
+    :param lists: ``np.cos(heading)``, ``np.sin(heading)``, ``speed``, ``size[1]`` and ``size[2]`` as
+        lists, if the caller has them
     """
     m = points.shape[0]
     empty = np.zeros(0, dtype=np.intp)
@@ -112,8 +115,9 @@ def candidate_pairs(
         return empty, empty
     # exact early-out on the first rectangle's two axes, for the few pairs left
     first, second = i[close].tolist(), j[close].tolist()
-    cos, sin = np.cos(heading).tolist(), np.sin(heading).tolist()
-    half_length, half_width, v = size[1].tolist(), size[2].tolist(), speed.tolist()
+    if lists is None:
+        lists = np.cos(heading).tolist(), np.sin(heading).tolist(), speed.tolist(), size[1].tolist(), size[2].tolist()
+    cos, sin, v, half_length, half_width = lists
     kept_first, kept_second = [], []
     for a, b, ex, ey in zip(first, second, dx[close].tolist(), dy[close].tolist(), strict=True):
         ca, sa, cb, sb = cos[a], sin[a], cos[b], sin[b]
@@ -129,7 +133,11 @@ def candidate_pairs(
     return np.array(kept_first, dtype=np.intp), np.array(kept_second, dtype=np.intp)
 
 def polygons_intersecting(
-    everyone: list[Any], first: np.ndarray, second: np.ndarray, dt: float
+    everyone: list[Any],
+    first: np.ndarray,
+    second: np.ndarray,
+    dt: float,
+    motion: tuple[list[float], list[float], list[float]] | None = None,
 ) -> list[tuple[bool, bool, np.ndarray | None]]:
     """``vehicle._is_colliding(other, dt)``'s polygon test for the pairs (first, second) of ``everyone``.
 
@@ -138,7 +146,8 @@ def polygons_intersecting(
     recomputed here) displaced by ``velocity * dt``, with the same float operations in the same
     order, on Python floats (the pairs are few; numpy's per-call cost would dominate): for each
     pair, whether the rectangles intersect, whether they will within ``dt``, and the translation
-    that separates them (None unless they will).
+    that separates them (None unless they will). ``motion``: ``np.cos(heading)``, ``np.sin(heading)``
+    and the speed of each of ``everyone``, if the caller has them (``velocity * dt`` from them).
     """
     corners: dict[int, tuple[list[float], list[float]]] = {}
     displacement: dict[int, tuple[float, float]] = {}
@@ -146,7 +155,11 @@ def polygons_intersecting(
         o = everyone[k]
         polygon = o.polygon()[:4]
         corners[k] = (polygon[:, 0].tolist(), polygon[:, 1].tolist())
-        dx, dy = (o.velocity * dt).tolist()
+        if motion is None:
+            dx, dy = (o.velocity * dt).tolist()
+        else:  # speed * direction, then * dt, as velocity * dt
+            cos, sin, speed = motion
+            dx, dy = speed[k] * cos[k] * dt, speed[k] * sin[k] * dt
         displacement[k] = (dx, dy)
     return [
         _separating_axes(corners[i], corners[j], displacement[i], displacement[j])
