@@ -488,6 +488,7 @@ class FastRoad(Road):
         self._cos_sin_lists: tuple[list[float], list[float]] = ([], [])
         self._everyone_key: tuple[list[Any], list[Any]] | None = None
         self._members_key: tuple[int, list[Any]] | None = None
+        self._moved: tuple[np.ndarray, list[np.ndarray]] | None = None
         self._members_mask: np.ndarray | None = None
 
     # ------------------------------------------------------------------ set-up
@@ -547,7 +548,7 @@ class FastRoad(Road):
         params["acc_max_list"] = params["acc_max"].tolist()
         params["minus_kp_lateral"] = -params["kp_lateral"]
         params["minus_max_steering"] = -params["max_steering"]
-        for name in ("tau_pursuit", "minus_kp_lateral", "kp_heading", "half_length"):
+        for name in ("tau_pursuit", "minus_kp_lateral", "kp_heading", "half_length", "max_speed", "min_speed"):
             params[name + "_list"] = params[name].tolist()
         ab = -params["acc_comfort"] * params["dec_comfort"]
         params["idm_table"] = np.stack(
@@ -584,7 +585,20 @@ class FastRoad(Road):
         return all(o.heading is h for o, h in zip(objects, object_headings, strict=True))
 
     def _points(self) -> np.ndarray:
-        return np.array([o.position for o in [*self.vehicles, *self.objects]], dtype=float).reshape(-1, 2)
+        """The positions [m] of the vehicles then the objects, (m, 2)."""
+        vehicles, objects = self.vehicles, self.objects
+        moved = self._moved
+        if moved is not None:  # the vehicles still hold the rows of the last step's array: it is theirs
+            points, rows = moved
+            if len(rows) == len(vehicles) and points.shape[0] == len(vehicles) + len(objects):
+                for v, row in zip(vehicles, rows, strict=True):
+                    if v.position is not row:
+                        break
+                else:
+                    for k, o in enumerate(objects, start=len(vehicles)):
+                        points[k] = o.position
+                    return points
+        return np.array([o.position for o in [*vehicles, *objects]], dtype=float).reshape(-1, 2)
 
     # ------------------------------------------------------------------ act
 
@@ -667,7 +681,12 @@ class FastRoad(Road):
                 table, frame, params, drivers, current, target_list, own_lane, speed_list, target_speed
             )
         crashed = np.array(crashed_list, dtype=bool)
-        self._pending = (list(vehicles), steering, acceleration, frame.points[: len(vehicles)], speed, heading, crashed)
+        high, low = params["max_speed_list"], params["min_speed_list"]
+        out_of_range = any(v > h or v < lo for v, h, lo in zip(speed_list, high, low, strict=True))
+        flags = (any(crashed_list), out_of_range)
+        self._pending = (
+            list(vehicles), steering, acceleration, frame.points[: len(vehicles)], speed, heading, crashed, flags
+        )
 
     def _steering(
         self,
@@ -847,7 +866,7 @@ class FastRoad(Road):
         vehicles = self.vehicles
         n = len(vehicles)
         if pending is not None and pending[0] == vehicles:  # right after our act: its arrays hold
-            _, steering, acceleration, position, speed, heading, crashed = pending
+            _, steering, acceleration, position, speed, heading, crashed, (any_crashed, out_of_range) = pending
             params, table = self._params, self._table
             assert table is not None
         else:
@@ -861,12 +880,14 @@ class FastRoad(Road):
             heading = np.array([v.heading for v in vehicles], dtype=float)
             position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
             crashed = np.array([v.crashed for v in vehicles], dtype=bool)
+            any_crashed = bool(crashed.any())
+            out_of_range = bool((speed > params["max_speed"]).any() or (speed < params["min_speed"]).any())
         # Vehicle.clip_actions
-        if crashed.any():
+        if any_crashed:
             steering = np.where(crashed, 0.0, steering)
             acceleration = np.where(crashed, -1.0 * speed, acceleration)
-        over, under = speed > params["max_speed"], speed < params["min_speed"]
-        if over.any() or under.any():
+        if out_of_range:
+            over, under = speed > params["max_speed"], speed < params["min_speed"]
             cap = 1.0 * (params["max_speed"] - speed)
             acceleration = np.where(over & (cap < acceleration), cap, acceleration)
             floor = 1.0 * (params["min_speed"] - speed)
@@ -894,7 +915,9 @@ class FastRoad(Road):
         lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading, wave).tolist()
         indices, lane_objects = table.indices, table.lanes
         headings = list(new_heading)  # np.float64, as Vehicle.step leaves them
-        rows = zip(vehicles, params["is_idm_list"], points[:n], headings, new_speed, lanes, strict=True)
+        positions = list(points[:n])
+        self._moved = points, positions
+        rows = zip(vehicles, params["is_idm_list"], positions, headings, new_speed, lanes, strict=True)
         for k, (vehicle, is_idm, vehicle_position, vehicle_heading, vehicle_speed, lane) in enumerate(rows):
             if is_idm:
                 vehicle.timer += dt

@@ -26,6 +26,7 @@ import math
 from typing import Any, NamedTuple
 
 import numpy as np
+from highway_env.vehicle.objects import RoadObject
 
 __all__ = ["ALL_PAIRS_MAX", "MARGIN", "PairTable", "candidate_pairs", "pair_table", "polygons_intersecting"]
 
@@ -153,8 +154,11 @@ def polygons_intersecting(
     displacement: dict[int, tuple[float, float]] = {}
     for k in set(first.tolist()) | set(second.tolist()):
         o = everyone[k]
-        polygon = o.polygon()[:4]
-        corners[k] = (polygon[:, 0].tolist(), polygon[:, 1].tolist())
+        if motion is None or type(o).polygon is not RoadObject.polygon:
+            polygon = o.polygon()[:4]
+            corners[k] = (polygon[:, 0].tolist(), polygon[:, 1].tolist())
+        else:
+            corners[k] = _corners(o, motion[0][k], motion[1][k])
         if motion is None:
             dx, dy = (o.velocity * dt).tolist()
         else:  # speed * direction, then * dt, as velocity * dt
@@ -165,6 +169,33 @@ def polygons_intersecting(
         _separating_axes(corners[i], corners[j], displacement[i], displacement[j])
         for i, j in zip(first.tolist(), second.tolist(), strict=True)
     ]
+
+
+_OUTLINES: dict[tuple[float, float], np.ndarray] = {}
+"""RoadObject.polygon's corner array (2, 4) before rotation, per (LENGTH, WIDTH)."""
+
+
+def _corners(o: Any, c: float, s: float) -> tuple[list[float], list[float]]:
+    """The 4 corners of ``RoadObject.polygon()``, from ``c, s = np.cos(o.heading), np.sin(o.heading)``.
+
+    The same rotation matrix product, on the same arrays (a fresh ``.T`` view of a (4, 2) array),
+    so the same rounding; the translation by the position on Python floats.
+    """
+    key = (o.LENGTH, o.WIDTH)
+    outline = _OUTLINES.get(key)
+    if outline is None:
+        length, width = key
+        outline = _OUTLINES[key] = np.array(
+            [
+                [-length / 2, -width / 2],
+                [-length / 2, +width / 2],
+                [+length / 2, +width / 2],
+                [+length / 2, -width / 2],
+            ]
+        ).T
+    rotated_x, rotated_y = (np.array([[c, -s], [s, c]]) @ outline).tolist()
+    x, y = o.position.tolist()
+    return [a + x for a in rotated_x], [b + y for b in rotated_y]
 
 
 def _separating_axes(
