@@ -370,7 +370,8 @@ def metric_bars(
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))  # off the bars
+    fig.tight_layout()
     return fig
 
 
