@@ -763,12 +763,12 @@ the finished ones into tables, figures and a markdown report.
 
 **Learning goals**
 - see how a study becomes a list of jobs, and what a budget (`smoke`, `course`, `paper`) changes;
-- read the committed results of the comparison (H3) and sensitivity (H1) studies, and judge
-  what a small budget can and cannot show;
+- read the committed results of the comparison (H3), sensitivity (H1) and adaptation (H2)
+  studies, and judge what a small budget can and cannot show;
 - rerun a small piece of the adaptation matrix (H2) and of the transfer study live, and resume it.
 """),
     parameters("""
-RESULTS = "../results"  # the committed reports (reduced budgets, see results/README.md)
+RESULTS = "../results"  # the committed reports (course budget, see results/README.md)
 OUT = os.path.join(os.environ.get("MIXEDTRAFFIC_OUT", "runs"), "07")  # where the live sweeps write
 BUDGET = "smoke"  # live sweeps: "smoke" (seconds), "course" (about an hour per study)
 WORKERS = 2  # local processes
@@ -802,8 +802,8 @@ print("each tests in:", [s["name"] for s in jobs[0].kwargs["situations"]])
     md("""
 ## The committed results
 
-`results/` holds the reports of the comparison and sensitivity studies, run at a budget this
-course's machine could afford. Look at the episode counts and the widths of the intervals
+`results/` holds the reports of the comparison, sensitivity and adaptation studies, run at the
+`course` budget on a 2-core machine. Look at the episode counts and the widths of the intervals
 before you read anything into a difference.
 """),
     code("""
@@ -820,6 +820,17 @@ else:
 figure = RESULTS / "sensitivity" / "sensitivity_1d_PG_safety.png"
 if figure.exists():
     display(Image(str(figure)))
+"""),
+    md("""
+The committed adaptation study (H2), if it is there: A_error of each training pair (rows)
+tested in each pair (columns), on a log colour scale. The diagonal is training = test.
+"""),
+    code("""
+figure = RESULTS / "adaptation" / "adaptation_A_error.png"
+if figure.exists():
+    display(Image(str(figure)))
+else:
+    print("no committed adaptation results in", RESULTS)
 """),
     md("""
 ## A piece of the adaptation matrix, live
