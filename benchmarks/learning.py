@@ -111,7 +111,7 @@ def quality(args: argparse.Namespace) -> None:
         "seed": args.seed,
         "checkpoint_every": max(args.episodes // 4, 1),
         "rotation_steps": args.rotation_steps,
-        "dqn": {"prefill_episodes": args.prefill},
+        "dqn": {"prefill_episodes": args.prefill, "reward_scale": args.reward_scale},
     }
     runs = {  # all three: same HVs, seeds, budget and hyper-parameters; only φ and the mask differ
         "social_mask": TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common),
@@ -173,6 +173,7 @@ def main() -> None:
     q.add_argument("--episodes", type=int, default=600)
     q.add_argument("--prefill", type=int, default=50)
     q.add_argument("--rotation-steps", type=int, default=1_000)
+    q.add_argument("--reward-scale", type=float, default=1.0, help="SafeDQN reward_scale (stored rewards)")
     q.add_argument("--test-episodes", type=int, default=200)
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--test-seed", type=int, default=100_000)

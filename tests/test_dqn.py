@@ -151,6 +151,19 @@ def test_every_intervention_stores_an_unsafe_terminal_pair() -> None:
     assert (rewards[executed] == 1.0).all()
 
 
+def test_reward_scale_scales_every_stored_reward() -> None:
+    model = corridor_model(unsafe_reward=-7.0, reward_scale=0.25)
+    model.learn(total_timesteps=40)
+    buffer = model.replay_buffer
+    assert buffer is not None
+    rewards = buffer.rewards[: buffer.size(), 0]
+    assert model.unsafe_stored_count > 0
+    assert set(np.unique(rewards)) == {0.25, -1.75}  # the corridor's 1 and r_unsafe = -7, scaled
+    assert (rewards == -1.75).sum() == model.unsafe_stored_count
+    with pytest.raises(ValueError, match="reward_scale"):
+        corridor_model(reward_scale=0.0)
+
+
 def test_without_safety_no_pairs_and_any_action() -> None:
     env = MaskedCorridor()
     model = corridor_model(env, safety=False)

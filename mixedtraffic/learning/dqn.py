@@ -94,6 +94,9 @@ class SafeDQN(DQN):
     :param double_q: use the double-Q target (paper §6); False: the plain max target
     :param safety: mask actions with the env's ``action_masks()`` (paper §7)
     :param unsafe_reward: r_unsafe stored with each unsafe pair (default: the ego crash weight)
+    :param reward_scale: factor applied to every stored reward (r_unsafe included). It leaves the
+        optimal policy unchanged but keeps the TD errors of a large, sparse reward (such as the
+        social sum's mission bonus) in the Huber loss's quadratic range
     :param balanced_replay: mix rare events into each batch
     :param rare_fraction: share of each batch drawn from the rare buffer
     :param rare_buffer_size: capacity of the rare buffer [transitions]
@@ -125,6 +128,7 @@ class SafeDQN(DQN):
         double_q: bool = True,
         safety: bool = True,
         unsafe_reward: float = -5.0,
+        reward_scale: float = 1.0,
         balanced_replay: bool = True,
         rare_fraction: float = 0.25,
         rare_buffer_size: int = 1_000,
@@ -142,6 +146,8 @@ class SafeDQN(DQN):
             raise ValueError(f"prefill_episodes={prefill_episodes!r} must be an integer >= 0")
         if "learning_starts" in kwargs:
             raise ValueError("learning_starts is set by prefill_episodes; pass prefill_episodes instead")
+        if isinstance(reward_scale, bool) or not isinstance(reward_scale, int | float) or not reward_scale > 0:
+            raise ValueError(f"reward_scale={reward_scale!r} must be a number > 0")
         if replay_dtype not in ("auto", "float16", "float32"):
             raise ValueError(f"replay_dtype={replay_dtype!r} must be 'auto', 'float16' or 'float32'")
         super().__init__(
@@ -171,6 +177,7 @@ class SafeDQN(DQN):
         self.double_q = double_q
         self.safety = safety
         self.unsafe_reward = float(unsafe_reward)
+        self.reward_scale = float(reward_scale)
         self.prefill_episodes = prefill_episodes
         self.share_experience = share_experience
         self.replay_dtype = replay_dtype
@@ -361,7 +368,8 @@ class SafeDQN(DQN):
         infos: list[dict[str, Any]],
     ) -> None:
         observations = self._last_obs
-        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        scale = self.reward_scale
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward * scale, dones, infos)
         if not isinstance(replay_buffer, BalancedReplayBuffer):
             raise TypeError(f"SafeDQN needs a BalancedReplayBuffer; got {type(replay_buffer).__name__}")
         assert isinstance(observations, np.ndarray)
@@ -375,7 +383,7 @@ class SafeDQN(DQN):
                         step.observation,
                         step.next_observation,
                         step.action,
-                        step.reward,
+                        step.reward * scale,
                         step.terminated,
                         rare=step.rare,
                     )
@@ -385,7 +393,7 @@ class SafeDQN(DQN):
 
     def _store_unsafe(self, buffer: BalancedReplayBuffer, observation: np.ndarray, action: int) -> None:
         """Store ``(s, a_unsafe, r_unsafe, done=True)`` (paper §7)."""
-        buffer.add_transition(observation, observation, action, self.unsafe_reward, True)
+        buffer.add_transition(observation, observation, action, self.unsafe_reward * self.reward_scale, True)
         self.unsafe_stored_count += 1
 
     def _count_episodes(self, finished: int) -> None:
