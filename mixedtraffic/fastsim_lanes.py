@@ -26,11 +26,6 @@ def _wrap_to_pi(x: np.ndarray) -> np.ndarray:
     return ((x + np.pi) % (2 * np.pi)) - np.pi
 
 
-def _not_zero(x: np.ndarray, eps: float = 1e-2) -> np.ndarray:
-    """highway_env.utils.not_zero, elementwise."""
-    return np.where(np.abs(x) > eps, x, np.where(x >= 0, eps, -eps))
-
-
 
 class LaneTable:
     """The lanes of a road network as arrays, in the network's iteration order.
