@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 from pathlib import Path
@@ -10,8 +11,10 @@ from types import ModuleType
 import gymnasium as gym
 import pytest
 
+from mixedtraffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 from mixedtraffic.learning.config import SMOKE, TrainingConfig
 from mixedtraffic.policies import Blocking
+from mixedtraffic.safety import ACTION_NAMES, FASTER, IDLE, SLOWER
 
 SOLUTIONS = Path(__file__).parent.parent / "tutorials" / "solutions"
 
@@ -83,3 +86,58 @@ def test_ten_from_twenty_percent_needs_about_two_hundred_episodes() -> None:
     assert 150 <= needed <= 300
     assert not ex07.intervals_separate(0.10, 0.20, 50)
     assert ex07.intervals_separate(0.10, 0.20, needed)
+
+
+def test_the_incentive_threshold_keeps_conservative_drivers_in_their_lane() -> None:
+    ex01 = solution("ex01_lane_change_threshold")
+    parameters = [f.name for f in dataclasses.fields(DriverBehaviour) if f.name != "name"]
+    for changed, behaviour in ex01.one_parameter_variants().items():
+        differ = [p for p in parameters if getattr(behaviour, p) != getattr(CONSERVATIVE, p)]
+        assert differ == ([] if changed == "none" else [changed])
+        assert changed == "none" or getattr(behaviour, changed) == getattr(AGGRESSIVE, changed)
+    changes = ex01.lane_changes_by_parameter([0, 1])  # default traffic: 18 HVs, 20 s
+    assert changes["none"] == changes["politeness"] == 0
+    assert changes["min_acc_gain"] > changes["max_braking_imposed"] > 0
+    assert ex01.lane_change_brake(changes) == "min_acc_gain"
+
+
+def test_at_35_m_keeping_the_speed_is_safe_again_but_speeding_up_is_not() -> None:
+    ex04 = solution("ex04_slow_car_ahead")
+    assert ex04.safe_actions(25.0) == ["SLOWER"]  # the notebook's scene
+    assert ex04.safe_actions(35.0) == ["LANE_LEFT", "IDLE", "SLOWER"]
+    scores = ex04.scores(35.0)
+    assert scores["IDLE"] == pytest.approx(3.0) and scores["FASTER"] == pytest.approx(0.3, abs=0.01)
+    for ahead in (25.0, 35.0, 50.0):  # Algorithm 2 by hand agrees with the mask
+        scores = ex04.scores(ahead)
+        for action in (IDLE, FASTER, SLOWER):
+            by_hand = ex04.ttc_behind_slow_car(ahead, ex04.target_speed(action))
+            assert by_hand == pytest.approx(scores[ACTION_NAMES[action]])
+    assert ex04.distance_to_be_safe(IDLE) == pytest.approx(27.5)
+    assert 45.0 < ex04.distance_to_be_safe(FASTER) < 50.0
+    for action in (IDLE, FASTER):
+        ahead = ex04.distance_to_be_safe(action)
+        assert ACTION_NAMES[action] not in ex04.safe_actions(ahead - 0.05)
+        assert ACTION_NAMES[action] in ex04.safe_actions(ahead + 0.05)
+
+
+def test_the_first_intervention_replaced_an_action_recorded_below_the_threshold(tmp_path: Path) -> None:
+    ex06 = solution("ex06_first_intervention")
+    small = {"duration": 4, "humans_count": 12, "controlled_vehicles": 3}
+    path = tmp_path / "merge.rrd"
+    rollout = ex06.record_yielding(path, seed=0, config=small)
+    step = next(record for record in rollout.steps if record.interventions)
+    truth = step.interventions[0]
+    first = ex06.first_intervention(path)
+    assert first is not None
+    assert (first.time, first.av, first.original, first.replacement) == (
+        step.time, rollout.agent_ids[truth.agent],
+        ACTION_NAMES[truth.original], ACTION_NAMES[truth.replacement],
+    )  # fmt: skip
+    recorded = ex06.safety_scores_at(path, first.av, first.time)
+    assert recorded["threshold"] == 1.5
+    assert recorded[first.original] == pytest.approx(truth.original_score)
+    assert recorded[first.original] < 1.5
+    below = ex06.actions_below_threshold(path, first.av, first.time)
+    assert first.original in below and first.replacement not in below
+    ex06.record_yielding(tmp_path / "no-mask.rrd", seed=0, config=small, threshold=0.0)
+    assert ex06.first_intervention(tmp_path / "no-mask.rrd") is None
