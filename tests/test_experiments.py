@@ -59,6 +59,9 @@ def test_steps_to_target_uses_the_moving_average() -> None:
     assert transfer.steps_to_target(curve, 1.0, window=1) == 20.0
     assert transfer.steps_to_target(curve, 1.0, window=2) == 50.0  # needs two good episodes in a row
     assert np.isnan(transfer.steps_to_target(curve, 2.0, window=1))
+    lucky_start = {"return": [4.0, 0.0, 0.0, 2.0, 2.0, 2.0], "timesteps": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]}
+    assert transfer.steps_to_target(lucky_start, 2.0, window=3) == 60.0  # full windows only
+    assert np.isnan(transfer.steps_to_target(lucky_start, 2.0, window=7))  # no full window yet
 
 
 def test_safety_gain_is_positive_when_social_avs_crash_less() -> None:

@@ -106,9 +106,12 @@ def moving_average(values: list[float], window: int) -> np.ndarray:
 
 
 def steps_to_target(curve: dict[str, list[float]], target: float, window: int) -> float:
-    """Target-phase env steps until the moving-average return reaches ``target`` (NaN: never)."""
+    """Target-phase env steps until the moving-average return reaches ``target`` (NaN: never).
+
+    Only full windows count: one lucky early episode does not reach the target on its own.
+    """
     smoothed = moving_average(curve["return"], window)
-    reached = np.flatnonzero(smoothed >= target)
+    reached = np.flatnonzero(smoothed[window - 1 :] >= target) + (window - 1)
     return float(curve["timesteps"][int(reached[0])]) if reached.size else math.nan
 
 
