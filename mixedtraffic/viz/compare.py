@@ -117,7 +117,7 @@ def mean_table(
     group: str = "behaviour",
     series: str = "policy",
 ) -> dict[str, dict[str, Interval]]:
-    """Mean of ``metric`` with its 95 % normal interval: ``{group: {series: (mean, low, high)}}``."""
+    """Mean of ``metric`` with its 95 % interval (Student t): ``{group: {series: (mean, low, high)}}``."""
     return {
         g: {s: mean_interval([float(r[metric]) for r in cell]) for s, cell in by_series.items()}
         for g, by_series in _groups(rows, group, series).items()
