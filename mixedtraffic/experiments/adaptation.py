@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.experiments.runs import Budget, training_job, write_csv
+from mixedtraffic.experiments.runs import Budget, save_figure, training_job, write_csv
 from mixedtraffic.experiments.sweep import Job, load_result
 
 __all__ = ["BUDGETS", "PAIRS", "AdaptationBudget", "aggregate", "jobs"]
@@ -98,8 +98,7 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
         rows = [{"trained_in": p, **{q: found[metric][r, c] for c, q in enumerate(PAIRS)}} for r, p in enumerate(PAIRS)]
         write_csv(out / f"adaptation_{metric}.csv", rows)
         fig = plots.adaptation_matrix(found[metric], PAIRS, metric=label, log=log)
-        fig.savefig(out / f"adaptation_{metric}.png", dpi=80, bbox_inches="tight")
-        figures.append(f"adaptation_{metric}.png")
+        figures.append(save_figure(fig, out, f"adaptation_{metric}.png"))
     plt.close("all")
     error = found["A_error"]
     lines = ["## Domain adaptation (H2)", ""]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mixedtraffic.experiments.runs import Budget, training_job, write_csv
+from mixedtraffic.experiments.runs import Budget, save_figure, training_job, write_csv
 from mixedtraffic.experiments.sweep import Job, load_result
 
 __all__ = ["APPROACHES", "BUDGETS", "TEST_BEHAVIOURS", "ComparisonBudget", "aggregate", "jobs"]
@@ -109,8 +109,7 @@ def aggregate(out: Path, budget: ComparisonBudget) -> str:
         bars = {b: {r["approach"]: (r[metric], r[f"{metric}_low"], r[f"{metric}_high"])
                     for r in rows if r["behaviour"] == b} for b in TEST_BEHAVIOURS}  # fmt: skip
         fig = plots.metric_bars(bars, ylabel=label, title=f"{label} by HV behaviour (95% CI)")
-        fig.savefig(out / f"comparison_{metric}.png", dpi=80, bbox_inches="tight")
-        figures.append(f"comparison_{metric}.png")
+        figures.append(save_figure(fig, out, f"comparison_{metric}.png"))
     plt.close("all")
 
     def cell(r: dict[str, Any], m: str, digits: int = 1) -> str:

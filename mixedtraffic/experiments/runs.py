@@ -32,6 +32,7 @@ __all__ = [
     "TEST_SEED",
     "Budget",
     "learning_curve",
+    "save_figure",
     "situation_config",
     "test_policy",
     "train_and_test",
@@ -203,6 +204,12 @@ def train_and_test(
     curve = learning_curve(folder / "train", skip_episodes, skip_steps)
     (folder / "tests.json").write_text(json.dumps(tests, indent=2))
     return {"training": training, "tests": tests, "curve": curve, "source_episodes": skip_episodes}
+
+
+def save_figure(fig: Any, folder: Path, name: str) -> str:
+    """Save ``fig`` as ``folder / name`` (the reports' size: 80 dpi, tight) and return ``name``."""
+    fig.savefig(folder / name, dpi=80, bbox_inches="tight")
+    return name
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.experiments.runs import Budget, training_job, write_csv
+from mixedtraffic.experiments.runs import Budget, save_figure, training_job, write_csv
 from mixedtraffic.experiments.sweep import Job, load_result
 
 __all__ = ["BUDGETS", "SensitivityBudget", "aggregate", "jobs"]
@@ -175,13 +175,11 @@ def aggregate(out: Path, budget: SensitivityBudget) -> str:
         }
         fig = plots.learning_curves(curves, xlabel="HV aggressiveness level", ylabel=label)
         fig.axes[0].axhline(0, color="grey", lw=0.8)
-        fig.savefig(out / f"sensitivity_1d_{metric}.png", dpi=80, bbox_inches="tight")
-        figures.append(f"sensitivity_1d_{metric}.png")
+        figures.append(save_figure(fig, out, f"sensitivity_1d_{metric}.png"))
         grid = np.array([[next(r[metric] for r in rows_2d if r["lateral"] == a and r["longitudinal"] == o)
                           for a in budget.grid] for o in budget.grid])  # fmt: skip
         fig = plots.sensitivity_grid(grid, budget.grid, budget.grid, metric=label)
-        fig.savefig(out / f"sensitivity_2d_{metric}.png", dpi=80, bbox_inches="tight")
-        figures.append(f"sensitivity_2d_{metric}.png")
+        figures.append(save_figure(fig, out, f"sensitivity_2d_{metric}.png"))
     import matplotlib.pyplot as plt
 
     plt.close("all")

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.experiments.runs import Budget, training_job, write_csv
+from mixedtraffic.experiments.runs import Budget, save_figure, training_job, write_csv
 from mixedtraffic.experiments.sweep import Job, load_result
 
 __all__ = ["BUDGETS", "TASKS", "TransferBudget", "aggregate", "jobs", "steps_to_target"]
@@ -158,8 +158,7 @@ def aggregate(out: Path, budget: TransferBudget) -> str:
             fig = plots.learning_curves(shown, smooth=max(1, budget.window), xlabel="target-phase episode",
                                         ylabel="training return")  # fmt: skip
             fig.axes[0].set_title(f"transfer to {scenario} (seed {budget.seeds[0]})", fontsize=10)
-            fig.savefig(out / f"transfer_{scenario}.png", dpi=80, bbox_inches="tight")
-            figures.append(f"transfer_{scenario}.png")
+            figures.append(save_figure(fig, out, f"transfer_{scenario}.png"))
     plt.close("all")
     lines = [
         "## Transfer learning",
