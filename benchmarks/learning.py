@@ -21,7 +21,8 @@ Run::
 
     python benchmarks/learning.py throughput [--steps 400]
     python benchmarks/learning.py quality --episodes 800 --test-episodes 200 --out runs/bench \
-        [--runs social_mask egoistic_mask social_nomask] [--scripted yielding blocking]
+        [--runs social_mask egoistic_mask social_nomask] [--scripted yielding blocking] \
+        [--share-experience] [--reward-scale 0.1]
 """
 
 from __future__ import annotations
@@ -111,6 +112,7 @@ def quality(args: argparse.Namespace) -> None:
         "seed": args.seed,
         "checkpoint_every": max(args.episodes // 4, 1),
         "rotation_steps": args.rotation_steps,
+        "share_experience": args.share_experience,
         "dqn": {"prefill_episodes": args.prefill, "reward_scale": args.reward_scale},
     }
     runs = {  # all three: same HVs, seeds, budget and hyper-parameters; only φ and the mask differ
@@ -174,6 +176,9 @@ def main() -> None:
     q.add_argument("--prefill", type=int, default=50)
     q.add_argument("--rotation-steps", type=int, default=1_000)
     q.add_argument("--reward-scale", type=float, default=1.0, help="SafeDQN reward_scale (stored rewards)")
+    q.add_argument(
+        "--share-experience", action="store_true", help="partners' transitions go into the buffer too"
+    )
     q.add_argument("--test-episodes", type=int, default=200)
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--test-seed", type=int, default=100_000)
