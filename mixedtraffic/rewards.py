@@ -81,6 +81,7 @@ __all__ = [
     "default_ego_utility",
     "default_reward",
     "default_social",
+    "social_sum",
     "default_vehicle_utility",
 ]
 
@@ -144,17 +145,22 @@ class _SocialUtility(_DistanceWeighted):
     :param utility: u_k, a per-vehicle metric (sums and multiples of Speed, Crash, ...)
     :param importance: W, the weight of a vehicle
     :param distance_exponent: λ (dimensionless)
+    :param average: divide by the number of observed vehicles, that is W_k = W / |observed|: the
+        term is then their mean, and an AV earns nothing for having more vehicles around it
     """
 
     utility: RewardTerm = default_vehicle_utility()
     importance: float = 1.0
     distance_exponent: float = 1.0
+    average: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _number("importance", self.importance)
         if _number("distance_exponent", self.distance_exponent) < 0:
             raise ValueError(f"distance_exponent={self.distance_exponent!r} must be >= 0")
+        if not isinstance(self.average, bool):
+            raise ValueError(f"average={self.average!r} must be True or False")
         if not isinstance(self.utility, RewardTerm) or not self.utility.per_vehicle:
             raise ValueError(
                 f"utility={self.utility!r} must be built from per-vehicle metrics (Speed, Crash, "
@@ -166,11 +172,13 @@ class _SocialUtility(_DistanceWeighted):
         if slots.size == 0:
             return 0.0
         u = ctx.per_vehicle_values(self.utility)[slots]
-        return float(np.sum(self.importance / d_hat**self.distance_exponent * u))
+        total = float(np.sum(self.importance / d_hat**self.distance_exponent * u))
+        return total / slots.size if self.average else total
 
     def formula(self) -> str:
         return (
-            f"{self.name}(Σ_{self._where()} {self.importance:g}/d̂^{self.distance_exponent:g}"
+            f"{self.name}({'mean' if self.average else 'Σ'}_{self._where()} "
+            f"{self.importance:g}/d̂^{self.distance_exponent:g}"
             f"·({self.utility.formula()}); d₀={self.distance_floor:g} m)"
         )
 
@@ -241,7 +249,34 @@ yielding then earns 13.6 against 24.1 for blocking even at φ = 45°. With w = 2
 
 def default_social() -> RewardTerm:
     """The social sum: ``Cooperation() + Sympathy() + MissionBonus(weight=200)``."""
-    return Cooperation() + Sympathy() + MissionBonus(weight=DEFAULT_MISSION_WEIGHT)
+    return social_sum()
+
+
+def social_sum(
+    *,
+    importance: float = 1.0,
+    distance_exponent: float = 1.0,
+    average: bool = False,
+    mission_weight: float = DEFAULT_MISSION_WEIGHT,
+    mission_exponent: float = 1.0,
+    mission_range: float = 100.0,
+) -> RewardTerm:
+    """``Cooperation + Sympathy + MissionBonus`` with the parameters a study varies.
+
+    :param importance: W of both utility terms
+    :param distance_exponent: λ of both utility terms
+    :param average: both utility terms are means over the observed vehicles (see ``Sympathy``)
+    :param mission_weight: w of the mission bonus
+    :param mission_exponent: μ of the mission bonus
+    :param mission_range: how far from the AV an accomplished mission still pays [m]
+    """
+    return (
+        Cooperation(importance=importance, distance_exponent=distance_exponent, average=average)
+        + Sympathy(importance=importance, distance_exponent=distance_exponent, average=average)
+        + MissionBonus(
+            weight=mission_weight, distance_exponent=mission_exponent, perception_range=mission_range
+        )
+    )
 
 
 @dataclass(frozen=True, repr=False)

@@ -125,6 +125,23 @@ def test_cooperation_excludes_the_ego_and_distances_are_floored() -> None:
     assert Cooperation()(context(alone), 0) == 0.0
 
 
+def test_average_is_the_mean_over_observed_vehicles_and_ignores_their_number() -> None:
+    one = make_scene([[0, 0], [20, 0]], [25, 30], [AV, HV])
+    three = make_scene([[0, 0], [20, 0], [20, 4], [-20, 0]], [25, 30, 30, 30], [AV, HV, HV, HV])
+    for scene in (one, three):
+        assert Sympathy(distance_exponent=0.0, average=True)(context(scene), 0) == pytest.approx(1.0)
+    assert Sympathy(distance_exponent=0.0)(context(three), 0) == pytest.approx(3.0)
+    mixed = make_scene([[0, 0], [20, 0], [40, 0]], [25, 30, 20], [AV, HV, HV])
+    d_hat = np.array([4.0, 8.0])
+    expected = np.mean(2.0 / d_hat * np.array([1.0, 0.0]))
+    assert Sympathy(importance=2.0, average=True)(context(mixed), 0) == pytest.approx(expected)
+    alone = make_scene([[0, 0]], [25], [AV])
+    assert Sympathy(average=True)(context(alone), 0) == 0.0
+    assert "mean_" in repr(Sympathy(average=True))
+    with pytest.raises(ValueError, match="average"):
+        Sympathy(average=1)  # type: ignore[arg-type]
+
+
 def test_unobserved_vehicles_do_not_count() -> None:
     scene = make_scene([[0, 0], [150, 0]], [25, 25], [AV, HV])
     assert Sympathy()(context(scene), 0) == 0.0
