@@ -22,7 +22,9 @@ Run::
     python benchmarks/learning.py throughput [--steps 400]
     python benchmarks/learning.py quality --episodes 800 --test-episodes 200 --out runs/bench \
         [--runs social_mask egoistic_mask social_nomask] [--scripted yielding blocking] \
-        [--share-experience] [--reward-scale 0.1]
+        [--share-experience] [--reward-scale 0.1] \
+        [--social '{"average": true, "distance_exponent": 0, "mission_weight": 20,
+                    "mission_exponent": 0, "mission_range": 1000}']
 """
 
 from __future__ import annotations
@@ -114,6 +116,7 @@ def quality(args: argparse.Namespace) -> None:
         "rotation_steps": args.rotation_steps,
         "share_experience": args.share_experience,
         "dqn": {"prefill_episodes": args.prefill, "reward_scale": args.reward_scale},
+        "social": json.loads(args.social),
     }
     runs = {  # all three: same HVs, seeds, budget and hyper-parameters; only φ and the mask differ
         "social_mask": TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common),
@@ -137,6 +140,8 @@ def quality(args: argparse.Namespace) -> None:
         path.write_text(json.dumps(results, indent=2, default=str))
     # every policy meets the same test situation: merge, aggressive HVs, the same seeds
     test_situation = TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common).env_config()
+    # C, MF and DT do not depend on the reward; the test env keeps the default one
+    test_situation.pop("reward")
     tests: list[tuple[str, Any, bool]] = [
         (name, out / name / "final", runs[name].safety_threshold > 0) for name in args.runs
     ]
@@ -178,6 +183,9 @@ def main() -> None:
     q.add_argument("--reward-scale", type=float, default=1.0, help="SafeDQN reward_scale (stored rewards)")
     q.add_argument(
         "--share-experience", action="store_true", help="partners' transitions go into the buffer too"
+    )
+    q.add_argument(
+        "--social", default="{}", help='social_sum arguments as JSON, e.g. \'{"average": true}\''
     )
     q.add_argument("--test-episodes", type=int, default=200)
     q.add_argument("--seed", type=int, default=0)

@@ -17,6 +17,7 @@ from mixedtraffic.learning.commands import add_evaluate_parser, add_train_parser
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.metrics import evaluate
+from mixedtraffic.rewards import default_social, social_sum
 
 SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3}
 DQN = {"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8}
@@ -101,3 +102,16 @@ def test_resume_continues_to_the_budget(tmp_path: Path) -> None:
 def test_evaluate_command_runs_a_scripted_policy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "--scripted", "blocking", "--smoke", "--no-progress"]) == 0
     assert "3 episodes: C" in capsys.readouterr().out
+
+
+def test_social_parameters_reach_the_reward_and_bad_keys_are_named() -> None:
+    config = TrainingConfig(episodes=1, social={"average": True, "distance_exponent": 0.0, "mission_weight": 20.0})
+    reward = config.env_config()["reward"]
+    assert reward.social == social_sum(average=True, distance_exponent=0.0, mission_weight=20.0)
+    assert reward.social != TrainingConfig(episodes=1).env_config()["reward"].social
+    assert TrainingConfig(episodes=1).env_config()["reward"].social == default_social()
+    assert TrainingConfig.from_json(config.to_json()).social == config.social
+    with pytest.raises(ValueError, match="mission_wieght"):
+        TrainingConfig(episodes=1, social={"mission_wieght": 20.0})
+    with pytest.raises(ValueError, match="distance_exponent"):
+        TrainingConfig(episodes=1, social={"distance_exponent": -1.0})

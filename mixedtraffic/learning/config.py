@@ -7,11 +7,12 @@ It imports neither torch nor stable-baselines3, so the command line stays quick 
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from mixedtraffic import SCENARIO_IDS
-from mixedtraffic.rewards import SVOReward
+from mixedtraffic.rewards import SVOReward, social_sum
 
 __all__ = ["SMOKE", "TrainingConfig"]
 
@@ -46,6 +47,8 @@ class TrainingConfig:
     :param share_experience: store the partners' transitions too
     :param checkpoint_every: episodes between checkpoints
     :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
+    :param social: keyword arguments of :func:`mixedtraffic.rewards.social_sum`, the social sum
+        of the reward (empty: the default social sum)
     """
 
     scenario: str = "merge"
@@ -65,6 +68,7 @@ class TrainingConfig:
     share_experience: bool = False
     checkpoint_every: int = 500  # [episodes]
     dqn: dict[str, Any] = field(default_factory=dict)
+    social: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIO_IDS:
@@ -81,6 +85,11 @@ class TrainingConfig:
             raise ValueError(
                 f"observation={self.observation!r} is unknown; choose 'kinematics' or 'velocity_map'"
             )
+        allowed = set(inspect.signature(social_sum).parameters)
+        unknown = sorted(set(self.social) - allowed)
+        if unknown:
+            raise ValueError(f"social has unknown keys {unknown}; allowed: {sorted(allowed)}")
+        social_sum(**self.social)  # checks the values
 
     @property
     def env_id(self) -> str:
@@ -94,7 +103,7 @@ class TrainingConfig:
             "behaviour": self.behaviour,
             "duration": self.duration,
             "observation": {"type": self.observation, **self.observation_params},
-            "reward": SVOReward.from_degrees(self.phi_degrees),
+            "reward": SVOReward.from_degrees(self.phi_degrees, social=social_sum(**self.social)),
             "safety": {"threshold": self.safety_threshold} if self.safety_threshold > 0 else None,
         }
 
