@@ -10,7 +10,7 @@ measured in the same process, one after the other. Agent-steps/s counts every AV
 (N per env step). It projects the paper's 10,000-episode schedule from the measured mean
 episode length.
 
-``quality``: trains social (φ = 45°, mask on) and egoistic (φ = 0°, mask on) AVs, and a social
+``quality``: trains social (φ = 45° or ``--phi``, mask on) and egoistic (φ = 0°, mask on) AVs, and a social
 one without the mask, in merge with aggressive HVs on the same episode budget, then evaluates
 each on the same 200 seeded test episodes (merge, aggressive HVs) with the mask it was trained
 with, then swaps the mask (social+mask tested without it, social-without-mask tested with it),
@@ -119,9 +119,9 @@ def quality(args: argparse.Namespace) -> None:
         "social": json.loads(args.social),
     }
     runs = {  # all three: same HVs, seeds, budget and hyper-parameters; only φ and the mask differ
-        "social_mask": TrainingConfig(phi_degrees=45.0, safety_threshold=1.5, **common),
+        "social_mask": TrainingConfig(phi_degrees=args.phi, safety_threshold=1.5, **common),
         "egoistic_mask": TrainingConfig(phi_degrees=0.0, safety_threshold=1.5, **common),
-        "social_nomask": TrainingConfig(phi_degrees=45.0, safety_threshold=0.0, **common),
+        "social_nomask": TrainingConfig(phi_degrees=args.phi, safety_threshold=0.0, **common),
     }
     path = out / "quality.json"
     results: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"train": {}, "test": {}}
@@ -187,6 +187,7 @@ def main() -> None:
     q.add_argument(
         "--social", default="{}", help='social_sum arguments as JSON, e.g. \'{"average": true}\''
     )
+    q.add_argument("--phi", type=float, default=45.0, help="φ of the social runs [°]")
     q.add_argument("--test-episodes", type=int, default=200)
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--test-seed", type=int, default=100_000)
