@@ -13,7 +13,12 @@ import pytest
 
 import mixedtraffic
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
-from mixedtraffic.learning.commands import add_evaluate_parser, add_train_parser, main
+from mixedtraffic.learning.commands import (
+    add_evaluate_parser,
+    add_train_parser,
+    main,
+    training_config,
+)
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.metrics import evaluate
@@ -115,3 +120,15 @@ def test_social_parameters_reach_the_reward_and_bad_keys_are_named() -> None:
         TrainingConfig(episodes=1, social={"mission_wieght": 20.0})
     with pytest.raises(ValueError, match="distance_exponent"):
         TrainingConfig(episodes=1, social={"distance_exponent": -1.0})
+
+
+def test_train_command_passes_social_json_and_rejects_bad_json(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = argparse.ArgumentParser()
+    add_train_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["train", "--out", "x", "--social", '{"average": true, "mission_weight": 20}'])
+    assert training_config(args).social == {"average": True, "mission_weight": 20}
+    assert training_config(parser.parse_args(["train", "--out", "x"])).social == {}
+    for bad in ("{average: true}", "[1, 2]"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["train", "--out", "x", "--social", bad])
+        assert "--social" in capsys.readouterr().err

@@ -69,12 +69,28 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--prefill-episodes", type=int, default=None, help="episodes before learning (default 50)")
     parser.add_argument("--unsafe-reward", type=float, default=None, help="r_unsafe of unsafe pairs (default -5)")
     parser.add_argument("--checkpoint-every", type=int, default=500, help="episodes between checkpoints")
+    parser.add_argument(
+        "--social",
+        type=_json_object,
+        default={},
+        help='social sum parameters (rewards.social_sum) as JSON, e.g. \'{"average": true}\'',
+    )
     parser.add_argument("--out", type=Path, required=True, help="run folder")
     parser.add_argument("--resume", action="store_true", help="continue from <out>/checkpoint")
     parser.add_argument("--smoke", action="store_true", help="a tiny budget (seconds), for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=train_command)
     return parser
+
+
+def _json_object(text: str) -> dict[str, Any]:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"--social {text!r} is not JSON: {error}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"--social {text!r} must be a JSON object")
+    return value
 
 
 def training_config(args: argparse.Namespace) -> TrainingConfig:
@@ -101,6 +117,7 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "share_experience": args.share_experience,
         "checkpoint_every": args.checkpoint_every,
         "dqn": dqn,
+        "social": args.social,
     }
     if args.smoke:
         values.update({k: v for k, v in SMOKE.items() if k != "dqn"})
