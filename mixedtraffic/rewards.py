@@ -12,7 +12,9 @@ Each AV i gets::
     d̂       = max(d, d_0) / d_0                  distance in units of the floor d_0 = 5 m
 
 d is the centre-to-centre distance [m]. Only vehicles within ``perception_range`` (100 m) of
-the ego count. Flooring at d_0 keeps the weights finite and at most W (or w) when two vehicles
+the ego count. With ``average=True`` the two utility terms divide by the number of vehicles they
+sum over (W_k = W / |observed|), so that an AV does not earn sympathy just by having more
+vehicles around it; :func:`social_sum` builds the social sum with these parameters. Flooring at d_0 keeps the weights finite and at most W (or w) when two vehicles
 touch; a vehicle at 2 d_0 weighs W / 2^λ. φ is the social value orientation in [0, π/2].
 
 The env builds one :class:`RewardContext` per policy step and calls ``reward(ctx, agent)`` for
