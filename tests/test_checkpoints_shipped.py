@@ -14,6 +14,7 @@ from mixedtraffic import checkpoints
 from mixedtraffic.cli import build_parser, main
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError
 from mixedtraffic.learning.commands import training_config
+from mixedtraffic.learning.config import TrainingConfig
 
 REQUIRED = ("merge-social", "merge-egoistic", "exit-social", "exit-egoistic")
 
@@ -37,7 +38,9 @@ def test_recorded_command_made_the_checkpoint(name: str) -> None:
     args = build_parser().parse_args(argv[1:])
     assert args.command == "train"
     card = checkpoints.card(name)
-    assert training_config(args).to_json() == card["config"]
+    # cards written before a TrainingConfig field existed load it at its default
+    assert set(card["config"]) <= set(TrainingConfig(episodes=1).to_json())
+    assert training_config(args).to_json() == TrainingConfig.from_json(card["config"]).to_json()
     assert card["progress"]["episodes"] == card["config"]["episodes"], "trained to its budget"
     assert card["library_version"] == mixedtraffic.__version__
 
