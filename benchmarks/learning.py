@@ -41,6 +41,7 @@ import torch as th
 
 import mixedtraffic  # noqa: F401
 from mixedtraffic.learning import SemiSequentialTrainer
+from mixedtraffic.learning.commands import json_object
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.metrics import EvaluationReport, evaluate
@@ -116,7 +117,7 @@ def quality(args: argparse.Namespace) -> None:
         "rotation_steps": args.rotation_steps,
         "share_experience": args.share_experience,
         "dqn": {"prefill_episodes": args.prefill, "reward_scale": args.reward_scale},
-        "social": json.loads(args.social),
+        "social": args.social,
     }
     runs = {  # all three: same HVs, seeds, budget and hyper-parameters; only φ and the mask differ
         "social_mask": TrainingConfig(phi_degrees=args.phi, safety_threshold=1.5, **common),
@@ -185,7 +186,7 @@ def main() -> None:
         "--share-experience", action="store_true", help="partners' transitions go into the buffer too"
     )
     q.add_argument(
-        "--social", default="{}", help='social_sum arguments as JSON, e.g. \'{"average": true}\''
+        "--social", type=json_object, default={}, help='social_sum arguments as JSON, e.g. \'{"average": true}\''
     )
     q.add_argument("--phi", type=float, default=45.0, help="φ of the social runs [°]")
     q.add_argument("--test-episodes", type=int, default=200)

@@ -12,10 +12,12 @@ Each AV i gets::
     d̂       = max(d, d_0) / d_0                  distance in units of the floor d_0 = 5 m
 
 d is the centre-to-centre distance [m]. Only vehicles within ``perception_range`` (100 m) of
-the ego count. With ``average=True`` the two utility terms divide by the number of vehicles they
-sum over (W_k = W / |observed|), so that an AV does not earn sympathy just by having more
-vehicles around it; :func:`social_sum` builds the social sum with these parameters. Flooring at d_0 keeps the weights finite and at most W (or w) when two vehicles
+the ego count. Flooring at d_0 keeps the weights finite and at most W (or w) when two vehicles
 touch; a vehicle at 2 d_0 weighs W / 2^λ. φ is the social value orientation in [0, π/2].
+
+With ``average=True`` the two utility terms divide by the number of vehicles they sum over
+(W_k = W / |observed|), so that an AV does not earn sympathy just by having more vehicles around
+it; :func:`social_sum` builds the social sum with these parameters.
 
 The env builds one :class:`RewardContext` per policy step and calls ``reward(ctx, agent)`` for
 each AV; ``reward.decompose(ctx, agent)`` gives every term's value for ``info["reward_terms"]``.
@@ -83,8 +85,8 @@ __all__ = [
     "default_ego_utility",
     "default_reward",
     "default_social",
-    "social_sum",
     "default_vehicle_utility",
+    "social_sum",
 ]
 
 DEFAULT_PHI = math.pi / 4  # [rad] 45°, between egoistic (0) and altruistic (π/2)

@@ -24,7 +24,7 @@ from typing import Any
 
 from mixedtraffic.learning.config import SMOKE, TrainingConfig
 
-__all__ = ["add_evaluate_parser", "add_train_parser", "main"]
+__all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "main"]
 
 SCRIPTED = ("keep-headway", "yielding", "blocking")
 
@@ -71,7 +71,7 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--checkpoint-every", type=int, default=500, help="episodes between checkpoints")
     parser.add_argument(
         "--social",
-        type=_json_object,
+        type=json_object,
         default={},
         help='social sum parameters (rewards.social_sum) as JSON, e.g. \'{"average": true}\'',
     )
@@ -83,13 +83,14 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def _json_object(text: str) -> dict[str, Any]:
+def json_object(text: str) -> dict[str, Any]:
+    """An argparse ``type``: a JSON object given on the command line (argparse names the option)."""
     try:
         value = json.loads(text)
     except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"--social {text!r} is not JSON: {error}") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not JSON: {error}") from None
     if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError(f"--social {text!r} must be a JSON object")
+        raise argparse.ArgumentTypeError(f"{text!r} must be a JSON object")
     return value
 
 
