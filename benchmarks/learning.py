@@ -17,9 +17,15 @@ with, then swaps the mask (social+mask tested without it, social-without-mask te
 optionally also scripted baselines, and prints C %, MF %, DT with 95% CIs. Trained runs are
 reused (resume), results accumulate in ``<out>/quality.json``.
 
+``summary``: reads the ``quality.json`` of several ``quality`` runs (one per training seed, or
+one per arm and seed when the arms train side by side into separate folders), prints each
+seed's C % and MF % per policy, their mean over seeds with a 95% t interval, and the paired
+per-seed difference social_mask − egoistic_mask (the learning-quality criterion).
+
 Run::
 
     python benchmarks/learning.py throughput [--steps 400]
+    python benchmarks/learning.py summary runs/q_s0 runs/q_s1 runs/q_s2 [--json runs/summary.json]
     python benchmarks/learning.py quality --episodes 800 --test-episodes 200 --out runs/bench \
         [--runs social_mask egoistic_mask social_nomask] [--scripted yielding blocking] \
         [--share-experience] [--reward-scale 0.1] \
@@ -44,7 +50,7 @@ from mixedtraffic.learning import SemiSequentialTrainer
 from mixedtraffic.learning.commands import json_object
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
-from mixedtraffic.metrics import EvaluationReport, evaluate
+from mixedtraffic.metrics import Estimate, EvaluationReport, evaluate, mean_interval
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
 from mixedtraffic.views import LearnerView
 
@@ -154,15 +160,69 @@ def quality(args: argparse.Namespace) -> None:
     for name in args.scripted:
         tests.append((f"scripted {name}, mask on", scripted[name], True))
     for label, policy, mask in tests:
-        config = dict(test_situation)
+        env_config = dict(test_situation)
         if not mask:
-            config["safety"] = None
+            env_config["safety"] = None
         start = time.perf_counter()
-        report = evaluate(policy, ENV_ID, config, args.test_episodes, args.test_seed, safe=mask)
+        report = evaluate(policy, ENV_ID, env_config, args.test_episodes, args.test_seed, safe=mask)
         results["test"][label] = {**report.summary(), "mask": mask, "minutes": (time.perf_counter() - start) / 60}
         print(f"{label:32s} {_line(report)}", flush=True)
         path.write_text(json.dumps(results, indent=2, default=str))
     print(f"results: {path}")
+
+
+def summary(args: argparse.Namespace) -> None:
+    # policy label -> training seed -> test summary; a (label, seed) met twice is an error
+    by_label: dict[str, dict[int, dict[str, Any]]] = {}
+    for folder in args.folders:
+        path = Path(folder) / "quality.json"
+        if not path.exists():
+            raise SystemExit(f"summary: {path} does not exist (run `quality --out {folder}` first)")
+        results = json.loads(path.read_text())
+        seeds = {int(command["seed"]) for command in results.get("commands", [])}
+        if len(seeds) != 1:
+            raise SystemExit(f"summary: {path} mixes training seeds {sorted(seeds)}; give one folder per seed")
+        seed = seeds.pop()
+        for label, test in results["test"].items():
+            if seed in by_label.setdefault(label, {}):
+                raise SystemExit(f"summary: {label!r} at seed {seed} appears in two folders")
+            by_label[label][seed] = test
+    report: dict[str, Any] = {}
+    print(f"{'policy':32s} {'seed':>4s} {'C %':>6s} {'MF %':>6s} {'DT m':>7s}")
+    for label, tests in by_label.items():
+        for seed, test in sorted(tests.items()):
+            print(f"{label:32s} {seed:4d} {test['C']:6.1f} {test['MF']:6.1f} {test['DT']:7.1f}")
+        report[label] = {
+            "seeds": sorted(tests),
+            **{key: _triple(mean_interval(t[key] for t in tests.values())) for key in ("C", "MF", "DT")},
+        }
+    print("\nmean over training seeds, 95% t interval")
+    for label, row in report.items():
+        c, mf, dt = row["C"], row["MF"], row["DT"]
+        print(
+            f"{label:32s} n={len(row['seeds'])}  C {c[0]:.1f} [{c[1]:.1f}, {c[2]:.1f}]  "
+            f"MF {mf[0]:.1f} [{mf[1]:.1f}, {mf[2]:.1f}]  DT {dt[0]:.1f} [{dt[1]:.1f}, {dt[2]:.1f}]"
+        )
+    # the criterion: social+mask fails fewer missions than egoistic+mask, and crashes less with the mask
+    for first, second, keys in (
+        ("social_mask", "egoistic_mask", ("MF", "C")),
+        ("social_mask", "social_mask, mask off at test", ("C",)),
+    ):
+        a, b = by_label.get(first, {}), by_label.get(second, {})
+        paired = sorted(set(a) & set(b))
+        for key in keys if paired else ():
+            gap = mean_interval(a[s][key] - b[s][key] for s in paired)
+            report[f"{first} - {second} {key}"] = {"seeds": paired, key: _triple(gap)}
+            print(
+                f"{first} − {second}, {key}, paired over {len(paired)} seeds: "
+                f"{gap.value:+.1f} pp [{gap.low:+.1f}, {gap.high:+.1f}]"
+            )
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2))
+
+
+def _triple(estimate: Estimate) -> tuple[float, float, float]:
+    return estimate.value, estimate.low, estimate.high
 
 
 def _line(report: EvaluationReport) -> str:
@@ -196,11 +256,11 @@ def main() -> None:
     q.add_argument("--scripted", nargs="*", default=[], choices=["yielding", "blocking", "keep-headway"])
     q.add_argument("--out", default="runs/bench_learning")
     q.add_argument("--no-progress", action="store_true")
+    m = sub.add_parser("summary")
+    m.add_argument("folders", nargs="+", help="output folders of `quality` runs")
+    m.add_argument("--json", help="also write the means and the paired gaps to this file")
     args = parser.parse_args()
-    if args.what == "throughput":
-        throughput(args)
-    else:
-        quality(args)
+    {"throughput": throughput, "quality": quality, "summary": summary}[args.what](args)
 
 
 if __name__ == "__main__":
