@@ -27,7 +27,7 @@ from highway_env.envs.common.action import MultiAgentAction
 from mixedtraffic.behaviours import HumanDriver, resolve_behaviour, sample_behaviours
 from mixedtraffic.observations import ObservationModel, observation_from_config
 from mixedtraffic.rewards import RewardContext, default_reward
-from mixedtraffic.safety import SafetyAssessment, SafetyMask
+from mixedtraffic.safety import DEFAULT_TARGET_SPEEDS, SafetyAssessment, SafetyMask
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
 
@@ -104,7 +104,7 @@ class MixedTrafficEnv(AbstractEnv):
                 "behaviour": "mixed",  # preset name | "mixed" | DriverBehaviour | graded level
                 "lanes_count": 2,  # highway lanes
                 "speed_limit": 30.0,  # [m/s] every lane, ramp included
-                "av_target_speeds": [10.0, 15.0, 20.0, 25.0, 30.0],  # [m/s] FASTER/SLOWER set-points
+                "av_target_speeds": list(DEFAULT_TARGET_SPEEDS),  # [m/s] FASTER/SLOWER set-points
                 "initial_speed": 25.0,  # [m/s] mean initial highway speed
                 "spawn_spacing": 25.0,  # [m] mean centre-to-centre distance at spawn
                 "duration": 20,  # [s] episode length (truncation)

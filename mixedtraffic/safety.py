@@ -60,7 +60,7 @@ __all__ = [
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 ACTION_NAMES = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 ACTIONS_COUNT = len(ACTION_NAMES)
-DEFAULT_TARGET_SPEEDS = (15.0, 20.0, 25.0, 30.0, 35.0)  # [m/s] the AVs' MDPVehicle speeds
+DEFAULT_TARGET_SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)  # [m/s] the AVs' MDPVehicle speeds, as in the env
 
 
 @dataclass(frozen=True, eq=False)

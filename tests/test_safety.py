@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import mixedtraffic.safety as safety_module
+from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.safety import (
     FASTER,
     IDLE,
@@ -28,8 +29,8 @@ from mixedtraffic.scene import AV, HV, Scene, make_scene
 
 
 def closing_on_slow_leader() -> Scene:
-    """An AV at 30 m/s, 40 m (bumper to bumper) behind an HV at 20 m/s in the middle lane."""
-    return make_scene([[0.0, 4.0], [45.0, 4.0]], [30.0, 20.0], [AV, HV])
+    """An AV at 25 m/s, 40 m (bumper to bumper) behind an HV at 15 m/s in the middle lane."""
+    return make_scene([[0.0, 4.0], [45.0, 4.0]], [25.0, 15.0], [AV, HV])
 
 
 def test_closing_fast_on_slow_leader_makes_faster_unsafe_and_slower_safe() -> None:
@@ -104,6 +105,16 @@ def test_idm_follower_brakes_for_a_slowing_av() -> None:
     constant = SafetyMask(threshold=2.0).evaluate(scene)
     idm = SafetyMask(threshold=2.0, others="idm").evaluate(scene)
     assert idm.scores[0, SLOWER] > constant.scores[0, SLOWER]
+
+
+def test_default_target_speeds_are_the_envs() -> None:
+    # a SafetyMask() passed to the default env is accepted, and predicts with the AVs' real set-points
+    speeds = MixedTrafficEnv.default_config()["av_target_speeds"]
+    assert SafetyMask().target_speeds == tuple(speeds)
+    env = gym.make("mixedtraffic/merge-v0", config={"safety": SafetyMask()})  # raised before
+    env.reset(seed=0)
+    assert env.unwrapped.safety_assessment() is not None
+    env.close()
 
 
 def test_bad_parameters_name_the_parameter() -> None:
