@@ -19,8 +19,9 @@ reused (resume), results accumulate in ``<out>/quality.json``.
 
 ``summary``: reads the ``quality.json`` of several ``quality`` runs (one per training seed, or
 one per arm and seed when the arms train side by side into separate folders), prints each
-seed's C % and MF % per policy, their mean over seeds with a 95% t interval, and the paired
-per-seed difference social_mask − egoistic_mask (the learning-quality criterion).
+seed's C %, MF % and DT per policy, their mean over seeds with a 95% t interval, and the paired
+per-seed differences of the learning-quality criterion: social_mask − egoistic_mask (MF, C) and
+social_mask − the same policy tested without the mask (C).
 
 Run::
 
