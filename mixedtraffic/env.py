@@ -24,9 +24,15 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import MultiAgentAction
 
-from mixedtraffic.behaviours import HumanDriver, resolve_behaviour, sample_behaviours
+from mixedtraffic.behaviours import (
+    DriverBehaviour,
+    HumanDriver,
+    resolve_behaviour,
+    sample_behaviours,
+)
 from mixedtraffic.observations import ObservationModel, observation_from_config
 from mixedtraffic.rewards import RewardContext, default_reward
+from mixedtraffic.road import NEIGHBOUR_SEARCHES
 from mixedtraffic.safety import DEFAULT_TARGET_SPEEDS, SafetyAssessment, SafetyMask
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
@@ -102,6 +108,9 @@ class MixedTrafficEnv(AbstractEnv):
                 "controlled_vehicles": 4,  # number of AVs N
                 "humans_count": 18,  # number of HVs M, the mission HV included
                 "behaviour": "mixed",  # preset name | "mixed" | DriverBehaviour | graded level
+                # the mission HV's own driver: a preset name | DriverBehaviour | graded level, or
+                # "traffic" (drawn like every other HV's behaviour)
+                "mission_behaviour": "moderate",
                 "lanes_count": 2,  # highway lanes
                 "speed_limit": 30.0,  # [m/s] every lane, ramp included
                 "av_target_speeds": list(DEFAULT_TARGET_SPEEDS),  # [m/s] FASTER/SLOWER set-points
@@ -119,6 +128,9 @@ class MixedTrafficEnv(AbstractEnv):
                 "centering_position": [0.3, 0.5],
                 "scaling": 4.0,
                 "fast": True,  # exact speed-ups, see fastsim.py
+                # "lane_line": leaders and followers are found across lane segments (road.py);
+                # "segment": highway-env's own search, blind past a segment's end
+                "neighbour_search": "lane_line",
             }
         )
         return config
@@ -192,6 +204,12 @@ class MixedTrafficEnv(AbstractEnv):
                 f"terminate_on={config['terminate_on']!r} is unknown; choose one of {list(TERMINATE_ON)}"
             )
         resolve_behaviour(config["behaviour"])
+        self._mission_behaviour(config)
+        if config["neighbour_search"] not in NEIGHBOUR_SEARCHES:
+            raise ValueError(
+                f"neighbour_search={config['neighbour_search']!r} is unknown; choose one of "
+                f"{list(NEIGHBOUR_SEARCHES)}"
+            )
         if not isinstance(config["fast"], bool):
             raise ValueError(f"fast={config['fast']!r} must be True or False")
         observation_from_config(config["observation"])
@@ -199,6 +217,24 @@ class MixedTrafficEnv(AbstractEnv):
         if reward is not None and not callable(reward):
             raise ValueError(f"reward={reward!r} must be a callable reward(ctx, agent) or None")
         self._safety_from_config(config)
+
+    @staticmethod
+    def _mission_behaviour(config: dict[str, Any]) -> DriverBehaviour | None:
+        """The mission HV's behaviour, or None when it is drawn like every other HV's."""
+        spec = config["mission_behaviour"]
+        if isinstance(spec, str) and spec == "traffic":
+            return None
+        if isinstance(spec, str) and spec == "mixed":
+            raise ValueError(
+                "mission_behaviour='mixed' is not a driver; use 'traffic' to draw the mission "
+                "driver like every other HV, or a preset name, a DriverBehaviour or a graded level"
+            )
+        try:
+            behaviour = resolve_behaviour(spec)
+        except ValueError as error:
+            raise ValueError(f"mission_behaviour: {error} (or 'traffic')") from None
+        assert isinstance(behaviour, DriverBehaviour)
+        return behaviour
 
     @staticmethod
     def _safety_from_config(config: dict[str, Any]) -> SafetyMask | None:
@@ -265,7 +301,11 @@ class MixedTrafficEnv(AbstractEnv):
 
         classes = FAST_CLASSES if config["fast"] else PLAIN_CLASSES
         self.scenario: Scenario = scenario_from_name(
-            config["scenario"], config["lanes_count"], config["speed_limit"], classes
+            config["scenario"],
+            config["lanes_count"],
+            config["speed_limit"],
+            classes,
+            mission_behaviour=self._mission_behaviour(config),
         )
         self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
         self.road = self.scenario.make_road(self)

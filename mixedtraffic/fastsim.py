@@ -52,6 +52,7 @@ from mixedtraffic.fastsim_vehicles import (
     FastHumanDriver,
     FastMissionDriver,
 )
+from mixedtraffic.road import MixedRoad
 from mixedtraffic.scenarios import SimulationClasses
 
 __all__ = [
@@ -65,8 +66,8 @@ __all__ = [
 ]
 
 
-class FastRoad(Road):
-    """highway-env's Road with the frame loop batched over arrays (see the module docstring)."""
+class FastRoad(MixedRoad):
+    """:class:`~mixedtraffic.road.MixedRoad` with the frame loop batched over arrays (see the module docstring)."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -92,6 +93,7 @@ class FastRoad(Road):
         self._members_key: tuple[int, list[Any]] | None = None
         self._moved: tuple[np.ndarray, list[np.ndarray]] | None = None
         self._members_mask: np.ndarray | None = None
+        self._lines_ids: tuple[Any, list[np.ndarray]] | None = None
 
     # ------------------------------------------------------------------ set-up
 
@@ -125,8 +127,17 @@ class FastRoad(Road):
     def _frame_at(self, table: LaneTable, points: np.ndarray, moved: bool = False) -> _Frame:
         frame = self._frame
         if moved or frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
-            frame = self._frame = _Frame(table, points, self._members())
+            frame = self._frame = _Frame(table, points, self._members(), self._line_ids(table))
         return frame
+
+    def _line_ids(self, table: LaneTable) -> list[np.ndarray]:
+        """The lane ids of each lane line of :meth:`MixedRoad.lines` (none: highway-env's search)."""
+        lines = self.lines()
+        key = (table, self.neighbour_search, self.neighbour_vehicles_connected_lanes, self._lines_key)
+        if self._lines_ids is None or self._lines_ids[0] != key:
+            groups = {tuple(table.id_of[index] for index in members) for members in lines.values()}
+            self._lines_ids = (key, [np.array(group, dtype=int) for group in sorted(groups)])
+        return self._lines_ids[1]
 
     def _members(self) -> np.ndarray | None:
         """Which columns the lane index holds (None: all): the vehicles, and the objects but landmarks."""

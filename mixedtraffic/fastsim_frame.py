@@ -5,6 +5,10 @@ positions, and per lane the members (within ``|r| <= width / 2 + 1`` and
 ``-VEHICLE_LENGTH <= s < length + VEHICLE_LENGTH``) sorted by longitudinal coordinate, so that a
 front or rear neighbour is a binary search. :class:`_ActState` is what the vehicles' own decisions
 read from that frame while :class:`~mixedtraffic.fastsim.FastRoad` acts.
+
+With lane lines (:mod:`mixedtraffic.road`), a lane's index holds every vehicle that is on any
+segment of its line, each at its coordinate on that lane, as ``MixedRoad.neighbour_vehicles``
+searches.
 """
 
 from __future__ import annotations
@@ -35,10 +39,26 @@ class _ActState(NamedTuple):
 class _Frame:
     """The projection of all vehicles and objects at one set of positions, and its lane index."""
 
-    def __init__(self, table: LaneTable, points: np.ndarray, members: np.ndarray | None) -> None:
+    def __init__(
+        self,
+        table: LaneTable,
+        points: np.ndarray,
+        members: np.ndarray | None,
+        lines: list[np.ndarray] | None = None,
+    ) -> None:
+        """
+        :param members: which columns may be neighbours (None: all)
+        :param lines: lane ids of each lane line; a lane's index then holds the vehicles on any
+            lane of its line (None: each lane holds its own)
+        """
         self.points = points.copy()
         self.s, self.r, self.wave = table.project_waves(points)
         on = (np.abs(self.r) <= table.on_lateral) & (self.s >= table.on_low) & (self.s < table.on_high)
+        if lines:
+            grouped = on.copy()
+            for line in lines:
+                grouped[line] = on[line].any(axis=0)
+            on = grouped
         if members is not None:
             on &= members
         lane, who = np.nonzero(on)

@@ -229,9 +229,30 @@ def test_graded_behaviour_and_custom_counts() -> None:
     env = make("exit", behaviour=0.7, controlled_vehicles=2, humans_count=10, lanes_count=3)
     obs, _ = env.reset(seed=0)
     assert len(obs) == 2
-    assert {h.behaviour.name for h in env.unwrapped.humans} == {
-        "graded(lateral=0.7, longitudinal=0.7)"
-    }
+    others = {h.behaviour.name for h in env.unwrapped.humans if h is not env.unwrapped.mission_vehicle}
+    assert others == {"graded(lateral=0.7, longitudinal=0.7)"}
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_the_mission_driver_has_its_own_behaviour(scenario: str) -> None:
+    """By default a moderate driver, whatever the traffic draws; "traffic" draws it like the rest."""
+    for seed in range(3):
+        env = make(scenario, behaviour="conservative")
+        env.reset(seed=seed)
+        assert env.unwrapped.mission_vehicle.behaviour.name == "moderate"
+        assert env.unwrapped.mission_vehicle.LANE_CHANGE_MAX_BRAKING_IMPOSED == 6.0
+    env = make(scenario, behaviour="conservative", mission_behaviour="aggressive")
+    env.reset(seed=0)
+    assert env.unwrapped.mission_vehicle.behaviour.name == "aggressive"
+    env = make(scenario, behaviour="conservative", mission_behaviour="traffic")
+    env.reset(seed=0)
+    assert env.unwrapped.mission_vehicle.behaviour.name == "conservative"
+
+
+@pytest.mark.parametrize("value", ["mixed", "reckless", 3, None])
+def test_a_bad_mission_behaviour_is_named(value: Any) -> None:
+    with pytest.raises(ValueError, match="mission_behaviour"):
+        make("merge", mission_behaviour=value)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)

@@ -6,16 +6,18 @@ from typing import Any
 
 import numpy as np
 import pytest
-from highway_env.road.road import Road
 
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.fastsim import FastRoad
+from mixedtraffic.road import MixedRoad
 
 STEPS = 15  # policy steps, i.e. 225 simulation frames per rollout
 BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
 
 
-def rollout(scenario: str, behaviour: str, fast: bool, seed: int = 7, lanes: int = 3) -> list[dict[str, Any]]:
+def rollout(
+    scenario: str, behaviour: str, fast: bool, seed: int = 7, lanes: int = 3, search: str = "lane_line"
+) -> list[dict[str, Any]]:
     """States after each step of a long episode driven by seeded random actions."""
     env = MixedTrafficEnv(
         scenario,
@@ -25,6 +27,7 @@ def rollout(scenario: str, behaviour: str, fast: bool, seed: int = 7, lanes: int
             "terminate_on": "never",
             "duration": 1000,
             "lanes_count": lanes,
+            "neighbour_search": search,
         },
     )
     env.reset(seed=seed)
@@ -81,7 +84,7 @@ def test_the_equivalence_rollouts_include_crashes_and_lane_changes() -> None:
 
 
 def test_fast_switch_picks_the_road_class() -> None:
-    assert type(MixedTrafficEnv("merge", config={"fast": False}).road) is Road
+    assert type(MixedTrafficEnv("merge", config={"fast": False}).road) is MixedRoad
     assert isinstance(MixedTrafficEnv("merge", config={"fast": True}).road, FastRoad)
     assert isinstance(MixedTrafficEnv("exit").road, FastRoad)  # on by default
 
@@ -103,7 +106,8 @@ def _random_traffic(rng: np.random.Generator, m: int) -> tuple[Any, ...]:
 
 def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
     """Both pre-filters (all pairs, sort and sweep) keep every pair highway-env's ``_is_colliding`` finds
-    touching, in Road.step's order, and the polygon test gives its results bit for bit."""
+    touching, in Road.step's order, and the polygon test gives its verdicts exactly and its
+    translations to rounding (numpy's SIMD kernels may differ in the last bit between CPUs)."""
     from highway_env.vehicle.objects import Obstacle
 
     from mixedtraffic.fastsim_collisions import candidate_pairs, pair_table, polygons_intersecting
@@ -139,5 +143,7 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
             for pair, (now, soon, translation) in expected.items():
                 assert got[pair][:2] == (now, soon)
                 if soon:
-                    assert np.array_equal(got[pair][2], translation), f"translation of {pair}"
+                    np.testing.assert_allclose(
+                        got[pair][2], translation, rtol=0, atol=1e-12, err_msg=f"translation of {pair}"
+                    )
     assert touching_pairs > 50, "the random traffic should exercise intersecting pairs"

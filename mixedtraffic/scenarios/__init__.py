@@ -28,6 +28,7 @@ from highway_env.vehicle.controller import MDPVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
+from mixedtraffic.road import MixedRoad
 
 if TYPE_CHECKING:
     from mixedtraffic.env import MixedTrafficEnv
@@ -105,13 +106,13 @@ class SimulationClasses:
     The defaults are the plain classes; :data:`mixedtraffic.fastsim.FAST_CLASSES` holds their
     fast subclasses (the env's ``fast`` switch picks one or the other).
 
-    :param road: the Road class
+    :param road: the Road class (:class:`~mixedtraffic.road.MixedRoad` or a subclass)
     :param av: the AV class
     :param human: the HV class
     :param mission: the mission HV class
     """
 
-    road: type[Road] = Road
+    road: type[MixedRoad] = MixedRoad
     av: type[AutonomousVehicle] = AutonomousVehicle
     human: type[HumanDriver] = HumanDriver
     mission: type[MissionDriver] = MissionDriver
@@ -268,17 +269,32 @@ class HighwayScenario:
     :param lanes_count: number of highway lanes
     :param speed_limit: speed limit of the highway lanes [m/s]
     :param classes: the road and vehicle classes to build with
+    :param mission_behaviour: the mission HV's behaviour; None: it draws one like every other HV
     """
 
     name = "highway"
     MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
 
     def __init__(
-        self, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
+        self,
+        lanes_count: int,
+        speed_limit: float,
+        classes: SimulationClasses = PLAIN_CLASSES,
+        mission_behaviour: DriverBehaviour | None = None,
     ) -> None:
         self.lanes_count = lanes_count
         self.speed_limit = speed_limit
         self.classes = classes
+        self.mission_behaviour = mission_behaviour
+
+    def make_road_of(self, env: MixedTrafficEnv, network: Any) -> MixedRoad:
+        """The road on ``network``, with the env's ``neighbour_search`` and trajectory recording."""
+        return self.classes.road(
+            network=network,
+            np_random=env.np_random,
+            record_history=env.config["show_trajectories"],
+            neighbour_search=env.config["neighbour_search"],
+        )
 
     def plan(
         self, env: MixedTrafficEnv, humans: list[DriverBehaviour]
@@ -300,9 +316,16 @@ class HighwayScenario:
 
 
 def scenario_from_name(
-    name: str, lanes_count: int, speed_limit: float, classes: SimulationClasses = PLAIN_CLASSES
+    name: str,
+    lanes_count: int,
+    speed_limit: float,
+    classes: SimulationClasses = PLAIN_CLASSES,
+    mission_behaviour: DriverBehaviour | None = None,
 ) -> Scenario:
-    """The scenario called ``name`` ("merge" or "exit"), building with ``classes``."""
+    """The scenario called ``name`` ("merge" or "exit"), building with ``classes``.
+
+    :param mission_behaviour: the mission HV's behaviour (None: drawn like every other HV's)
+    """
     from mixedtraffic.scenarios.exit import ExitScenario
     from mixedtraffic.scenarios.merge import MergeScenario
 
@@ -310,7 +333,10 @@ def scenario_from_name(
     if name not in scenarios:
         raise ValueError(f"scenario={name!r} is unknown; choose one of {sorted(scenarios)}")
     scenario: Scenario = scenarios[name](
-        lanes_count=lanes_count, speed_limit=speed_limit, classes=classes
+        lanes_count=lanes_count,
+        speed_limit=speed_limit,
+        classes=classes,
+        mission_behaviour=mission_behaviour,
     )
     return scenario
 

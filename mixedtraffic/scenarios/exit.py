@@ -92,7 +92,7 @@ class ExitScenario(HighwayScenario):
                 speed_limit=limit,
             ),
         )
-        road = self.classes.road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
+        road = self.make_road_of(env, net)
         road.restricted_lanes = {self.exit_lane}
         return road
 
@@ -113,7 +113,7 @@ class ExitScenario(HighwayScenario):
         left = humans_slots[plan.lane[humans_slots] == 0]
         candidates = left if left.size else humans_slots
         slot = int(candidates[np.argmin(np.abs(plan.x[candidates] - x_mission))])
-        mission_behaviour = plan.behaviour[slot]
+        mission_behaviour = self.mission_behaviour or plan.behaviour[slot]
         assert mission_behaviour is not None
         x_mission, speed = float(plan.x[slot]), float(plan.speed[slot])
         avs, humans = place_traffic(env, road, plan.without(slot), self._highway_lane, self.classes)

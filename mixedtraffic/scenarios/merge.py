@@ -105,7 +105,7 @@ class MergeScenario(HighwayScenario):
         net.add_lane("j", "k", ramp)
         net.add_lane("k", "b", converging)
         net.add_lane("b", "c", merge_lane)
-        road = self.classes.road(network=net, np_random=env.np_random, record_history=env.config["show_trajectories"])
+        road = self.make_road_of(env, net)
         road.objects.append(Obstacle(road, merge_lane.position(self.MERGE_LENGTH, 0)))
         road.restricted_lanes = {self.merge_lane}
         return road
@@ -129,7 +129,7 @@ class MergeScenario(HighwayScenario):
             ramp.position(x_mission - self.RAMP_START, 0.0),
             ramp.heading_at(0.0),
             self.MISSION_SPEED + rng.uniform(-1.0, 1.0),
-            behaviour=behaviours[-1],
+            behaviour=self.mission_behaviour or behaviours[-1],
             route=[("j", "k", 0), ("k", "b", 0), ("b", "c", n - 1), ("c", "d", n - 1)],
         )
         mission.color = MISSION_COLOUR
