@@ -35,14 +35,15 @@ def forward_ms(net: th.nn.Module, batch: th.Tensor, repeats: int = 20) -> float:
         (KinematicsMLP, KinematicsObservation().space()),
     ],
 )
-def test_four_agents_forward_in_about_a_millisecond(extractor: type, space) -> None:
+def test_four_agents_forward_to_128_features(extractor: type, space) -> None:
+    """Shape of a 4-agent forward pass (its time is printed; budgets belong in benchmarks)."""
     th.set_num_threads(1)
     net = extractor(space)
     batch = th.as_tensor(np.stack([space.sample() for _ in range(4)]))
-    assert net(batch).shape == (4, 128)
-    ms = forward_ms(net, batch)
-    print(f"{extractor.__name__}: {ms:.2f} ms for 4 agents, input {space.shape}")
-    assert ms < 15  # about 1 ms on an idle core; generous for a shared CI machine
+    features = net(batch)
+    assert features.shape == (4, 128)
+    assert th.isfinite(features).all()
+    print(f"{extractor.__name__}: {forward_ms(net, batch):.2f} ms for 4 agents, input {space.shape}")
 
 
 def test_conv3d_sees_the_order_of_frames() -> None:

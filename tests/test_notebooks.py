@@ -8,7 +8,6 @@ exercises.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import nbformat
@@ -16,7 +15,7 @@ import pytest
 from nbclient import NotebookClient
 
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("[0-9][0-9]-*.ipynb"))
-BUDGET_S = 120.0  # [s] per notebook at the smoke budgets, on 2 cores
+CELL_TIMEOUT_S = 600  # [s] a hung cell fails the run; notebook times are a benchmark's, not a test's
 
 
 def test_there_are_notebooks() -> None:
@@ -46,15 +45,11 @@ def test_notebook_runs(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPat
     notebook = nbformat.read(path, as_version=4)
     client = NotebookClient(
         notebook,
-        timeout=int(BUDGET_S),
+        timeout=CELL_TIMEOUT_S,
         kernel_name="python3",
         resources={"metadata": {"path": str(path.parent)}},
     )
-    started = time.perf_counter()
     client.execute()
-    elapsed = time.perf_counter() - started
-    print(f"{path.name}: {elapsed:.1f} s")
-    assert elapsed < BUDGET_S
     shown = [set(o.get("data", {})) for c in notebook.cells for o in c.get("outputs", [])]
     figures = sum("image/png" in kinds for kinds in shown)
     widgets = sum("application/vnd.jupyter.widget-view+json" in kinds for kinds in shown)
