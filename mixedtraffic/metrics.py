@@ -234,6 +234,9 @@ class EpisodeRecord:
     :param mean_speed: mean speed over vehicles and steps [m/s], by class as ``distance``
     :param interventions: actions the safety mask replaced
     :param returns: each AV's undiscounted return
+    :param discounted: each AV's discounted return (γ of :func:`run_episode`) of every reward term
+        the env decomposes (``info["reward_terms"]``: ``"ego"``, ``"social"``, ``"svo"``, ...), by
+        term name; with an SVO reward, the return at any φ is ``cos φ · ego + sin φ · social``
     """
 
     episode: int
@@ -249,6 +252,7 @@ class EpisodeRecord:
     mean_speed: dict[str, float]
     interventions: int
     returns: tuple[float, ...] = field(default=())
+    discounted: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     @property
     def mission_failed(self) -> bool:
@@ -261,6 +265,7 @@ class EpisodeRecord:
         for key in ("distance", "mean_speed"):
             row.update({f"{key}_{k}": v for k, v in row.pop(key).items()})
         row["returns"] = list(self.returns)
+        row["discounted"] = {k: list(v) for k, v in self.discounted.items()}
         row["mean_return"] = float(np.mean(self.returns)) if self.returns else math.nan
         return row
 
@@ -274,9 +279,12 @@ def _by_class(values: np.ndarray, kinds: np.ndarray) -> dict[str, float]:
 
 
 def run_episode(
-    env: MixedTrafficEnv, policy: EvaluationPolicy, seed: int, episode: int = 0
+    env: MixedTrafficEnv, policy: EvaluationPolicy, seed: int, episode: int = 0, gamma: float = 0.95
 ) -> EpisodeRecord:
-    """Play one episode with every AV driven by ``policy`` and record it."""
+    """Play one episode with every AV driven by ``policy`` and record it.
+
+    :param gamma: discount factor of :attr:`EpisodeRecord.discounted` (paper §6: 0.95)
+    """
     observations, info = env.reset(seed=seed)
     policy.reset(env)
     scene = env.scene()
@@ -287,6 +295,7 @@ def run_episode(
     returns = np.zeros(env.config["controlled_vehicles"])
     interventions = steps = 0
     crash_step: int | None = None
+    discounted: dict[str, np.ndarray] = {}
     done = False
     while not done:
         decision = policy.act(env, observations)
@@ -299,6 +308,10 @@ def run_episode(
         distance += np.hypot(*(scene.position - previous).T)
         speed_sum += scene.speed
         returns += np.asarray(info["agents_rewards"])
+        weight = gamma**steps
+        for agent, terms in enumerate(info["reward_terms"]):
+            for name, value in terms.items():
+                discounted.setdefault(name, np.zeros(returns.size))[agent] += weight * value
         steps += 1
         if crash_step is None and info["crashed"]:
             crash_step = steps
@@ -320,6 +333,7 @@ def run_episode(
         mean_speed=_by_class(speed_sum / max(steps, 1), kinds),
         interventions=interventions,
         returns=tuple(float(r) for r in returns),
+        discounted={name: tuple(float(v) for v in values) for name, values in discounted.items()},
     )
 
 
