@@ -265,7 +265,8 @@ class EpisodeRecord:
         for key in ("distance", "mean_speed"):
             row.update({f"{key}_{k}": v for k, v in row.pop(key).items()})
         row["returns"] = list(self.returns)
-        row["discounted"] = {k: list(v) for k, v in self.discounted.items()}
+        for name, values in row.pop("discounted").items():  # the AVs' mean, one column per term
+            row[f"discounted_{name}"] = float(np.mean(values))
         row["mean_return"] = float(np.mean(self.returns)) if self.returns else math.nan
         return row
 
