@@ -10,12 +10,13 @@ from mixedtraffic.behaviours import (
     AGGRESSIVE,
     CONSERVATIVE,
     MODERATE,
+    PAPER_AGGRESSIVE,
     DriverBehaviour,
     HumanDriver,
     graded,
     preset,
 )
-from mixedtraffic.env import ACTIONS, MixedTrafficEnv
+from mixedtraffic.env import ACTIONS, MixedTrafficEnv, paper_setup
 from mixedtraffic.scene import Scene, make_scene
 
 __version__ = "0.1.0"
@@ -39,6 +40,7 @@ __all__ = [
     "AGGRESSIVE",
     "CONSERVATIVE",
     "MODERATE",
+    "PAPER_AGGRESSIVE",
     "SCENARIO_IDS",
     "DriverBehaviour",
     "HumanDriver",
@@ -47,6 +49,7 @@ __all__ = [
     "__version__",
     "graded",
     "make_scene",
+    "paper_setup",
     "parallel_env",
     "preset",
 ]

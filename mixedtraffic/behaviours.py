@@ -16,7 +16,10 @@ is ``d0 + LENGTH`` (one vehicle length, 5 m); ``COMFORT_ACC_MAX = a_max``,
 ``COMFORT_ACC_MIN = -a_des``; ``ACC_MAX`` (the symmetric clip on the commanded acceleration)
 is ``max(a_max, a_des, EMERGENCY_BRAKING)`` so that neither IDM's free-road acceleration nor its
 braking up to ``a_des`` is ever cut, and every driver can brake at least at 6 m/s² in an
-emergency.
+emergency. A behaviour may set that clip itself (``acc_clip``): the paper authors' public set-up
+kept highway-env's ``ACC_MAX = 6`` with a comfort acceleration of 9 m/s², so its aggressive
+drivers (:data:`PAPER_AGGRESSIVE`, ``"paper_aggressive"``) never command more than 6 m/s² either
+way. The clip is symmetric, as highway-env's ``ACC_MAX`` is.
 """
 
 from __future__ import annotations
@@ -32,8 +35,10 @@ __all__ = [
     "AGGRESSIVE",
     "CONSERVATIVE",
     "MODERATE",
+    "PAPER_AGGRESSIVE",
     "PRESETS",
     "TYPICAL",
+    "VARIANTS",
     "DriverBehaviour",
     "EMERGENCY_BRAKING",
     "HumanDriver",
@@ -60,6 +65,9 @@ class DriverBehaviour:
     :param desired_speed: IDM desired speed v0 [m/s]
     :param delta: IDM acceleration exponent δ [-]
     :param name: label shown in plots and recordings
+    :param acc_clip: symmetric clip on the commanded acceleration, ``|a| <= acc_clip`` [m/s²]
+        (highway-env's ``ACC_MAX``); None (default): ``max(acc_max, comfort_decel,
+        EMERGENCY_BRAKING)``, which never cuts IDM's own acceleration or comfortable braking
     """
 
     politeness: float
@@ -72,6 +80,7 @@ class DriverBehaviour:
     desired_speed: float = 30.0
     delta: float = 4.0
     name: str = "custom"
+    acc_clip: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.politeness <= 1.0:
@@ -85,6 +94,13 @@ class DriverBehaviour:
             value = getattr(self, key)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{key}={value!r} must be a non-negative number")
+        clip = self.acc_clip
+        if clip is not None and (
+            isinstance(clip, bool)
+            or not isinstance(clip, int | float)
+            or not (np.isfinite(clip) and clip > 0)
+        ):
+            raise ValueError(f"acc_clip={clip!r} must be a positive number [m/s²] or None")
 
     def as_dict(self) -> dict[str, Any]:
         """The parameters as a plain dict (for JSON configs)."""
@@ -108,13 +124,23 @@ TYPICAL = DriverBehaviour(
     time_gap=1.5, min_gap=2.0, acc_max=1.0, comfort_decel=1.5, name="typical",
 )  # fmt: skip
 """The textbook IDM/MOBIL values of paper §3, for reference (not one of the three presets)."""
+PAPER_AGGRESSIVE = DriverBehaviour(
+    politeness=0.0, min_acc_gain=0.0, max_braking_imposed=12.0,
+    time_gap=0.5, min_gap=1.0, acc_max=9.0, comfort_decel=12.0, name="paper_aggressive",
+    acc_clip=EMERGENCY_BRAKING,
+)  # fmt: skip
+"""The aggressive drivers of the paper authors' public set-up: the aggressive preset with a
+comfort acceleration a_max of 9 m/s² and every command clipped at ±6 m/s² (highway-env's default
+``ACC_MAX``). Not one of the three presets: ``"mixed"`` never draws it."""
 
 PRESETS: dict[str, DriverBehaviour] = {
     "aggressive": AGGRESSIVE,
     "moderate": MODERATE,
     "conservative": CONSERVATIVE,
 }
-BEHAVIOUR_NAMES = (*PRESETS, "mixed")
+VARIANTS: dict[str, DriverBehaviour] = {"paper_aggressive": PAPER_AGGRESSIVE}
+"""Named behaviours outside the three presets (accepted wherever a preset name is)."""
+BEHAVIOUR_NAMES = (*PRESETS, *VARIANTS, "mixed")
 
 _MOBIL_FIELDS = ("politeness", "min_acc_gain", "max_braking_imposed")
 _IDM_FIELDS = ("time_gap", "min_gap", "acc_max", "comfort_decel")
@@ -159,7 +185,8 @@ def graded(*, lateral: float, longitudinal: float) -> DriverBehaviour:
 def resolve_behaviour(spec: Any) -> DriverBehaviour | str:
     """Validate a ``behaviour`` config value.
 
-    Accepts a preset name, ``"mixed"``, a :class:`DriverBehaviour`, a graded level in [0, 1]
+    Accepts a preset name, a :data:`VARIANTS` name (``"paper_aggressive"``), ``"mixed"``, a
+    :class:`DriverBehaviour`, a graded level in [0, 1]
     (both axes) or a dict ``{"lateral": x, "longitudinal": y}``. Returns a DriverBehaviour, or
     the string ``"mixed"``.
     """
@@ -170,6 +197,8 @@ def resolve_behaviour(spec: Any) -> DriverBehaviour | str:
             return spec
         if spec in PRESETS:
             return PRESETS[spec]
+        if spec in VARIANTS:
+            return VARIANTS[spec]
         raise ValueError(
             f"behaviour={spec!r} is unknown; choose one of {list(BEHAVIOUR_NAMES)}, "
             "a DriverBehaviour, a graded level in [0, 1] or {'lateral': x, 'longitudinal': y}"
@@ -211,7 +240,11 @@ def idm_attributes(behaviour: DriverBehaviour) -> dict[str, float]:
     return {
         "COMFORT_ACC_MAX": behaviour.acc_max,
         "COMFORT_ACC_MIN": -behaviour.comfort_decel,
-        "ACC_MAX": max(behaviour.acc_max, behaviour.comfort_decel, EMERGENCY_BRAKING),
+        "ACC_MAX": (
+            max(behaviour.acc_max, behaviour.comfort_decel, EMERGENCY_BRAKING)
+            if behaviour.acc_clip is None
+            else float(behaviour.acc_clip)
+        ),
         "DISTANCE_WANTED": behaviour.min_gap + Vehicle.LENGTH,
         "TIME_WANTED": behaviour.time_gap,
         "DELTA": behaviour.delta,

@@ -7,6 +7,10 @@ each AV:
 
 - action: a tuple of N meta-actions (0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT, 3 FASTER, 4 SLOWER);
 - observation: a tuple of N per-AV observations (see :mod:`mixedtraffic.observations`);
+- with ``av_actions="longitudinal"`` LANE_LEFT and LANE_RIGHT act as IDLE: the step simulates,
+  rewards and reports (``info["action"]``) the executed IDLE, and the scene marks no lane change
+  as possible for the AVs (``can_change_left`` / ``can_change_right`` False), so the safety mask
+  predicts them as IDLE too; the action space stays ``Discrete(5)`` per AV;
 - ``info["agents_rewards"]``: the N rewards ``reward(ctx, i)``; the scalar reward returned by
   ``step`` is their mean;
 - ``info["agents_terminated"]``, ``info["agents_crashed"]``, ``info["crashed"]`` (ids of every
@@ -37,10 +41,14 @@ from mixedtraffic.safety import DEFAULT_TARGET_SPEEDS, SafetyAssessment, SafetyM
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
 
-__all__ = ["ACTIONS", "MixedTrafficEnv", "TERMINATE_ON"]
+__all__ = ["ACTIONS", "AV_ACTIONS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
 
 ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 TERMINATE_ON = ("av_crash", "any_crash", "never")
+AV_ACTIONS = ("all", "longitudinal")
+SPAWNS = ("interleaved", "avs_ahead")
+_LATERAL = (ACTIONS.index("LANE_LEFT"), ACTIONS.index("LANE_RIGHT"))
+_IDLE = ACTIONS.index("IDLE")
 
 _RENDER_KEYS = (
     "screen_width",
@@ -111,7 +119,17 @@ class MixedTrafficEnv(AbstractEnv):
                 # the mission HV's own driver: a preset name | DriverBehaviour | graded level, or
                 # "traffic" (drawn like every other HV's behaviour)
                 "mission_behaviour": "moderate",
-                "lanes_count": 2,  # highway lanes
+                "lanes_count": 2,  # highway lanes: 2..6 (1 also allowed in merge)
+                "human_lane_changes": True,  # False: MOBIL off for every HV but the mission HV
+                # "all" | "longitudinal": LANE_LEFT / LANE_RIGHT act as IDLE (still Discrete(5))
+                "av_actions": "all",
+                # "interleaved": AVs among HVs around the mission HV | "avs_ahead": AVs in front,
+                # av_spacing apart, every other HV behind them (the paper authors' set-up)
+                "spawn": "interleaved",
+                "av_spacing": 30.0,  # [m] AV centre-to-centre distance with spawn="avs_ahead"
+                # [m] merge only: straight ramp, converging section, merge lane (node b at 480 m)
+                "ramp_lengths": [200.0, 80.0, 150.0],
+                "exit_length": 100.0,  # [m] exit only: exit lane (node 1 at 500 m)
                 "speed_limit": 30.0,  # [m/s] every lane, ramp included
                 "av_target_speeds": list(DEFAULT_TARGET_SPEEDS),  # [m/s] FASTER/SLOWER set-points
                 "initial_speed": 25.0,  # [m/s] mean initial highway speed
@@ -181,7 +199,16 @@ class MixedTrafficEnv(AbstractEnv):
 
         integer("controlled_vehicles", 1)
         integer("humans_count", 1)
-        integer("lanes_count", 2, 6)
+        if scenario == "merge":
+            integer("lanes_count", 1, 6)
+        else:
+            value = config["lanes_count"]
+            if isinstance(value, int | np.integer) and not isinstance(value, bool) and value == 1:
+                raise ValueError(
+                    "lanes_count=1 must be in [2, 6] in exit (the mission HV must cross a lane); "
+                    "1 is allowed in merge only"
+                )
+            integer("lanes_count", 2, 6)
         integer("simulation_frequency", 1)
         integer("policy_frequency", 1)
         for key in ("speed_limit", "initial_speed", "spawn_spacing", "duration"):
@@ -193,6 +220,29 @@ class MixedTrafficEnv(AbstractEnv):
             )
         if config["spawn_spacing"] < 12:
             raise ValueError(f"spawn_spacing={config['spawn_spacing']!r} must be >= 12 m")
+        for key in ("human_lane_changes",):
+            if not isinstance(config[key], bool):
+                raise ValueError(f"{key}={config[key]!r} must be True or False")
+        for key, choices in (("av_actions", AV_ACTIONS), ("spawn", SPAWNS)):
+            if not isinstance(config[key], str) or config[key] not in choices:
+                raise ValueError(f"{key}={config[key]!r} is unknown; choose one of {list(choices)}")
+        av_spacing = config["av_spacing"]
+        if (
+            isinstance(av_spacing, bool)
+            or not isinstance(av_spacing, int | float)
+            or not np.isfinite(av_spacing)
+            or av_spacing < 12
+        ):
+            raise ValueError(f"av_spacing={av_spacing!r} must be a number >= 12 [m] (centre to centre)")
+        self._ramp_lengths(config)
+        exit_length = config["exit_length"]
+        if (
+            isinstance(exit_length, bool)
+            or not isinstance(exit_length, int | float)
+            or not np.isfinite(exit_length)
+            or not 10 <= exit_length <= 500
+        ):
+            raise ValueError(f"exit_length={exit_length!r} must be a number in [10, 500] [m]")
         speeds = np.asarray(config["av_target_speeds"], dtype=float)
         if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
             raise ValueError(
@@ -217,6 +267,26 @@ class MixedTrafficEnv(AbstractEnv):
         if reward is not None and not callable(reward):
             raise ValueError(f"reward={reward!r} must be a callable reward(ctx, agent) or None")
         self._safety_from_config(config)
+
+    @staticmethod
+    def _ramp_lengths(config: dict[str, Any]) -> tuple[float, float, float]:
+        """``ramp_lengths`` as three floats [m], validated (straight ramp, converging, merge lane)."""
+        spec = config["ramp_lengths"]
+        message = (
+            f"ramp_lengths={spec!r} must list three lengths [m]: the straight ramp (>= 40, the "
+            "mission HV starts half-way along it), the converging section (> 0) and the merge lane "
+            "(>= 10, <= 500), with ramp + converging <= 480 (node b is at 480 m)"
+        )
+        try:
+            values = np.asarray(spec, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(message) from None
+        if isinstance(spec, str | bytes) or values.shape != (3,) or not np.all(np.isfinite(values)):
+            raise ValueError(message)
+        ramp, converging, merge = (float(v) for v in values)
+        if ramp < 40 or converging <= 0 or not 10 <= merge <= 500 or ramp + converging > 480:
+            raise ValueError(message)
+        return ramp, converging, merge
 
     @staticmethod
     def _mission_behaviour(config: dict[str, Any]) -> DriverBehaviour | None:
@@ -306,6 +376,8 @@ class MixedTrafficEnv(AbstractEnv):
             config["speed_limit"],
             classes,
             mission_behaviour=self._mission_behaviour(config),
+            ramp_lengths=self._ramp_lengths(config),
+            exit_length=float(config["exit_length"]),
         )
         self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
         self.road = self.scenario.make_road(self)
@@ -346,7 +418,7 @@ class MixedTrafficEnv(AbstractEnv):
     ) -> tuple[tuple[np.ndarray, ...], float, bool, bool, dict[str, Any]]:
         if self.road is None or not self.controlled_vehicles:
             raise RuntimeError("call reset() before step()")
-        actions = self._check_action(action)
+        actions = self._executed(self._check_action(action))
         self.time += 1 / self.config["policy_frequency"]
         self._policy_steps += 1
         previous_scene = self.scene()
@@ -398,6 +470,12 @@ class MixedTrafficEnv(AbstractEnv):
                 )
             checked.append(int(value))
         return tuple(checked)
+
+    def _executed(self, actions: tuple[int, ...]) -> tuple[int, ...]:
+        """The actions the AVs execute: with ``av_actions="longitudinal"`` a lane change is IDLE."""
+        if self.config["av_actions"] == "all":
+            return actions
+        return tuple(_IDLE if a in _LATERAL else a for a in actions)
 
     def _update_events(self) -> None:
         for vehicle in self.road.vehicles:
@@ -501,6 +579,10 @@ class MixedTrafficEnv(AbstractEnv):
             right.append(can_right)
         if sides is not None:
             left, right = sides
+        left, right = np.array(left, dtype=bool), np.array(right, dtype=bool)
+        if self.config["av_actions"] == "longitudinal":  # the AVs never change lane
+            is_av = np.array(kind, dtype=np.int8) == AV
+            left, right = left & ~is_av, right & ~is_av
         index = {id(v): i for i, v in enumerate(vehicles)}
         heading = np.array([v.heading for v in vehicles], dtype=float)
         speed = np.array([v.speed for v in vehicles], dtype=float)
@@ -520,8 +602,8 @@ class MixedTrafficEnv(AbstractEnv):
             target_speed=np.array([v.target_speed for v in vehicles], dtype=float),
             agents=np.array([index[id(v)] for v in self.agents_vehicles], dtype=int),
             ids=tuple(v.vid for v in vehicles),
-            can_change_left=np.array(left, dtype=bool),
-            can_change_right=np.array(right, dtype=bool),
+            can_change_left=left,
+            can_change_right=right,
             time=float(self.time),
             road=self._layout,
             mission_status=self._mission_status,
@@ -532,3 +614,49 @@ class MixedTrafficEnv(AbstractEnv):
     def humans(self) -> list[HumanDriver]:
         """The HVs, the mission HV included."""
         return [v for v in self.road.vehicles if isinstance(v, HumanDriver)]
+
+
+def paper_setup(scenario: str, behaviour: Any = "paper_aggressive") -> dict[str, Any]:
+    """The config of the paper authors' public set-up for ``scenario``, a variant of our default.
+
+    Use it as ``gym.make("mixedtraffic/merge-v0", config=paper_setup("merge"))`` (the dict names
+    its scenario, so it also works with ``MixedTrafficEnv(config=...)``); every key it does not
+    set keeps :meth:`MixedTrafficEnv.default_config`'s value. Compared with our default:
+
+    - one highway lane in merge, two in exit; 11 HVs (10 in traffic plus the mission HV);
+    - the HVs never change lane (``human_lane_changes=False``; the mission HV still merges or
+      exits) and all start behind the AVs (``spawn="avs_ahead"``: AVs 30 m apart, everyone at
+      30 m/s);
+    - AVs with longitudinal actions only and three speed set-points, 20, 25 and 30 m/s;
+    - one fixed mission driver (moderate) and aggressive HVs with a comfort acceleration of
+      9 m/s² and every command clipped at ±6 m/s² (:data:`~mixedtraffic.behaviours.PAPER_AGGRESSIVE`);
+    - a shorter ramp (100 m straight, 120 m converging, 110 m merge lane) and exit lane (35 m);
+    - 18 s episodes, ended by any crash.
+
+    :param scenario: "merge" or "exit"
+    :param behaviour: the other HVs' behaviour (any ``behaviour`` config value); the paper's
+        robustness study varies it, its aggressive set-up is the default
+    :raises ValueError: for an unknown scenario or behaviour
+    """
+    if scenario not in ("merge", "exit"):
+        raise ValueError(f"scenario={scenario!r} is unknown; choose one of ['exit', 'merge']")
+    resolve_behaviour(behaviour)
+    return {
+        "scenario": scenario,
+        "controlled_vehicles": 4,
+        "humans_count": 11,
+        "lanes_count": 1 if scenario == "merge" else 2,
+        "behaviour": behaviour,
+        "mission_behaviour": "moderate",
+        "human_lane_changes": False,
+        "av_actions": "longitudinal",
+        "av_target_speeds": [20.0, 25.0, 30.0],
+        "spawn": "avs_ahead",
+        "av_spacing": 30.0,
+        "initial_speed": 30.0,
+        "speed_limit": 30.0,
+        "ramp_lengths": [100.0, 120.0, 110.0],
+        "exit_length": 35.0,
+        "duration": 18,
+        "terminate_on": "any_crash",
+    }

@@ -192,7 +192,7 @@ def test_kinematics_observation_is_relative_to_each_agent() -> None:
         ({"terminate_on": "sometimes"}, "terminate_on='sometimes'"),
         ({"observation": {"type": "lidar"}}, "type='lidar'"),
         ({"observation": {"vehicles_count": 0}}, "vehicles_count=0"),
-        ({"lanes_count": 1}, "lanes_count=1"),
+        ({"lanes_count": 0}, "lanes_count=0"),
         ({"policy_frequency": 4}, "simulation_frequency=15 must be a multiple"),
         ({"safety": {"threshold": -1}}, "threshold=-1"),
         ({"safety": {"ttc": 2}}, "unknown keys \\['ttc'\\]"),

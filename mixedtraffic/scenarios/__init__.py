@@ -15,6 +15,17 @@ behind its leader, where g is the follower's IDM equilibrium gap ``d0 + v T + le
 fit on the road, its gaps are squeezed proportionally (never below ``0.9 spawn_spacing``). Each
 platoon is shifted by ``U(-10, 10)`` m, and initial speeds are ``initial_speed + U(-1, 1)`` m/s.
 All draws come from the env's seeded generator.
+
+``spawn="avs_ahead"`` (the paper authors' public set-up, :func:`plan_avs_ahead`) places instead
+the AVs in the rightmost highway lane, ``av_spacing`` metres apart (centre to centre), and every
+HV (the mission HV excepted) behind the last AV, in platoons spread evenly over the highway lanes
+with the gaps of the interleaved plan; every vehicle starts at exactly ``initial_speed`` (the merge
+mission HV keeps its own ramp speed). Where the AV block starts is the scenario's choice
+(:meth:`HighwayScenario.avs_ahead_front`), so that the conflict still happens.
+
+``human_lane_changes=False`` turns MOBIL off for every HV but the mission HV
+(``enable_lane_change = False``: IDM only); ``av_actions="longitudinal"`` makes an AV's
+LANE_LEFT and LANE_RIGHT act as IDLE (:class:`AutonomousVehicle`).
 """
 
 from __future__ import annotations
@@ -41,6 +52,7 @@ __all__ = [
     "Scenario",
     "SimulationClasses",
     "SpawnPlan",
+    "plan_avs_ahead",
     "plan_platoons",
     "scenario_from_name",
 ]
@@ -51,6 +63,7 @@ AV_COLOUR = (50, 200, 0)
 MISSION_COLOUR = (200, 0, 150)
 BEHAVIOUR_COLOURS = {
     "aggressive": (220, 60, 60),
+    "paper_aggressive": (220, 60, 60),
     "moderate": (230, 170, 40),
     "conservative": (60, 120, 220),
 }
@@ -60,10 +73,16 @@ class AutonomousVehicle(MDPVehicle):
     """An AV: highway-env's MDPVehicle, kept off the ramp and exit lanes.
 
     A LANE_RIGHT into a lane listed in ``road.restricted_lanes`` does nothing, exactly as a
-    lane change beyond the edge of the road does nothing in highway-env.
+    lane change beyond the edge of the road does nothing in highway-env. With
+    ``lateral_actions = False`` (the env's ``av_actions="longitudinal"``) LANE_LEFT and
+    LANE_RIGHT act as IDLE.
     """
 
+    lateral_actions: bool = True  # False: LANE_LEFT / LANE_RIGHT act as IDLE
+
     def act(self, action: dict | str | None = None) -> None:
+        if not self.lateral_actions and action in ("LANE_LEFT", "LANE_RIGHT"):
+            action = "IDLE"
         if action == "LANE_RIGHT":
             _from, _to, _id = self.target_lane_index
             lanes = self.road.network.graph[_from][_to]
@@ -175,7 +194,7 @@ def plan_platoons(
     total = avs + len(humans)
     right_humans = min(len(humans), max(avs + 1, -(-total // lanes) - avs))
     others = len(humans) - right_humans
-    side_lanes = lanes - 1
+    side_lanes = lanes - 1  # with one lane, every HV is in it (others == 0)
     kinds: list[list[bool]] = [
         [False] * (others // side_lanes + (k < others % side_lanes)) for k in range(side_lanes)
     ]
@@ -239,6 +258,81 @@ def plan_platoons(
     )
 
 
+def plan_avs_ahead(
+    rng: np.random.Generator,
+    *,
+    avs: int,
+    humans: list[DriverBehaviour],
+    lanes: int,
+    front: float,
+    av_spacing: float,
+    spacing: float,
+    speed: float,
+    x_min: float,
+) -> SpawnPlan:
+    """The AVs ahead in the rightmost lane, every HV behind them (see module docstring).
+
+    The AVs start at ``front, front - av_spacing, ...``; each lane's HV platoon starts one gap
+    behind the last AV, its gaps drawn as in :func:`plan_platoons` (each HV's IDM equilibrium gap,
+    clipped to ``[spacing, 2.5 spacing]``, times ``U(0.9, 1.1)``) and squeezed, never below
+    ``0.9 spacing``, if the platoon would reach behind ``x_min``. The rightmost lane gets the
+    larger share of the HVs. Every vehicle starts at ``speed``.
+
+    :param avs: number of AVs
+    :param humans: the behaviour of each HV to place, the mission vehicle excluded
+    :param lanes: number of highway lanes
+    :param front: abscissa of the leading AV [m]
+    :param av_spacing: centre-to-centre distance between consecutive AVs [m]
+    :param spacing: mean centre-to-centre distance between HVs [m]
+    :param speed: initial speed of every vehicle [m/s]
+    :param x_min: no vehicle may start behind this abscissa [m]
+    :raises ValueError: if the HVs do not fit behind the AVs
+    """
+    right = lanes - 1
+    rear = front - (avs - 1) * av_spacing  # the last AV
+    if rear < x_min:
+        raise ValueError(
+            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would start "
+            f"at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
+        )
+    counts = [len(humans) // lanes + (k < len(humans) % lanes) for k in range(lanes)]
+    counts = counts[::-1]  # the rightmost lane gets the extra HVs
+    behaviours = iter(humans)
+    lane_ids: list[int] = [right] * avs
+    xs: list[float] = [front - i * av_spacing for i in range(avs)]
+    is_av: list[bool] = [True] * avs
+    assigned: list[DriverBehaviour | None] = [None] * avs
+    for lane, count in enumerate(counts):
+        if count == 0:
+            continue
+        lane_behaviours = [next(behaviours) for _ in range(count)]
+        wanted = np.array([b.min_gap + speed * b.time_gap + Vehicle.LENGTH for b in lane_behaviours])
+        gaps = np.clip(wanted, spacing, 2.5 * spacing) * rng.uniform(0.9, 1.1, size=count)
+        available = rear - x_min - 5.0  # [m] room behind the last AV
+        if gaps.sum() > available:  # dense traffic: squeeze the gaps, never below 0.9 spacing
+            squeezable = gaps - 0.9 * spacing
+            excess = gaps.sum() - available
+            if squeezable.sum() < excess:
+                capacity = max(0, int(available // (0.9 * spacing)))
+                raise ValueError(
+                    f"too many vehicles for the road: lane {lane} would hold {count} HVs behind the "
+                    f"AVs but at most {capacity} fit at spawn_spacing={spacing} m; lower "
+                    "humans_count, raise lanes_count, or lower spawn_spacing or av_spacing"
+                )
+            gaps -= squeezable * (excess / squeezable.sum())
+        lane_ids += [lane] * count
+        xs += list(rear - np.cumsum(gaps))
+        is_av += [False] * count
+        assigned += lane_behaviours
+    return SpawnPlan(
+        lane=np.array(lane_ids, dtype=int),
+        x=np.array(xs, dtype=float),
+        speed=np.full(len(xs), float(speed)),
+        is_av=np.array(is_av, dtype=bool),
+        behaviour=tuple(assigned),
+    )
+
+
 class Scenario(Protocol):
     """What :class:`~mixedtraffic.env.MixedTrafficEnv` needs from a scenario."""
 
@@ -273,7 +367,7 @@ class HighwayScenario:
     """
 
     name = "highway"
-    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV
+    MISSION_START = 300.0  # [m] mean starting abscissa of the mission HV (default geometry)
 
     def __init__(
         self,
@@ -286,6 +380,7 @@ class HighwayScenario:
         self.speed_limit = speed_limit
         self.classes = classes
         self.mission_behaviour = mission_behaviour
+        self.mission_start = self.MISSION_START  # [m] mean starting abscissa of the mission HV
 
     def make_road_of(self, env: MixedTrafficEnv, network: Any) -> MixedRoad:
         """The road on ``network``, with the env's ``neighbour_search`` and trajectory recording."""
@@ -296,20 +391,59 @@ class HighwayScenario:
             neighbour_search=env.config["neighbour_search"],
         )
 
+    def mission_start_x(self, env: MixedTrafficEnv) -> float:
+        """The mission HV's jittered starting abscissa [m]: ``mission_start + U(-10, 10)``."""
+        return float(self.mission_start + env.np_random.uniform(-10.0, 10.0))
+
+    def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
+        """Abscissa of the leading AV with ``spawn="avs_ahead"`` [m].
+
+        By default the AV block is centred on the mission HV (exit: it drives alongside the AVs
+        it must cross); :class:`~mixedtraffic.scenarios.merge.MergeScenario` overrides it.
+        """
+        return x_mission + (env.config["controlled_vehicles"] - 1) * env.config["av_spacing"] / 2
+
     def plan(
-        self, env: MixedTrafficEnv, humans: list[DriverBehaviour]
+        self,
+        env: MixedTrafficEnv,
+        humans: list[DriverBehaviour],
+        x_mission: float | None = None,
+        mission_speed: float | None = None,
     ) -> tuple[float, SpawnPlan]:
-        """The mission HV's jittered starting abscissa [m] and the platoons around it."""
-        rng = env.np_random
-        x_mission = self.MISSION_START + rng.uniform(-10.0, 10.0)
+        """The mission HV's jittered starting abscissa [m] and the traffic around it.
+
+        ``spawn="interleaved"``: :func:`plan_platoons` centred on the mission HV;
+        ``spawn="avs_ahead"``: :func:`plan_avs_ahead`, the AVs led from :meth:`avs_ahead_front`.
+
+        :param x_mission: the mission HV's abscissa if already drawn (else drawn here)
+        :param mission_speed: the mission HV's initial speed [m/s] (``avs_ahead`` only; default
+            ``initial_speed``)
+        """
+        rng, config = env.np_random, env.config
+        if x_mission is None:
+            x_mission = self.mission_start_x(env)
+        if config["spawn"] == "avs_ahead":
+            speed = config["initial_speed"] if mission_speed is None else mission_speed
+            plan = plan_avs_ahead(
+                rng,
+                avs=config["controlled_vehicles"],
+                humans=humans,
+                lanes=self.lanes_count,
+                front=self.avs_ahead_front(env, x_mission, speed),
+                av_spacing=config["av_spacing"],
+                spacing=config["spawn_spacing"],
+                speed=config["initial_speed"],
+                x_min=0.0,
+            )
+            return x_mission, plan
         plan = plan_platoons(
             rng,
-            avs=env.config["controlled_vehicles"],
+            avs=config["controlled_vehicles"],
             humans=humans,
             lanes=self.lanes_count,
             centre=x_mission,
-            spacing=env.config["spawn_spacing"],
-            speed=env.config["initial_speed"],
+            spacing=config["spawn_spacing"],
+            speed=config["initial_speed"],
             x_min=0.0,
         )
         return x_mission, plan
@@ -321,23 +455,32 @@ def scenario_from_name(
     speed_limit: float,
     classes: SimulationClasses = PLAIN_CLASSES,
     mission_behaviour: DriverBehaviour | None = None,
+    ramp_lengths: tuple[float, float, float] | None = None,
+    exit_length: float | None = None,
 ) -> Scenario:
     """The scenario called ``name`` ("merge" or "exit"), building with ``classes``.
 
     :param mission_behaviour: the mission HV's behaviour (None: drawn like every other HV's)
+    :param ramp_lengths: merge only: straight ramp, converging section and merge lane [m]
+        (None: the scenario's defaults)
+    :param exit_length: exit only: length of the exit lane [m] (None: the scenario's default)
     """
     from mixedtraffic.scenarios.exit import ExitScenario
     from mixedtraffic.scenarios.merge import MergeScenario
 
-    scenarios: dict[str, type] = {"merge": MergeScenario, "exit": ExitScenario}
-    if name not in scenarios:
-        raise ValueError(f"scenario={name!r} is unknown; choose one of {sorted(scenarios)}")
-    scenario: Scenario = scenarios[name](
-        lanes_count=lanes_count,
-        speed_limit=speed_limit,
-        classes=classes,
-        mission_behaviour=mission_behaviour,
-    )
+    common: dict[str, Any] = {
+        "lanes_count": lanes_count,
+        "speed_limit": speed_limit,
+        "classes": classes,
+        "mission_behaviour": mission_behaviour,
+    }
+    scenario: Scenario
+    if name == "merge":
+        scenario = MergeScenario(**common, ramp_lengths=ramp_lengths)
+    elif name == "exit":
+        scenario = ExitScenario(**common, exit_length=exit_length)
+    else:
+        raise ValueError(f"scenario={name!r} is unknown; choose one of ['exit', 'merge']")
     return scenario
 
 
@@ -353,7 +496,9 @@ def place_traffic(
     lane_of: Any,
     classes: SimulationClasses = PLAIN_CLASSES,
 ) -> tuple[list[AutonomousVehicle], list[HumanDriver]]:
-    """Create the AVs and HVs of ``plan`` on ``road``.
+    """Create the AVs and HVs of ``plan`` on ``road`` (the mission HV is not in ``plan``).
+
+    Applies the env's ``av_actions`` to the AVs and ``human_lane_changes`` to the HVs.
 
     :param lane_of: ``lane_of(lane_id, x) -> LaneIndex`` of the highway lane at abscissa x
     :param classes: the AV and HV classes to create
@@ -371,10 +516,12 @@ def place_traffic(
             vehicle = classes.av(
                 road, position, heading, float(speed), target_speeds=target_speeds
             )
+            vehicle.lateral_actions = env.config["av_actions"] == "all"
             vehicle.color = AV_COLOUR
             avs.append(vehicle)
         else:
             vehicle = classes.human(road, position, heading, float(speed), behaviour=behaviour)
+            vehicle.enable_lane_change = bool(env.config["human_lane_changes"])
             vehicle.color = colour_for(behaviour)
             humans.append(vehicle)
         road.vehicles.append(vehicle)

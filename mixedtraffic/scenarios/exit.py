@@ -8,11 +8,18 @@ Road (x along the highway, lanes 0..n-1 from the left, 4 m wide)::
 - highway 0→1 [0, 500] m, 1→2 [500, 600] m (plus the exit lane, slot n), 2→3 [600, 1200] m;
 - the off-ramp is a quarter circle of radius 150 m leaving from the end of the exit lane.
 
+100 m is the default ``exit_length``; other lengths keep node 1 at 500 m and move node 2 (and the
+off-ramp) to ``500 + exit_length``. The paper authors' public set-up uses 35 m.
+
 The mission HV takes the leftmost-lane slot nearest to x = 300 + U(-10, 10) m (or, with no HV
 planned there, the HV slot nearest to it).
 Its route names the rightmost highway lane, then the exit lane, so each lane change toward the
 exit is made as soon as MOBIL's safety test allows. The other HVs change lanes with MOBIL but
 never into the exit lane; the AVs cannot enter it either.
+
+With ``spawn="avs_ahead"`` the mission HV starts in the leftmost lane at x = 300 + U(-10, 10) m and
+``initial_speed``, alongside the AV block (centred on it) in the rightmost lane, with every other
+HV behind the AVs: the AVs beside it must let it cross.
 
 Mission: *accomplished* once the mission HV is on the exit lane or the off-ramp; *failed* if it
 crashes, if it reaches the end of the exit section in another lane (it then drives on along the
@@ -21,7 +28,7 @@ highway), or if the episode ends first.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from highway_env.road.lane import CircularLane, LineType, StraightLane
@@ -51,13 +58,20 @@ class ExitScenario(HighwayScenario):
     :param lanes_count: number of highway lanes
     :param speed_limit: speed limit of every lane [m/s]
     :param classes: the road and vehicle classes to build with
+    :param exit_length: length of the exit lane [m]; None: :attr:`DEFAULT_EXIT_LENGTH`
     """
 
     name = "exit"
     EXIT_START = 500.0  # [m] node 1: the exit lane begins
-    EXIT_LENGTH = 100.0  # [m] length of the exit lane 1→2
+    DEFAULT_EXIT_LENGTH = 100.0  # [m] length of the exit lane 1→2
     ROAD_LENGTH = 1200.0  # [m] node 3
     RAMP_RADIUS = 150.0  # [m] radius of the off-ramp
+
+    def __init__(self, *args: Any, exit_length: float | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.exit_length = float(exit_length if exit_length is not None else self.DEFAULT_EXIT_LENGTH)
+        self.exit_start = self.EXIT_START  # [m] node 1
+        self.exit_end = self.exit_start + self.exit_length  # [m] node 2, where the off-ramp leaves
 
     @property
     def exit_lane(self) -> LaneIndex:
@@ -65,7 +79,7 @@ class ExitScenario(HighwayScenario):
 
     def make_road(self, env: MixedTrafficEnv) -> Road:
         n, limit = self.lanes_count, self.speed_limit
-        x1, x2 = self.EXIT_START, self.EXIT_START + self.EXIT_LENGTH
+        x1, x2 = self.exit_start, self.exit_end
         solid, striped, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
         net = RoadNetwork()
         for _from, _to, x0, x_end, count in (
@@ -97,9 +111,9 @@ class ExitScenario(HighwayScenario):
         return road
 
     def _highway_lane(self, lane_id: int, x: float) -> LaneIndex:
-        if x < self.EXIT_START:
+        if x < self.exit_start:
             return ("0", "1", lane_id)
-        if x < self.EXIT_START + self.EXIT_LENGTH:
+        if x < self.exit_end:
             return ("1", "2", lane_id)
         return ("2", "3", lane_id)
 
@@ -107,16 +121,23 @@ class ExitScenario(HighwayScenario):
         self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         road, n = env.road, self.lanes_count
-        x_mission, plan = self.plan(env, behaviours)
-        # the mission HV takes the leftmost-lane HV slot nearest to the platoons' centre
-        humans_slots = np.flatnonzero(~plan.is_av)
-        left = humans_slots[plan.lane[humans_slots] == 0]
-        candidates = left if left.size else humans_slots
-        slot = int(candidates[np.argmin(np.abs(plan.x[candidates] - x_mission))])
-        mission_behaviour = self.mission_behaviour or plan.behaviour[slot]
-        assert mission_behaviour is not None
-        x_mission, speed = float(plan.x[slot]), float(plan.speed[slot])
-        avs, humans = place_traffic(env, road, plan.without(slot), self._highway_lane, self.classes)
+        if env.config["spawn"] == "avs_ahead":  # the mission HV drives alongside the AV block
+            x_mission, plan = self.plan(env, behaviours[:-1])
+            mission_behaviour = self.mission_behaviour or behaviours[-1]
+            speed = float(env.config["initial_speed"])
+        else:
+            x_mission, plan = self.plan(env, behaviours)
+            # the mission HV takes the leftmost-lane HV slot nearest to the platoons' centre
+            humans_slots = np.flatnonzero(~plan.is_av)
+            left = humans_slots[plan.lane[humans_slots] == 0]
+            candidates = left if left.size else humans_slots
+            slot = int(candidates[np.argmin(np.abs(plan.x[candidates] - x_mission))])
+            slot_behaviour = self.mission_behaviour or plan.behaviour[slot]
+            assert slot_behaviour is not None
+            mission_behaviour = slot_behaviour
+            x_mission, speed = float(plan.x[slot]), float(plan.speed[slot])
+            plan = plan.without(slot)
+        avs, humans = place_traffic(env, road, plan, self._highway_lane, self.classes)
         lane = road.network.get_lane(("0", "1", 0))
         mission = self.classes.mission(
             road,
