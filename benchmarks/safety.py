@@ -8,7 +8,19 @@
    (target: at least 80% fewer); the mask's cost per step relative to an env step (target:
    under 25%); and the share of AV decisions the mask replaced.
 
-Run: ``python benchmarks/safety.py`` (``--episodes 200`` by default; ``--micro-only`` skips 2).
+3. ``--compare``: the predictions of the other vehicles side by side (``--others``, default all
+   of ``reactive``, ``constant``, ``idm``), per scenario and HV behaviour (``--behaviours``,
+   default aggressive). Each row plays the env's own mask (``config["safety"]``) through
+   :func:`mixedtraffic.metrics.run_episode` with scripted :class:`~mixedtraffic.policies.Yielding`
+   AVs, uniformly random AVs and, when present, :class:`~mixedtraffic.policies.GapOpening` AVs
+   (same seeds in every row). Printed: the share of Yielding's SLOWER proposals the mask vetoes,
+   the share of all AV decisions it replaces, crash episodes (any vehicle, AV-involved) and the
+   mission failures, and for random AVs the crash reduction against random AVs without a mask
+   in the same run (target: at least 80% fewer); the last column divides Yielding's SLOWER
+   vetoes by the ``constant`` row's of the same run.
+
+Run: ``python benchmarks/safety.py`` (``--episodes 200`` by default; ``--micro-only`` skips 2);
+``python benchmarks/safety.py --compare --episodes 100 --behaviours aggressive mixed``.
 """
 
 from __future__ import annotations
@@ -16,12 +28,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from mixedtraffic.safety import SafetyMask, apply_safety
+from mixedtraffic.safety import OTHERS, SLOWER, SafetyMask, apply_safety
 from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
 
 
@@ -49,7 +62,7 @@ def time_per_call(mask: SafetyMask, scenes: list[Scene], repeats: int = 5) -> fl
 def micro_benchmark() -> None:
     rng = np.random.default_rng(0)
     scenes = [random_scene(rng) for _ in range(200)]
-    for others in ("constant", "idm"):
+    for others in OTHERS:
         cost = time_per_call(SafetyMask(others=others), scenes)
         print(f"evaluate, 4 AVs / 22 vehicles, others={others:8s}: {1e3 * cost:.3f} ms per step")
 
@@ -100,13 +113,7 @@ def run(scenario: str, masked: bool, episodes: int, seed: int, mask: SafetyMask)
     env = make_env(scenario)
     speeds = env.unwrapped.config.get("av_target_speeds")
     if speeds is not None:
-        mask = SafetyMask(
-            threshold=mask.threshold,
-            horizon=mask.horizon,
-            step=mask.step,
-            others=mask.others,
-            target_speeds=tuple(float(s) for s in speeds),
-        )
+        mask = replace(mask, target_speeds=tuple(float(s) for s in speeds))
     stats = RunStats()
     for episode in range(episodes):
         rng = np.random.default_rng(seed + episode)
@@ -167,19 +174,191 @@ def env_benchmark(episodes: int, seed: int, mask: SafetyMask) -> None:
         )
 
 
+# -- 3. comparison of the predictions ---------------------------------------------------------
+
+
+class RandomAVs:
+    """Uniformly random meta-actions for every AV; episode e draws from ``default_rng(seed + e)``."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed, self.episode = seed, -1
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self) -> None:
+        self.episode += 1
+        self.rng = np.random.default_rng(self.seed + self.episode)
+
+    def __call__(self, scene: Scene) -> tuple[int, ...]:
+        return tuple(int(a) for a in self.rng.integers(0, 5, size=len(scene.agents)))
+
+
+@dataclass
+class Tally:
+    """Decisions of one scripted policy under the env's mask: how often SLOWER was vetoed."""
+
+    decisions: int = 0
+    interventions: int = 0
+    slower_proposed: int = 0
+    slower_vetoed: int = 0
+
+
+@dataclass
+class CountingPolicy:
+    """A scripted policy under the env's own mask, as ``metrics.ScenePolicy(policy, safe=True)``
+    plays it (``apply_safety`` on ``env.safety_assessment()``; none when the env has no mask),
+    counting the proposals the mask replaced."""
+
+    policy: Callable[[Scene], Sequence[int]]
+    tally: Tally = field(default_factory=Tally)
+
+    def reset(self, env: Any) -> None:
+        if isinstance(self.policy, RandomAVs):
+            self.policy.reset()
+
+    def act(self, env: Any, observations: Sequence[np.ndarray]) -> Any:
+        from mixedtraffic.metrics import Decision
+
+        proposal = np.asarray(self.policy(env.scene()), dtype=int)
+        assessment = env.safety_assessment()
+        executed, records = (proposal, ()) if assessment is None else apply_safety(proposal, assessment)
+        slower = proposal == SLOWER
+        self.tally.decisions += proposal.size
+        self.tally.interventions += len(records)
+        self.tally.slower_proposed += int(slower.sum())
+        self.tally.slower_vetoed += int((slower & (executed != SLOWER)).sum())
+        return Decision(tuple(int(a) for a in executed), len(records))
+
+
+@dataclass
+class Cell:
+    """One (policy, mask) cell of the comparison: per-episode records and the veto tally."""
+
+    records: list[Any]
+    tally: Tally
+
+    def share(self, attribute: str) -> float:
+        return float(np.mean([bool(getattr(r, attribute)) for r in self.records]))
+
+
+def play(
+    policy: Callable[[Scene], Sequence[int]], config: dict[str, Any], scenario: str,
+    episodes: int, seed: int,
+) -> Cell:  # fmt: skip
+    """``episodes`` seeded episodes of ``policy`` through ``metrics.run_episode``."""
+    import gymnasium as gym
+
+    import mixedtraffic  # noqa: F401  (registers the ids)
+    from mixedtraffic.metrics import run_episode
+
+    env = gym.make(f"mixedtraffic/{scenario}-v0", config=config)
+    counting = CountingPolicy(policy)
+    records = [
+        run_episode(env.unwrapped, counting, seed + e, episode=e)  # type: ignore[arg-type]
+        for e in range(episodes)
+    ]
+    env.close()
+    return Cell(records, counting.tally)
+
+
+def pct(x: float) -> str:
+    return f"{100 * x:5.1f}"
+
+
+def compare_predictions(
+    episodes: int, seed: int, others: Sequence[str], behaviours: Sequence[str],
+    scenarios: Sequence[str], mask: SafetyMask,
+) -> None:  # fmt: skip
+    """Print the comparison table of the predictions (section 3 of the module docstring)."""
+    from mixedtraffic import policies
+
+    scripted: dict[str, Callable[[Scene], Sequence[int]]] = {"Yielding": policies.Yielding()}
+    if hasattr(policies, "GapOpening"):
+        scripted["GapOpening"] = policies.GapOpening()
+    params = {
+        "threshold": mask.threshold, "horizon": mask.horizon, "step": mask.step,
+        "follower_delay": mask.follower_delay, "follower_braking": mask.follower_braking,
+    }  # fmt: skip
+    print(
+        f"\nprediction comparison, {episodes} seeded episodes per cell"
+        f" (seeds {seed}..{seed + episodes - 1}); mask {params}\n"
+        "Y = scripted Yielding, G = GapOpening, R = uniformly random AVs; % of episodes unless"
+        " noted. veto = % of Yielding's SLOWER proposals the mask replaced; int = % of all AV"
+        " decisions replaced; C = any-vehicle crash, Cav = AV-involved crash; MF = mission failed;"
+        " red = 1 - C(R masked) / C(R unmasked) of the same run (target >= 80%);"
+        " veto/const = Yielding's vetoes / the constant row's of the same run"
+    )
+    gap_cols = f" {'G C':>5s} {'G MF':>5s} |" if "GapOpening" in scripted else ""
+    header = (
+        f"{'scenario':8s} {'HVs':10s} {'others':9s} | {'veto':>5s} {'int':>5s} {'C':>5s} {'Cav':>5s}"
+        f" {'MF':>5s} |{gap_cols} {'R int':>5s} {'R C':>5s} {'R Cav':>5s} {'red C':>6s}"
+        f" {'redCav':>6s} | {'veto/const':>10s}"
+    )
+    for scenario in scenarios:
+        for behaviour in behaviours:
+            base = {"behaviour": behaviour}
+            plain = play(RandomAVs(seed), {**base, "safety": None}, scenario, episodes, seed)
+            c0, cav0 = plain.share("crashed"), plain.share("av_crashed")
+            print(header)
+            print(
+                f"{scenario:8s} {behaviour:10s} {'no mask':9s} | random AVs without the mask:"
+                f" C {pct(c0)}  Cav {pct(cav0)}"
+            )
+            constant_veto = None
+            for name in sorted(others, key=lambda o: o != "constant"):  # the baseline first
+                config = {**base, "safety": {**params, "others": name}}
+                cells = {key: play(p, config, scenario, episodes, seed) for key, p in scripted.items()}
+                rand = play(RandomAVs(seed), config, scenario, episodes, seed)
+                y, g = cells["Yielding"], cells.get("GapOpening")
+                veto = y.tally.slower_vetoed / max(y.tally.slower_proposed, 1)
+                if name == "constant":
+                    constant_veto = veto
+                red = 1 - rand.share("crashed") / c0 if c0 > 0 else float("nan")
+                red_av = 1 - rand.share("av_crashed") / cav0 if cav0 > 0 else float("nan")
+                ratio = veto / constant_veto if constant_veto else float("nan")
+                gap_cells = f" {pct(g.share('crashed'))} {pct(g.share('mission_failed'))} |" if g else ""
+                print(
+                    f"{scenario:8s} {behaviour:10s} {name:9s} | {pct(veto)}"
+                    f" {pct(y.tally.interventions / max(y.tally.decisions, 1))}"
+                    f" {pct(y.share('crashed'))} {pct(y.share('av_crashed'))}"
+                    f" {pct(y.share('mission_failed'))} |{gap_cells}"
+                    f" {pct(rand.tally.interventions / max(rand.tally.decisions, 1))}"
+                    f" {pct(rand.share('crashed'))} {pct(rand.share('av_crashed'))}"
+                    f" {100 * red:5.0f}% {100 * red_av:5.0f}% | {ratio:10.2f}"
+                )
+
+
 def main() -> None:
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threshold", type=float, default=SafetyMask.threshold, help="[s]")
     parser.add_argument("--horizon", type=float, default=SafetyMask.horizon, help="[s]")
-    parser.add_argument("--others", choices=("constant", "idm"), default="constant")
+    parser.add_argument(
+        "--others", nargs="+", choices=OTHERS, default=list(OTHERS),
+        help="predictions of the other vehicles (the first one drives section 2)",
+    )  # fmt: skip
+    parser.add_argument("--follower-delay", type=float, default=SafetyMask.follower_delay, help="[s]")
+    parser.add_argument(
+        "--follower-braking", type=float, default=SafetyMask.follower_braking, help="[m/s²]"
+    )
+    parser.add_argument("--compare", action="store_true", help="section 3 only: compare --others")
+    parser.add_argument("--behaviours", nargs="+", default=["aggressive"], help="HV behaviours (3)")
+    parser.add_argument("--scenarios", nargs="+", default=["merge", "exit"], choices=("merge", "exit"))
     parser.add_argument("--micro-only", action="store_true")
     args = parser.parse_args()
     sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]  # rows appear as done
+    mask = SafetyMask(
+        threshold=args.threshold, horizon=args.horizon, others=args.others[0],
+        follower_delay=args.follower_delay, follower_braking=args.follower_braking,
+    )  # fmt: skip
+    if args.compare:
+        compare_predictions(
+            args.episodes, args.seed, args.others, args.behaviours, args.scenarios, mask
+        )
+        return
     micro_benchmark()
     if not args.micro_only:
-        mask = SafetyMask(threshold=args.threshold, horizon=args.horizon, others=args.others)
         env_benchmark(args.episodes, args.seed, mask)
 
 

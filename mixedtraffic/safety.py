@@ -6,9 +6,29 @@ Algorithm 2 (is an action unsafe?). For every AV i and each meta-action a, the p
 * the AV follows the action's target speed and target lane with highway-env's controller
   dynamics, both first order: ``v(t) = v_T + (v_0 - v_T) exp(-t / τ_a)`` with τ_a = 0.6 s and
   the lateral offset to the target lane decaying as ``exp(-t / τ_lat)`` with τ_lat = 0.6 s;
-* every other vehicle j drives at constant speed along its lane (crashed ones brake as
-  highway-env makes them, ``dv/dt = -v``), moving laterally towards its own target lane; or, with
-  ``others="idm"``, follows the IDM behind its leader, the AV's predicted plan included.
+* every other vehicle j moves laterally towards its own target lane and, along its lane, as
+  ``others`` says (crashed vehicles always brake as highway-env makes them, ``dv/dt = -v``):
+
+  - ``"reactive"`` (the default): as ``"constant"``, except that a human driver j behind the AV
+    in the AV's lane (a *follower*: ``x_j < x_i``, j's lane or target lane is the AV's target
+    lane, and the action keeps that lane) reacts to the AV like a cautious driver: it keeps its
+    speed for a reaction delay τ_r (``follower_delay``), then brakes at no more than a
+    comfortable rate b (``follower_braking``) until it is no faster than the AV's planned speed
+    v_i (it never accelerates), per planning step Δ = ``step``::
+
+        v_j(t) = v_j(0)                                                   for t <= τ_r
+        v_j(t + Δ) = v_j(t) - min(b · Δ_b, max(0, v_j(t) - v_i(t + Δ)))   after
+        x_j(t + Δ) = x_j(t) + Δ · (v_j(t) + v_j(t + Δ)) / 2
+
+    with Δ_b the part of the step after τ_r [s] (b in m/s², speeds in m/s, positions in m):
+    the follower is responsible for the rear gap the AV opens by slowing down, as far as
+    comfortable braking after a reaction delay can keep it open. Vehicles ahead, vehicles in
+    another lane (a lane change's new follower included: cutting in is the AV's
+    responsibility), other AVs and crashed vehicles keep the ``"constant"`` prediction, so
+    front and side conflicts keep the plain TTC test;
+  - ``"constant"``: constant speed (the paper's prediction; a follower never brakes);
+  - ``"idm"``: everyone but the AVs follows the IDM (parameters ``idm``) behind its leader, the
+    AV's predicted plan included.
 
 Vehicle j is in the AV's path at step k when one of them enters the lane-wide band around the
 other: ``|y_i(t_k) - y_j(t_k)| < (lane_width + (w_i + w_j) / 2) / 2``. For such a pair::
@@ -49,6 +69,7 @@ __all__ = [
     "IDLE",
     "LANE_LEFT",
     "LANE_RIGHT",
+    "OTHERS",
     "SLOWER",
     "Intervention",
     "SafetyAssessment",
@@ -61,6 +82,8 @@ LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 ACTION_NAMES = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 ACTIONS_COUNT = len(ACTION_NAMES)
 DEFAULT_TARGET_SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)  # [m/s] the AVs' MDPVehicle speeds, as in the env
+Others = Literal["reactive", "constant", "idm"]
+OTHERS: tuple[Others, ...] = ("reactive", "constant", "idm")  # the values of SafetyMask.others
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,8 +137,13 @@ class SafetyMask:
     :param horizon: prediction horizon [s]
     :param step: planning step [s]; the planner predicts ``steps = horizon / step`` steps
     :param target_speeds: the AVs' discrete MDPVehicle target speeds [m/s]
-    :param others: prediction of the other vehicles, "constant" (speed) or "idm"
+    :param others: prediction of the other vehicles: "reactive" (followers in the AV's lane
+        brake for it after ``follower_delay`` at up to ``follower_braking``; everyone else at
+        constant speed), "constant" (speed) or "idm" (see the module docstring)
     :param idm: IDM parameters used when ``others="idm"`` (desired speed from the scene)
+    :param follower_delay: τ_r, reaction delay of a follower when ``others="reactive"`` [s]
+    :param follower_braking: b, the most a follower brakes for the AV when ``others="reactive"``,
+        a positive number [m/s²]
     :param speed_time_constant: τ_a of the AVs' speed controller [s]
     :param lateral_time_constant: τ_lat of the lane-change lateral response [s]
 
@@ -130,8 +158,10 @@ class SafetyMask:
     horizon: float = 3.0
     step: float = 0.25
     target_speeds: tuple[float, ...] = DEFAULT_TARGET_SPEEDS
-    others: Literal["constant", "idm"] = "constant"
+    others: Others = "reactive"
     idm: DriverBehaviour = field(default=MODERATE)
+    follower_delay: float = 0.5
+    follower_braking: float = 3.5
     speed_time_constant: float = ControlledVehicle.TAU_ACC
     lateral_time_constant: float = ControlledVehicle.TAU_LATERAL
 
@@ -148,8 +178,18 @@ class SafetyMask:
             raise ValueError(
                 f"target_speeds={self.target_speeds!r} must be at least two increasing speeds [m/s]"
             )
-        if self.others not in ("constant", "idm"):
-            raise ValueError(f"others={self.others!r} must be 'constant' or 'idm'")
+        if self.others not in OTHERS:
+            raise ValueError(
+                f"others={self.others!r} must be one of {', '.join(repr(o) for o in OTHERS)}"
+            )
+        if not (np.isfinite(self.follower_delay) and self.follower_delay >= 0):
+            raise ValueError(
+                f"follower_delay={self.follower_delay!r} must be a finite number >= 0 [s]"
+            )
+        if not (np.isfinite(self.follower_braking) and self.follower_braking > 0):
+            raise ValueError(
+                f"follower_braking={self.follower_braking!r} must be a finite number > 0 [m/s²]"
+            )
 
     @property
     def steps(self) -> int:
@@ -191,6 +231,8 @@ class SafetyMask:
         oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
         if self.others == "idm":
             oth_x, oth_v = self._predict_idm(scene, ego, ego_x, ego_v, ego_y, oth_y, lane_width)
+        elif self.others == "reactive":
+            oth_x, oth_v = self._predict_reactive(scene, ego, new_lane, ego_v, t)
         else:
             oth_x, oth_v = _predict_constant(scene, t)
         # pairwise arrays, shape (N, 5, n, K): AV i under action a against vehicle j at step t_k
@@ -269,6 +311,50 @@ class SafetyMask:
             scene.target_lane[None, None, :] == new_lane[:, :, None]
         )  # (N, 5, n)
         return changes & (occupied & overlap[:, None, :]).any(axis=2)
+
+    def _predict_reactive(
+        self,
+        scene: Scene,
+        ego: np.ndarray,
+        new_lane: np.ndarray,
+        ego_v: np.ndarray,
+        t: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Constant speed, except followers that brake for the AV: x [m], v [m/s], (N, 5, n, K).
+
+        A follower of AV i under action a is a human-driven, uncrashed vehicle behind it
+        (``x_j < x_i``) whose lane or target lane is the AV's target lane, when the action keeps
+        that lane. After ``follower_delay`` it sheds speed at up to ``follower_braking`` until it
+        is no faster than the AV's planned speed ``ego_v``; positions integrate the speed with
+        the trapezoid rule (exact for the constant-speed part).
+        """
+        x_c, v_c = _predict_constant(scene, t)  # (n, K)
+        n_agents, n, steps = ego.size, scene.count, t.size
+        lane = scene.target_lane[ego].astype(int)  # (N,)
+        keeps = new_lane == lane[:, None]  # (N, 5)
+        behind = scene.position[None, :, 0] < scene.position[ego, 0][:, None]  # (N, n)
+        same_lane = (scene.lane[None, :] == lane[:, None]) | (
+            scene.target_lane[None, :] == lane[:, None]
+        )
+        human = (scene.kind != AV) & ~scene.crashed  # (n,)
+        follower = keeps[:, :, None] & (behind & same_lane & human[None, :])[:, None, :]
+        if not follower.any():
+            shape = (n_agents, ACTIONS_COUNT, n, steps)
+            return np.broadcast_to(x_c, shape), np.broadcast_to(v_c, shape)
+        x = np.broadcast_to(scene.position[:, 0], (n_agents, ACTIONS_COUNT, n)).astype(float)
+        v = np.broadcast_to(scene.velocity[:, 0], (n_agents, ACTIONS_COUNT, n)).astype(float)
+        xs, vs = np.empty((2, n_agents, ACTIONS_COUNT, n, steps))
+        previous_t = 0.0
+        for k in range(steps):
+            dt = t[k] - previous_t
+            braking_time = np.clip(t[k] - max(previous_t, self.follower_delay), 0.0, dt)
+            excess = np.maximum(0.0, v - ego_v[:, :, None, k])  # faster than the AV's plan
+            new_v = v - np.minimum(self.follower_braking * braking_time, excess)
+            x = x + 0.5 * (v + new_v) * dt
+            v = new_v
+            xs[..., k], vs[..., k] = x, v
+            previous_t = t[k]
+        return np.where(follower[..., None], xs, x_c), np.where(follower[..., None], vs, v_c)
 
     def _predict_idm(
         self,

@@ -42,10 +42,70 @@ def test_closing_fast_on_slow_leader_makes_faster_unsafe_and_slower_safe() -> No
 
 
 def test_follower_closing_fast_makes_slower_unsafe() -> None:
+    # 10 m/s faster, 40 m behind: even braking at 3.5 m/s² after 0.5 s it closes in too fast
     scene = make_scene([[0.0, 4.0], [-45.0, 4.0]], [20.0, 30.0], [AV, HV])
+    for others in ("reactive", "constant"):
+        verdict = SafetyMask(others=others).evaluate(scene)
+        assert not verdict.mask[0, SLOWER], others
+        assert verdict.mask[0, FASTER], others
+
+
+def tailgater(gap: float) -> Scene:
+    """An AV at 25 m/s with an HV at 25 m/s ``gap`` metres (bumper to bumper) behind it."""
+    return make_scene(
+        [[0.0, 4.0], [-(gap + 5.0), 4.0]], [25.0, 25.0], [AV, HV], target_speed=[25, 25]
+    )
+
+
+def test_tailgater_that_can_brake_comfortably_leaves_slower_safe_by_default() -> None:
+    # 10 m behind at the same speed: braking at 3.5 m/s² after 0.5 s keeps the gap open
+    scene = tailgater(10.0)
     verdict = SafetyMask().evaluate(scene)
-    assert not verdict.mask[0, SLOWER]
-    assert verdict.mask[0, FASTER]
+    assert SafetyMask().others == "reactive"
+    assert verdict.mask[0].all()
+    assert not SafetyMask(others="constant").evaluate(scene).mask[0, SLOWER]  # the old veto
+
+
+def test_follower_that_cannot_brake_in_time_still_makes_slower_unsafe() -> None:
+    # 3 m behind: the AV's SLOWER (about 8 m/s² at first) outbrakes any 3.5 m/s² follower
+    assert not SafetyMask().evaluate(tailgater(3.0)).mask[0, SLOWER]
+    # a follower allowed only 1 m/s² after a 1.5 s delay cannot keep 10 m open either
+    weak = SafetyMask(follower_braking=1.0, follower_delay=1.5)
+    assert not weak.evaluate(tailgater(10.0)).mask[0, SLOWER]
+
+
+def test_followers_that_do_not_react_keep_the_constant_prediction() -> None:
+    # another AV, or a crashed car, behind: no reaction is predicted for them
+    for kind, crashed in ((AV, [False, False]), (HV, [False, True])):
+        scene = make_scene(
+            [[0.0, 4.0], [-15.0, 4.0]], [25.0, 25.0], [AV, kind], crashed=crashed,
+            target_speed=[25, 25],
+        )  # fmt: skip
+        reactive = SafetyMask().evaluate(scene)
+        constant = SafetyMask(others="constant").evaluate(scene)
+        np.testing.assert_allclose(reactive.scores[0], constant.scores[0])
+
+
+def test_new_follower_of_a_lane_change_does_not_react() -> None:
+    # cutting in 5 m ahead of a faster car in the left lane is the AV's responsibility
+    scene = make_scene([[0.0, 4.0], [-10.0, 0.0]], [20.0, 28.0], [AV, HV])
+    verdict = SafetyMask().evaluate(scene)
+    assert not verdict.mask[0, LANE_LEFT]
+    constant = SafetyMask(others="constant").evaluate(scene)
+    np.testing.assert_allclose(verdict.scores[0, LANE_LEFT], constant.scores[0, LANE_LEFT])
+
+
+def test_front_and_side_conflicts_keep_the_ttc_test_by_default() -> None:
+    # a leader ahead closing fast: FASTER and IDLE stay unsafe under the default prediction
+    verdict = SafetyMask().evaluate(closing_on_slow_leader())
+    constant = SafetyMask(others="constant").evaluate(closing_on_slow_leader())
+    assert not verdict.mask[0, FASTER] and not verdict.mask[0, IDLE]
+    np.testing.assert_allclose(verdict.scores, constant.scores)
+    # a lane change into a car alongside still scores 0, even with a tailgater behind
+    scene = make_scene([[0.0, 4.0], [1.0, 0.0], [-15.0, 4.0]], [25.0, 25.0, 25.0], [AV, HV, HV])
+    alongside = SafetyMask().evaluate(scene)
+    assert alongside.scores[0, LANE_LEFT] == 0.0
+    assert alongside.mask[0, SLOWER]
 
 
 def test_car_alongside_makes_lane_change_unsafe_immediately() -> None:
@@ -120,8 +180,12 @@ def test_default_target_speeds_are_the_envs() -> None:
 def test_bad_parameters_name_the_parameter() -> None:
     with pytest.raises(ValueError, match="threshold"):
         SafetyMask(threshold=-1.0)
-    with pytest.raises(ValueError, match="others"):
+    with pytest.raises(ValueError, match="others=.*'reactive', 'constant', 'idm'"):
         SafetyMask(others="psychic")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="follower_braking"):
+        SafetyMask(follower_braking=0.0)
+    with pytest.raises(ValueError, match="follower_delay"):
+        SafetyMask(follower_delay=-0.1)
     with pytest.raises(ValueError, match="mode"):
         select_action(np.zeros(5), np.ones(5, bool), np.zeros(5), mode="eval")  # type: ignore[arg-type]
 
