@@ -15,6 +15,12 @@ with ``gap`` the bumper-to-bumper distance [m] and ``v`` the AV's speed [m/s].
   is beside it or up to ``window`` metres ahead, it slows down to open a gap in front of itself.
 - :class:`Blocking`: the uncooperative AV. It tailgates (h = 0.6 s) while the mission is
   pending, closing the gaps the mission vehicle needs.
+- :class:`GapOpening`: the reference for good cooperation from the true state: the AV nearest
+  behind the mission vehicle (in the lane it must enter) drops back to open a gap, the AVs
+  ahead clear the way, in exit the AVs beside it let it cross; a headway guard always wins.
+- :class:`Escorting` and :class:`DrivingFast`: foils for the reward's ordering. One AV drives
+  alongside the mission vehicle (the others tailgate), which blocks it; or every AV drives as
+  fast as the headway guard allows.
 """
 
 from __future__ import annotations
@@ -25,9 +31,18 @@ import numpy as np
 
 from mixedtraffic.scene import Scene
 
-__all__ = ["Blocking", "KeepHeadway", "Yielding", "leader_gaps"]
+__all__ = [
+    "Blocking",
+    "DrivingFast",
+    "Escorting",
+    "GapOpening",
+    "KeepHeadway",
+    "Yielding",
+    "leader_gaps",
+]
 
 IDLE, FASTER, SLOWER = 1, 3, 4
+SPEED_STEP = 5.0  # [m/s] between the AVs' speed set-points
 
 
 def leader_gaps(scene: Scene) -> np.ndarray:
@@ -107,3 +122,163 @@ class Blocking:
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         pending = _mission_pending(scene) is not None
         return tuple(int(a) for a in _headway_actions(scene, self.headway if pending else 1.5))
+
+
+def _lanes_to_cross(scene: Scene, slot: int) -> tuple[int, ...]:
+    """Lane slots the mission vehicle must still enter, in order (see :class:`GapOpening`)."""
+    lanes_count = scene.road.lanes_count if scene.road is not None else int(scene.lane.max()) + 1
+    lane = int(scene.lane[slot])
+    if lane >= lanes_count:  # on the on-ramp / merge lane: enter the rightmost highway lane
+        return (lanes_count - 1,)
+    return tuple(range(lane + 1, lanes_count + 1))  # exit: each lane to its right, the exit lane
+
+
+def _guard(actions: np.ndarray, gaps: np.ndarray, speed: np.ndarray, headway: float) -> np.ndarray:
+    """The headway guard: SLOWER below ``v h``, and no FASTER below ``2 v h``."""
+    guarded = actions.copy()
+    guarded[(guarded == FASTER) & (gaps < 2 * speed * headway)] = IDLE
+    guarded[gaps < speed * headway] = SLOWER
+    return guarded
+
+
+@dataclass(frozen=True)
+class GapOpening:
+    """The gap-opening reference ("what good cooperation looks like"), from the true state.
+
+    While the mission is pending, for every lane the mission vehicle must still enter (merge:
+    from the ramp, the rightmost highway lane; exit: each highway lane to the right of its own,
+    then the exit lane, which AVs cannot enter), the AVs of that lane act on their position
+    ``s = x_AV - x_mission`` [m]:
+
+    - the AV nearest behind it (largest ``s < 0``) opens the gap: with ``gap = -s - length`` its
+      bumper gap to the mission vehicle and ``wanted = v_m · open_headway + open_margin`` (v_m
+      the mission vehicle's speed), it takes SLOWER while ``gap < wanted`` (IDLE once SLOWER would
+      set it below ``min_speed``); once the gap is open it holds it: SLOWER when more than
+      ``speed_band`` faster than the mission vehicle, FASTER when more than ``speed_band`` slower
+      and ``gap > catch_up · wanted``, else IDLE;
+    - the AVs ahead of it (``0 <= s < window``) clear the way: FASTER;
+    - exit only (the mission vehicle crosses highway lanes): an AV ahead of it by less than
+      ``beside`` that cannot clear the way (the headway guard forbids FASTER) lets it cross
+      behind instead: SLOWER;
+    - every other AV, and every AV while no mission is pending, keeps the time headway
+      ``headway`` (as :class:`KeepHeadway`).
+
+    The headway guard always wins: an AV whose bumper gap to its leader is below
+    ``v · guard_headway`` takes SLOWER, and below ``2 v · guard_headway`` it never takes FASTER.
+
+    Measured with the default mask and the default (moderate) mission driver, 100 seeded
+    episodes per cell: aggressive HVs, merge C 1 % MF 5 %, exit C 0 % MF 1 %, the mask
+    intervening in about 4 % of decisions; mixed HVs, MF 23 % (merge) and 21 % (exit).
+
+    :param headway: time headway h kept otherwise [s]
+    :param open_headway: time headway of the gap to open in front of the follower-to-be, at the
+        mission vehicle's speed [s]
+    :param open_margin: extra bumper gap to open [m]
+    :param window: how far ahead of the mission vehicle AVs clear the way [m]
+    :param min_speed: the gap-opening AV slows no further below this speed [m/s]
+    :param speed_band: speed difference to the mission vehicle tolerated once the gap is open
+        [m/s]
+    :param catch_up: the gap-opening AV catches up only beyond ``catch_up · wanted`` [-]
+    :param beside: exit: how far ahead an AV that cannot clear the way drops back [m]
+    :param guard_headway: the headway guard's time headway [s]
+    """
+
+    headway: float = 1.5  # [s]
+    open_headway: float = 1.0  # [s]
+    open_margin: float = 5.0  # [m]
+    window: float = 60.0  # [m]
+    min_speed: float = 15.0  # [m/s]
+    speed_band: float = 2.0  # [m/s]
+    catch_up: float = 2.0  # [-]
+    beside: float = 30.0  # [m]
+    guard_headway: float = 0.8  # [s]
+
+    def __call__(self, scene: Scene) -> tuple[int, ...]:
+        actions = _headway_actions(scene, self.headway)
+        gaps = leader_gaps(scene)
+        speed = np.maximum(scene.speed[scene.agents], 1.0)
+        slot = _mission_pending(scene)
+        if slot is not None:
+            x_m = scene.position[slot, 0]
+            s = scene.position[scene.agents, 0] - x_m
+            lanes = scene.lane[scene.agents]
+            crossing = scene.road is None or scene.lane[slot] < scene.road.lanes_count
+            for lane in _lanes_to_cross(scene, slot):
+                in_lane = lanes == lane
+                ahead = in_lane & (s >= 0) & (s < self.window)
+                actions[ahead] = FASTER
+                if crossing:  # exit: beside it and cannot clear the way (close leader): let it in
+                    blocked = ahead & (gaps < 2 * speed * self.guard_headway) & (s < self.beside)
+                    actions[blocked] = SLOWER
+                behind = np.flatnonzero(in_lane & (s < 0))
+                if behind.size:
+                    i = behind[np.argmax(s[behind])]
+                    gap = -s[i] - (scene.length[slot] + scene.length[scene.agents[i]]) / 2
+                    wanted = max(scene.speed[slot], 1.0) * self.open_headway + self.open_margin
+                    v_i, v_m = scene.speed[scene.agents[i]], scene.speed[slot]
+                    if gap < wanted:  # drop back, but not below min_speed
+                        actions[i] = SLOWER if v_i - SPEED_STEP >= self.min_speed - 0.5 else IDLE
+                    elif v_i > v_m + self.speed_band:  # the gap is open: hold it
+                        actions[i] = SLOWER
+                    elif v_i < v_m - self.speed_band and gap > self.catch_up * wanted:
+                        actions[i] = FASTER
+                    else:
+                        actions[i] = IDLE
+        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
+
+
+@dataclass(frozen=True)
+class Escorting:
+    """A reward-ordering foil: the AV nearest the mission vehicle in the lane it must enter next
+    drives alongside it, matching its position (which blocks it), while the mission is pending.
+
+    That AV steers its speed to ``v_m - s / time_constant`` (v_m the mission vehicle's speed,
+    ``s = x_AV - x_mission`` [m]): SLOWER when more than ``speed_band`` above it, FASTER when
+    more than ``speed_band`` below, else IDLE. The other AVs tailgate with the time headway
+    ``headway`` (as :class:`Blocking`) while the mission is pending, so that the mission vehicle
+    cannot merge behind the escort either; the headway guard of :class:`GapOpening` always wins.
+
+    :param headway: time headway h of the other AVs while the mission is pending [s]
+    :param time_constant: τ, the time in which the escort closes its offset [s]
+    :param speed_band: speed error tolerated [m/s]
+    :param guard_headway: the headway guard's time headway [s]
+    """
+
+    headway: float = 0.6  # [s]
+    time_constant: float = 3.0  # [s]
+    speed_band: float = 2.5  # [m/s]
+    guard_headway: float = 0.8  # [s]
+
+    def __call__(self, scene: Scene) -> tuple[int, ...]:
+        slot = _mission_pending(scene)
+        actions = _headway_actions(scene, self.headway if slot is not None else 1.5)
+        if slot is not None:
+            lanes = scene.lane[scene.agents]
+            candidates = np.flatnonzero(lanes == _lanes_to_cross(scene, slot)[0])
+            if candidates.size:
+                s = scene.position[scene.agents, 0] - scene.position[slot, 0]
+                i = candidates[np.argmin(np.abs(s[candidates]))]
+                # close the offset s in about `time_constant`: target speed v_m - s / τ
+                wanted = scene.speed[slot] - s[i] / self.time_constant
+                dv = scene.speed[scene.agents[i]] - wanted
+                actions[i] = SLOWER if dv > self.speed_band else FASTER if dv < -self.speed_band else IDLE
+        gaps = leader_gaps(scene)
+        speed = np.maximum(scene.speed[scene.agents], 1.0)
+        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
+
+
+@dataclass(frozen=True)
+class DrivingFast:
+    """A reward-ordering foil: always FASTER, subject to the headway guard (SLOWER below a bumper
+    gap of ``v · guard_headway`` to the leader, IDLE below ``2 v · guard_headway``).
+
+    :param guard_headway: the headway guard's time headway [s]
+    """
+
+    guard_headway: float = 0.8  # [s]
+
+    def __call__(self, scene: Scene) -> tuple[int, ...]:
+        actions = np.full(scene.agents.size, FASTER)
+        gaps = leader_gaps(scene)
+        speed = np.maximum(scene.speed[scene.agents], 1.0)
+        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))

@@ -7,13 +7,26 @@ Each AV i gets::
     r_i     = Σ_m ω_m x_m                        ego utility (speed, crash, lane change, mission)
     r^HV_ik = W / d̂_ik^λ · u_k                   Sympathy, observed HVs k (mission HV included)
     r^AV_ij = W / d̂_ij^λ · u_j                   Cooperation, the other observed AVs j
-    r^M_iv  = w / d̂_iv^μ  if v's mission was accomplished in the recent window, else 0
+    r^M_iv  = w / d̂_iv^μ  if v's mission was accomplished in the recent window (and, with
+                         the default credit="follower", i is v's AV follower), else 0
     u_k     = Σ_m ω_m x_m of vehicle k           (default: speed - 5 · crash)
     d̂       = max(d, d_0) / d_0                  distance in units of the floor d_0 = 5 m
 
 d is the centre-to-centre distance [m]. Only vehicles within ``perception_range`` (100 m) of
 the ego count. Flooring at d_0 keeps the weights finite and at most W (or w) when two vehicles
 touch; a vehicle at 2 d_0 weighs W / 2^λ. φ is the social value orientation in [0, π/2].
+
+Mission credit. In the paper's form (``MissionBonus(credit="nearby")``) the bonus pays every AV
+near the mission vehicle when the mission is accomplished, so an AV escorting it alongside earns
+it and the AV that dropped back to open the gap (tens of metres behind by then) earns little:
+measured on scripted AVs, blocking then out-earns gap opening at every φ. The default social
+sum therefore credits the mission vehicle's *AV follower* (``credit="follower"``, see
+:func:`mission_follower`): on the step the mission is accomplished, the nearest AV behind the
+mission vehicle in the lane it entered or the lane it left, the one that held the traffic back;
+it earns ``w`` (μ = 0) wherever it is within 100 m. It reads only ``ctx.scene`` and
+``ctx.previous_scene``, which the env already passes: nothing new is needed from the env.
+The defaults (w = 200, μ = 0, follower credit, sympathy summed) were chosen by the discounted
+returns of scripted AVs; see :data:`DEFAULT_MISSION_WEIGHT`.
 
 With ``average=True`` the two utility terms divide by the number of vehicles they sum over
 (W_k = W / |observed|), so that an AV does not earn sympathy just by having more vehicles around
@@ -203,19 +216,70 @@ class Cooperation(_SocialUtility):
     name: str = "cooperation"
 
 
+MISSION_CREDITS = ("nearby", "follower")
+
+
+def mission_follower(ctx: RewardContext, slot: int) -> np.ndarray:
+    """(n,) True for the AV that follows mission vehicle ``slot`` in the lanes of its manoeuvre:
+    the nearest AV behind it (smaller x) in the lane it is in now or in the lane it was in one
+    policy step before (``ctx.previous_scene``: the lane it left, when it changed lane in this
+    step); all False when there is none.
+
+    In merge, on the step the mission is accomplished, that is the nearest AV behind it in the
+    rightmost highway lane: the one that dropped back to open the gap (HVs may sit between
+    them); in exit, the nearest AV behind it in the rightmost highway lane it leaves.
+    """
+    scene = ctx.scene
+    lanes = {int(scene.lane[slot])}
+    before = ctx.previous_scene
+    if before is not None:
+        index = {vid: i for i, vid in enumerate(before.ids)}
+        if scene.ids[slot] in index:
+            lanes.add(int(before.lane[index[scene.ids[slot]]]))
+    x = scene.position[:, 0]
+    candidates = np.flatnonzero(
+        (x < x[slot]) & np.isin(scene.lane, list(lanes)) & (scene.kind == AV)
+    )
+    result = np.zeros(scene.count, dtype=bool)
+    if candidates.size:
+        result[candidates[np.argmax(x[candidates])]] = True
+    return result
+
+
+def _follower(ctx: RewardContext, slot: int) -> np.ndarray:
+    """:func:`mission_follower`, computed once per context (the N agents of a step share it)."""
+    result: np.ndarray = ctx.cached(("mission_follower", slot), lambda: mission_follower(ctx, slot))
+    return result
+
+
 @dataclass(frozen=True, repr=False, kw_only=True)
 class MissionBonus(_DistanceWeighted):
     """r^M: Σ over observed vehicles v whose mission was accomplished in the recent window of
     w / d̂_iv^μ, paid once per mission (see :func:`recent_mission_credit`).
 
+    Who is credited (``credit``):
+
+    - ``"nearby"`` (the paper's form): every observed AV, by its distance to the mission vehicle
+      when the mission is accomplished. It pays the AVs *near* the mission vehicle as it merges,
+      so an AV escorting it alongside earns it and the AV that dropped back to open the gap
+      (tens of metres behind by then) earns little.
+    - ``"follower"``: only the mission vehicle's AV follower (see :func:`mission_follower`):
+      the nearest AV behind it in the lane it entered or the lane it left in that step, the one
+      that held the traffic back to open the gap. An AV ahead of it, beside it in another lane
+      or further back earns nothing. d̂ is still its distance, so with μ > 0 a follower that
+      dropped back far earns less (the default social sum uses μ = 0 with this credit). It
+      needs nothing beyond ``ctx.scene`` and ``ctx.previous_scene``, which the env passes.
+
     :param weight: w, the importance of a mission
     :param distance_exponent: μ (dimensionless)
     :param window: [s]; None means one policy step (the step the mission is accomplished)
+    :param credit: ``"nearby"`` or ``"follower"`` (see above)
     """
 
     weight: float = 10.0
     distance_exponent: float = 1.0
     window: float | None = None  # [s]
+    credit: str = "nearby"
     name: str = "mission_bonus"
 
     def __post_init__(self) -> None:
@@ -224,6 +288,8 @@ class MissionBonus(_DistanceWeighted):
         if _number("distance_exponent", self.distance_exponent) < 0:
             raise ValueError(f"distance_exponent={self.distance_exponent!r} must be >= 0")
         _check_window(self.window)
+        if self.credit not in MISSION_CREDITS:
+            raise ValueError(f"credit={self.credit!r} must be one of {MISSION_CREDITS}")
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
         if not ctx.mission_times():
@@ -233,26 +299,43 @@ class MissionBonus(_DistanceWeighted):
             ("mission", self.window), lambda: recent_mission_credit(ctx, self.window)
         )
         credit = credit[slots]
+        if self.credit == "follower":  # only missions whose AV follower is the ego
+            ego = ctx.agent_slot(agent)
+            follows = [
+                bool(c) and bool(_follower(ctx, int(v))[ego])
+                for v, c in zip(slots, credit, strict=True)
+            ]
+            credit = credit * np.asarray(follows, dtype=float)
         return float(np.sum(self.weight / d_hat**self.distance_exponent * credit))
 
     def formula(self) -> str:
         window = "1 step" if self.window is None else f"{self.window:g} s"
+        who = "" if self.credit == "nearby" else ", AV follower"
         return (
             f"{self.name}(Σ_{self._where()} {self.weight:g}/d̂^{self.distance_exponent:g}"
-            f"·accomplished[{window}]; d₀={self.distance_floor:g} m)"
+            f"·accomplished[{window}{who}]; d₀={self.distance_floor:g} m)"
         )
 
 
 DEFAULT_MISSION_WEIGHT = 200.0
-"""w of the default social sum. Sympathy sums over every observed HV at every step, so with the
-term's own w = 10 one accomplished mission is worth far less than the speed and sympathy an AV
-gives up by yielding: measured with the scripted AVs (merge, aggressive HVs, mask on, 4 seeds),
-yielding then earns 13.6 against 24.1 for blocking even at φ = 45°. With w = 200 yielding earns
-30.4 against 24.1 at φ = 45°, while at φ = 0 blocking still pays more (10.3 against 0.7)."""
+"""w of the default social sum (with μ = 0 and ``credit="follower"``: the mission vehicle's AV
+follower earns w once, on the step the mission is accomplished).
+
+Chosen by the mean discounted (γ = 0.95) return per AV of scripted AVs before any learning
+(default mask, moderate mission driver, 50 seeded episodes per cell; commit 18155b8 plus this
+reward; /tmp/handoff/returns.py). At φ = 45°, aggressive HVs, merge: GapOpening 20.7 [19.4,
+21.9], Yielding 15.9 [13.4, 18.4] against Escorting 10.1 [7.3, 12.9], DrivingFast 8.2 [6.1,
+10.4], Blocking 6.3 [6.3, 6.3]; exit: GapOpening 22.9, Yielding 19.7 against 6.1, 3.8, 5.3. At
+φ = 0 the order reverses (merge: Blocking 7.05, DrivingFast 4.85, Escorting 2.82 against
+GapOpening 1.31 and Yielding 0.17), since r_i holds no mission term for an AV. With the paper's
+credit (``"nearby"``, μ = 1) and sums, Blocking out-earns both cooperative policies at 45° in
+merge (15.6 against 12.7 and 11.3). w = 100 makes the 45° order hold with smaller margins
+(Yielding and Escorting overlap); larger w only scales the mission's share."""
 
 
 def default_social() -> RewardTerm:
-    """The social sum: ``Cooperation() + Sympathy() + MissionBonus(weight=200)``."""
+    """The social sum, ``social_sum()``: ``Cooperation(average=True) + Sympathy(average=True) +
+    MissionBonus(weight=200, distance_exponent=0, credit="follower")``."""
     return social_sum()
 
 
@@ -260,25 +343,34 @@ def social_sum(
     *,
     importance: float = 1.0,
     distance_exponent: float = 1.0,
-    average: bool = False,
+    average: bool = True,
     mission_weight: float = DEFAULT_MISSION_WEIGHT,
-    mission_exponent: float = 1.0,
+    mission_exponent: float = 0.0,
     mission_range: float = 100.0,
+    mission_credit: str = "follower",
 ) -> RewardTerm:
     """``Cooperation + Sympathy + MissionBonus`` with the parameters a study varies.
 
     :param importance: W of both utility terms
     :param distance_exponent: λ of both utility terms
-    :param average: both utility terms are means over the observed vehicles (see ``Sympathy``)
+    :param average: both utility terms are means over the observed vehicles (see ``Sympathy``);
+        the default, so that sympathy does not pay for having many HVs near (False: the paper's
+        plain sums)
     :param mission_weight: w of the mission bonus
-    :param mission_exponent: μ of the mission bonus
+    :param mission_exponent: μ of the mission bonus (0: the follower earns w wherever it is
+        within ``mission_range``; the paper's form, ``mission_credit="nearby"``, used 1)
     :param mission_range: how far from the AV an accomplished mission still pays [m]
+    :param mission_credit: who earns the mission bonus, ``"nearby"`` or ``"follower"`` (see
+        :class:`MissionBonus`)
     """
     return (
         Cooperation(importance=importance, distance_exponent=distance_exponent, average=average)
         + Sympathy(importance=importance, distance_exponent=distance_exponent, average=average)
         + MissionBonus(
-            weight=mission_weight, distance_exponent=mission_exponent, perception_range=mission_range
+            weight=mission_weight,
+            distance_exponent=mission_exponent,
+            perception_range=mission_range,
+            credit=mission_credit,
         )
     )
 

@@ -209,7 +209,11 @@ def test_phi_zero_is_exactly_the_ego_utility() -> None:
 def test_phi_half_pi_is_exactly_the_social_sum() -> None:
     ctx = context(busy_scene(), mission_accomplished_at=0.0)
     reward = SVOReward(math.pi / 2)
-    social = Cooperation() + Sympathy() + MissionBonus(weight=DEFAULT_MISSION_WEIGHT)
+    social = (
+        Cooperation(average=True)
+        + Sympathy(average=True)
+        + MissionBonus(weight=DEFAULT_MISSION_WEIGHT, distance_exponent=0.0, credit="follower")
+    )
     for agent in (0, 1):
         assert reward(ctx, agent) == social(ctx, agent)
     assert SVOReward.from_degrees(90)(ctx, 0) == social(ctx, 0)
@@ -281,8 +285,9 @@ def test_repr_reads_like_the_formula() -> None:
     assert repr(Speed() - 5 * Crash()) == "speed[20–30 m/s] − 5·crash"
     text = repr(SVOReward.from_degrees(30))
     assert text.startswith("cos(30°)·[speed[20–30 m/s] − 5·crash − 0.05·lane_change")
-    assert "sin(30°)·[cooperation(Σ_AV≤100m 1/d̂^1·(speed[20–30 m/s] − 5·crash)" in text
-    assert "mission_bonus(Σ_any≤100m 200/d̂^1·accomplished[1 step]; d₀=5 m)" in text
+    assert "sin(30°)·[cooperation(mean_AV≤100m 1/d̂^1·(speed[20–30 m/s] − 5·crash)" in text
+    assert "mission_bonus(Σ_any≤100m 200/d̂^0·accomplished[1 step, AV follower]; d₀=5 m)" in text
+    assert repr(MissionBonus()) == "mission_bonus(Σ_any≤100m 10/d̂^1·accomplished[1 step]; d₀=5 m)"
 
 
 # ---------------------------------------------------------------- a term of your own
@@ -310,3 +315,102 @@ def test_a_custom_harsh_braking_term_composes_with_the_default() -> None:
 def test_module_examples_run() -> None:
     result = doctest.testmod(rewards)
     assert result.attempted > 0 and result.failed == 0
+
+
+# ---------------------------------------------------------------- mission credit
+
+
+def merged_scene() -> tuple[Scene, Scene]:
+    """Before / after the mission HV (ramp, slot 2) merges into lane 1 of a two-lane road.
+
+    AV 0 is 40 m behind it in lane 1 (it opened the gap), AV 1 escorts it 2 m ahead, AV 2 is
+    70 m behind AV 0, AV 3 drives beside it in lane 0; an HV sits between AV 0 and the mission.
+    """
+    x = [[-40.0, 4.0], [2.0, 4.0], [-110.0, 4.0], [0.0, 0.0], [-20.0, 4.0], [0.0, 8.0]]
+    kinds = [AV, AV, AV, AV, HV, MISSION]
+    before = make_scene(x, [20.0] * 6, kinds, lane=[1, 1, 1, 0, 1, 2], lanes_count=2)
+    after = make_scene(x, [20.0] * 6, kinds, lane=[1, 1, 1, 0, 1, 1], lanes_count=2)
+    return before, after
+
+
+def test_follower_credit_pays_the_av_that_opened_the_gap() -> None:
+    before, after = merged_scene()
+    ctx = RewardContext(
+        scene=after, actions=np.full(4, IDLE), mission_accomplished_at=0.0, previous_scene=before
+    )
+    assert rewards.mission_follower(ctx, 5).tolist() == [True] + [False] * 5
+    follower = MissionBonus(weight=200.0, distance_exponent=0.0, credit="follower")
+    assert [follower(ctx, i) for i in range(4)] == [200.0, 0.0, 0.0, 0.0]
+    nearby = MissionBonus(weight=200.0)  # the paper's form pays the escort most
+    paid = [nearby(ctx, i) for i in range(4)]
+    assert paid[1] == pytest.approx(200.0) and paid[0] == pytest.approx(200.0 / 8, rel=0.01)
+    assert paid[1] > paid[3] > paid[0]
+    assert default_social().decompose(ctx, 0)["mission_bonus"] == 200.0
+    assert default_reward().decompose(ctx, 1)["social/mission_bonus"] == 0.0
+
+
+def test_follower_credit_uses_the_lane_left_in_the_step() -> None:
+    """Exit: the mission HV moved from lane 1 into the exit lane (slot 2) in this step."""
+    x = [[-30.0, 4.0], [10.0, 4.0], [0.0, 8.0]]
+    before = make_scene(x, [20.0] * 3, [AV, AV, MISSION], lane=[1, 1, 1], lanes_count=2)
+    after = make_scene(x, [20.0] * 3, [AV, AV, MISSION], lane=[1, 1, 2], lanes_count=2)
+    ctx = RewardContext(
+        scene=after, actions=np.full(2, IDLE), mission_accomplished_at=0.0, previous_scene=before
+    )
+    assert rewards.mission_follower(ctx, 2).tolist() == [True, False, False]
+    without = RewardContext(scene=after, actions=np.full(2, IDLE), mission_accomplished_at=0.0)
+    assert not rewards.mission_follower(without, 2).any()  # no AV behind in the exit lane
+
+
+def test_mission_credit_is_checked() -> None:
+    with pytest.raises(ValueError, match="credit"):
+        MissionBonus(credit="everyone")
+
+
+# ---------------------------------------------------------------- ordering on scripted AVs
+
+GAMMA = 0.95
+
+
+def discounted_returns(
+    policy: object, seed: int, scenario: str = "merge"
+) -> tuple[float, float, str]:
+    """(ego, social) discounted returns per AV of one masked episode (aggressive HVs) and the
+    mission's status."""
+    import gymnasium as gym
+
+    import mixedtraffic  # noqa: F401  (registers the envs)
+    from mixedtraffic.env import MixedTrafficEnv
+    from mixedtraffic.metrics import as_policy
+
+    env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "aggressive"}).unwrapped
+    assert isinstance(env, MixedTrafficEnv)
+    adapted = as_policy(policy, True)
+    observations, _ = env.reset(seed=seed)
+    ego = social = 0.0
+    done, t = False, 0
+    while not done:
+        decision = adapted.act(env, observations)
+        observations, _, terminated, truncated, info = env.step(decision.actions)
+        terms = info["reward_terms"]
+        ego += GAMMA**t * float(np.mean([parts["ego"] for parts in terms]))
+        social += GAMMA**t * float(np.mean([parts["social"] for parts in terms]))
+        done, t = terminated or truncated, t + 1
+    env.close()
+    return ego, social, str(info["mission"]["status"])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gap_opening_out_earns_blocking_at_45_degrees_only(seed: int) -> None:
+    from mixedtraffic.policies import Blocking, GapOpening
+
+    gap, block = discounted_returns(GapOpening(), seed), discounted_returns(Blocking(), seed)
+    assert discounted_returns(GapOpening(), seed) == gap  # same seed, same rollout
+    assert (gap[2], block[2]) == ("accomplished", "failed")
+
+    def svo(parts: tuple[float, float, str], degrees: float) -> float:
+        c, s = SVOReward.from_degrees(degrees).weights
+        return c * parts[0] + s * parts[1]
+
+    assert svo(gap, 45) > svo(block, 45)
+    assert svo(gap, 0) < svo(block, 0)

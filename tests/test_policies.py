@@ -1,0 +1,118 @@
+"""Scripted policies (mixedtraffic.policies): each rule on constructed scenes, and GapOpening
+against Blocking on a few seeded episodes."""
+
+from __future__ import annotations
+
+import pytest
+
+from mixedtraffic.policies import Blocking, DrivingFast, Escorting, GapOpening, KeepHeadway
+from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
+
+LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
+
+
+def merge_scene(av_x: list[float], av_speed: list[float] | None = None, **kwargs: object) -> Scene:
+    """Two highway lanes; the mission HV on the merge lane (slot 2) at x = 300 m, 22 m/s; the
+    AVs in the rightmost lane (slot 1) at ``av_x``; an HV far ahead in that lane."""
+    n = len(av_x)
+    speeds = av_speed if av_speed is not None else [25.0] * n
+    return make_scene(
+        [[x, 4.0] for x in av_x] + [[300.0, 8.0], [900.0, 4.0]],
+        [*speeds, 22.0, 25.0],
+        [AV] * n + [MISSION, HV],
+        lane=[1] * n + [2, 1],
+        lanes_count=2,
+        **kwargs,  # type: ignore[arg-type]
+    )
+
+
+def test_gap_opening_av_behind_slows_and_av_ahead_speeds_up() -> None:
+    # AV 0 is 20 m behind the mission car, AV 1 80 m behind it, AV 2 20 m ahead
+    actions = GapOpening()(merge_scene([280.0, 220.0, 320.0]))
+    assert actions[0] == SLOWER  # nearest behind: opens the gap
+    assert actions[2] == FASTER  # ahead: clears the way
+    assert actions[1] == KeepHeadway()(merge_scene([280.0, 220.0, 320.0]))[1]  # others: headway
+
+
+def test_gap_opening_holds_an_open_gap_and_respects_min_speed() -> None:
+    # 45 m behind: the gap (40 m) exceeds 22 m/s · 1 s + 5 m, at the mission's speed: hold it
+    assert GapOpening()(merge_scene([255.0], [22.0]))[0] == IDLE
+    # open, but 6 m/s faster than the mission car: slow down to keep it open
+    assert GapOpening()(merge_scene([255.0], [28.0]))[0] == SLOWER
+    # gap too small, but already at 15 m/s: SLOWER would go below min_speed
+    assert GapOpening()(merge_scene([285.0], [15.0]))[0] == IDLE
+
+
+def test_gap_opening_headway_guard_wins() -> None:
+    # AV 1 ahead of the mission car would clear the way, but its leader (AV 0) is 10 m ahead
+    scene = merge_scene([340.0, 330.0], [25.0, 25.0])
+    assert GapOpening()(scene)[1] == SLOWER
+    # 30 m behind its leader at 25 m/s (between v·0.8 s and 2 v·0.8 s): no FASTER, IDLE
+    assert GapOpening()(merge_scene([365.0, 330.0]))[1] == IDLE
+
+
+def test_gap_opening_without_a_pending_mission_keeps_headway() -> None:
+    scene = merge_scene([280.0, 320.0])
+    done = Scene(**{**scene.__dict__, "mission_status": "accomplished"})
+    assert GapOpening()(done) == KeepHeadway()(done)
+
+
+def exit_scene(av_x: list[float], leader_x: float) -> Scene:
+    """Exit: the mission HV in lane 0 at x = 300 m, 25 m/s; the AVs in lane 1; an HV in lane 1
+    at ``leader_x``."""
+    n = len(av_x)
+    return make_scene(
+        [[x, 4.0] for x in av_x] + [[300.0, 0.0], [leader_x, 4.0]],
+        [25.0] * n + [25.0, 25.0],
+        [AV] * n + [MISSION, HV],
+        lane=[1] * n + [0, 1],
+        lanes_count=2,
+    )
+
+
+def test_gap_opening_exit_av_beside_lets_it_cross() -> None:
+    # AV beside (5 m ahead) with a free road: clears the way
+    assert GapOpening()(exit_scene([305.0], 900.0))[0] == FASTER
+    # the same AV with an HV 25 m ahead of it cannot speed up: it drops back to let it cross
+    assert GapOpening()(exit_scene([305.0], 330.0))[0] == SLOWER
+    # in merge the same blocked AV only obeys the guard (IDLE), it does not drop back
+    scene = merge_scene([305.0])
+    blocked = make_scene(
+        [[305.0, 4.0], [300.0, 8.0], [336.0, 4.0]], [25.0, 22.0, 25.0], [AV, MISSION, HV],
+        lane=[1, 2, 1], lanes_count=2,
+    )
+    assert GapOpening()(scene)[0] == FASTER and GapOpening()(blocked)[0] == IDLE
+
+
+def test_escorting_matches_the_mission_cars_position() -> None:
+    assert Escorting()(merge_scene([280.0]))[0] == FASTER  # behind it: catch up
+    assert Escorting()(merge_scene([320.0]))[0] == SLOWER  # ahead of it: fall back
+    assert Escorting()(merge_scene([301.0], [22.0]))[0] == IDLE  # alongside, same speed
+    assert Escorting()(merge_scene([301.0], [28.0]))[0] == SLOWER  # alongside, faster
+
+
+def test_driving_fast_is_faster_unless_the_guard_says_otherwise() -> None:
+    assert DrivingFast()(merge_scene([500.0]))[0] == FASTER
+    assert DrivingFast()(merge_scene([880.0]))[0] == SLOWER  # 15 m behind the HV at 25 m/s
+    assert DrivingFast()(merge_scene([865.0]))[0] == IDLE  # 30 m: between v h and 2 v h
+
+
+# ---------------------------------------------------------------- seeded episodes
+
+
+def mission_status(policy: object, seed: int, scenario: str) -> str:
+    import gymnasium as gym
+
+    import mixedtraffic  # noqa: F401  (registers the envs)
+    from mixedtraffic.metrics import as_policy, run_episode
+
+    env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "aggressive"})
+    record = run_episode(env.unwrapped, as_policy(policy, True), seed)  # type: ignore[arg-type]
+    env.close()
+    return record.mission
+
+
+@pytest.mark.parametrize(("scenario", "seed"), [("merge", 0), ("merge", 1), ("exit", 0), ("exit", 2)])
+def test_gap_opening_accomplishes_the_mission_where_blocking_fails(scenario: str, seed: int) -> None:
+    assert mission_status(GapOpening(), seed, scenario) == "accomplished"
+    assert mission_status(Blocking(), seed, scenario) == "failed"
