@@ -2,8 +2,11 @@
 
 ``mixedtraffic demo`` is the README's main job. It evaluates the shipped social (φ = 45°) and
 egoistic (φ = 0°) SafeDQN policies (:mod:`mixedtraffic.checkpoints`) on the same seeded merge
-episodes with aggressive human drivers, behind the TTC safety mask, prints C %, MF % and DT with
-95 % intervals, and writes one recorded rollout of each to a ``.rrd`` for ``mixedtraffic replay``.
+episodes with aggressive human drivers, behind the TTC safety mask, next to two scripted
+references on the same episodes (:class:`~mixedtraffic.policies.GapOpening`, what good
+cooperation looks like, and :class:`~mixedtraffic.policies.Blocking`), prints C %, MF % and DT
+with 95 % intervals, and writes one recorded rollout of each learned policy to a ``.rrd`` for
+``mixedtraffic replay``.
 """
 
 from __future__ import annotations
@@ -22,13 +25,14 @@ import gymnasium as gym
 import numpy as np
 
 import mixedtraffic
-from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.safety import SafetyMask, apply_safety
 from mixedtraffic.scene import Scene
 
 __all__ = ["main", "run_episode"]
 
 SCRIPTED: dict[str, Callable[[Scene], tuple[int, ...]]] = {
+    "gap-opening": GapOpening(),
     "yielding": Yielding(),
     "keep-headway": KeepHeadway(),
     "blocking": Blocking(),
@@ -92,6 +96,19 @@ def _fmt(value: Any) -> str:
     return "-" if value is None else str(value)
 
 
+def _demo_row(name: str, report: Any) -> dict[str, Any]:
+    """One row of the demo's table, from an EvaluationReport."""
+    return {
+        "AV policy": name,
+        "episodes": report.episodes,
+        "C %": str(report.crash),
+        "MF %": str(report.mission_failure),
+        "DT m": str(report.distance),
+        "AV crash %": f"{report.av_crash.value:.1f}",
+        "interventions/ep": report.interventions,
+    }
+
+
 def demo(args: argparse.Namespace) -> int:
     """The shipped social and egoistic AVs against aggressive HVs: metrics table and two .rrd."""
     from dataclasses import replace
@@ -115,17 +132,7 @@ def demo(args: argparse.Namespace) -> int:
         report = evaluate(
             model, config.env_id, env_config, args.episodes, args.seed, progress=not args.no_progress
         )
-        rows.append(
-            {
-                "AV policy": name,
-                "episodes": report.episodes,
-                "C %": str(report.crash),
-                "MF %": str(report.mission_failure),
-                "DT m": str(report.distance),
-                "AV crash %": f"{report.av_crash.value:.1f}",
-                "interventions/ep": report.interventions,
-            }
-        )
+        rows.append(_demo_row(name, report))
         env = gym.make(config.env_id, config=env_config)
         speeds = tuple(float(v) for v in env.unwrapped.config["av_target_speeds"])  # type: ignore[attr-defined]
         mask = SafetyMask(threshold=args.threshold, target_speeds=speeds) if args.threshold > 0 else None
@@ -134,12 +141,18 @@ def demo(args: argparse.Namespace) -> int:
         env.close()
         recordings.append(path)
         print(f"  recorded seed {args.seed}: mission {rollout.mission['status']} -> {path}")
+    for name in ("gap-opening", "blocking"):  # the scripted references, on the same episodes
+        report = evaluate(
+            SCRIPTED[name], config.env_id, env_config, args.episodes, args.seed, safe=args.threshold > 0,
+            progress=not args.no_progress,
+        )  # fmt: skip
+        rows.append(_demo_row(f"{name} (scripted)", report))
     mask_text = f"TTC mask {args.threshold:g} s" if args.threshold > 0 else "no safety mask"
     print(f"\n{args.scenario}, {args.behaviour} human drivers, {mask_text}, test seeds "
           f"{args.seed}..{args.seed + args.episodes - 1} (95 % intervals)")  # fmt: skip
     _print_table(rows, list(rows[0]))
     (out / "demo_summary.json").write_text(json.dumps(rows, indent=2))
-    print(f"\n{2 * args.episodes} test episodes and {len(recordings)} recordings in "
+    print(f"\n{len(rows) * args.episodes} test episodes and {len(recordings)} recordings in "
           f"{time.perf_counter() - started:.0f} s; table in {out / 'demo_summary.json'}")  # fmt: skip
     print("replay a recording in rerun's viewer:")
     for path in recordings:

@@ -213,7 +213,7 @@ RolloutPanel(
 
 1. Measure time gaps for `behaviours.graded(lateral=0, longitudinal=x)` with x in 0, 0.5, 1 (pass
    the dict `{"lateral": 0, "longitudinal": x}` as `behaviour`). Is the median gap monotonic in x?
-2. Which parameter makes conservative drivers never change lanes here: p, Δa_th or b_safe?
+2. Which parameter keeps conservative drivers in their lane here: p, Δa_th or b_safe?
    Build a `DriverBehaviour` that differs from conservative in only one of them and count lane changes.
 3. In exit, how does the `"mixed"` traffic colour the vehicles? Count the presets in one episode.
 """),

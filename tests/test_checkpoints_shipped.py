@@ -87,6 +87,7 @@ def test_demo_prints_the_table_and_writes_two_recordings(
     assert main(["demo", "--episodes", "1", "--out", str(tmp_path), "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert "merge-social" in printed and "merge-egoistic" in printed
+    assert "gap-opening (scripted)" in printed and "blocking (scripted)" in printed
     assert "C %" in printed and "MF %" in printed and "DT m" in printed
     recordings = sorted(tmp_path.glob("*.rrd"))
     assert [p.name.split("-seed")[0] for p in recordings] == ["merge-egoistic", "merge-social"]

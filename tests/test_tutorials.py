@@ -88,17 +88,20 @@ def test_ten_from_twenty_percent_needs_about_two_hundred_episodes() -> None:
     assert ex07.intervals_separate(0.10, 0.20, needed)
 
 
-def test_the_incentive_threshold_keeps_conservative_drivers_in_their_lane() -> None:
+def test_the_safety_test_keeps_conservative_drivers_in_their_lane() -> None:
     ex01 = solution("ex01_lane_change_threshold")
     parameters = [f.name for f in dataclasses.fields(DriverBehaviour) if f.name != "name"]
     for changed, behaviour in ex01.one_parameter_variants().items():
         differ = [p for p in parameters if getattr(behaviour, p) != getattr(CONSERVATIVE, p)]
         assert differ == ([] if changed == "none" else [changed])
         assert changed == "none" or getattr(behaviour, changed) == getattr(AGGRESSIVE, changed)
-    changes = ex01.lane_changes_by_parameter([0, 1])  # default traffic: 18 HVs, 20 s
-    assert changes["none"] == changes["politeness"] == 0
-    assert changes["min_acc_gain"] > changes["max_braking_imposed"] > 0
-    assert ex01.lane_change_brake(changes) == "min_acc_gain"
+    changes = ex01.lane_changes_by_parameter([4, 5])  # default traffic: 18 HVs, 20 s
+    assert changes["none"] == changes["politeness"] == changes["min_acc_gain"] == 0
+    assert changes["max_braking_imposed"] > 0
+    assert ex01.lane_change_brake(changes) == "max_braking_imposed"
+    # highway-env's segment search: drivers near a boundary see no leader, and Δa_th = 0 lets them go
+    blind = ex01.lane_changes_by_parameter([0], {"neighbour_search": "segment"})
+    assert blind["min_acc_gain"] > blind["max_braking_imposed"]
 
 
 def test_at_35_m_keeping_the_speed_is_safe_again_but_speeding_up_is_not() -> None:

@@ -35,7 +35,7 @@ from matplotlib.figure import Figure
 
 import mixedtraffic
 from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
+from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.rewards import SVOReward
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.plots import animate_rollout, animation_html, reward_decomposition
@@ -57,6 +57,7 @@ __all__ = [
 ]
 
 POLICIES: dict[str, Callable[[], Any]] = {
+    "gap-opening": GapOpening,
     "yielding": Yielding,
     "keep-headway": KeepHeadway,
     "blocking": Blocking,

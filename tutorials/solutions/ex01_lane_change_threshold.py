@@ -9,12 +9,16 @@ Conservative drivers have p = 1, Δa_th = 0.4 m/s² and b_safe = 2 m/s². Build 
 differ from conservative in one of them only (set to the aggressive value: p = 0, Δa_th = 0,
 b_safe = 12 m/s²), drive the AVs with ``KeepHeadway`` and count the HVs' lane changes.
 
-In the default merge traffic (18 HVs, 20 s) conservative drivers change lane in hardly any
-episode (seeds 0 to 7: only seed 4, 6 times). Dropping Δa_th to 0 unlocks the most lane changes
-(about 8 per episode), raising b_safe some (about 3), and p = 0 none beyond conservative's own.
-The incentive threshold is the brake: a conservative IDM driver (a_max = 1 m/s², T = 3 s)
-rarely gains 0.4 m/s² from a lane change. (With few HVs the lanes fill unevenly and even
-conservative drivers move to the emptier one: run it at the default traffic.)
+In the default merge traffic (18 HVs, 20 s; seeds 0 to 7) conservative drivers never change
+lane, and neither do the variants with p = 0 or Δa_th = 0. Only raising b_safe to 12 m/s² unlocks
+a few (0.5 per episode: seeds 4, 5 and 7). The brake is MOBIL's *safety* test: a conservative
+driver refuses any gap whose new follower would brake harder than 2 m/s², and in dense traffic
+there always is one.
+
+With highway-env's own neighbour search (``{"neighbour_search": "segment"}``), Δa_th = 0 seems to
+unlock the most lane changes (8.4 per episode): those are drivers near a lane-segment boundary
+who see no leader in their own lane, so that any lane looks better. They are an artefact of the
+search, not of the driver (see environment.md, Neighbour search).
 """
 
 from __future__ import annotations
