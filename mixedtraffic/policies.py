@@ -152,23 +152,30 @@ class GapOpening:
 
     - the AV nearest behind it (largest ``s < 0``) opens the gap: with ``gap = -s - length`` its
       bumper gap to the mission vehicle and ``wanted = v_m · open_headway + open_margin`` (v_m
-      the mission vehicle's speed), it takes SLOWER while ``gap < wanted`` (IDLE once SLOWER would
-      set it below ``min_speed``); once the gap is open it holds it: SLOWER when more than
+      the mission vehicle's speed), it takes SLOWER while ``gap < wanted``; once SLOWER would
+      set it below ``min_speed`` it takes FASTER if it is faster than the mission vehicle (which
+      is then braking, e.g. toward the end of the merge lane: it passes instead of staying
+      alongside), else IDLE; once the gap is open it holds it: SLOWER when more than
       ``speed_band`` faster than the mission vehicle, FASTER when more than ``speed_band`` slower
       and ``gap > catch_up · wanted``, else IDLE;
-    - the AVs ahead of it (``0 <= s < window``) clear the way: FASTER;
-    - exit only (the mission vehicle crosses highway lanes): an AV ahead of it by less than
-      ``beside`` that cannot clear the way (the headway guard forbids FASTER) lets it cross
-      behind instead: SLOWER;
+    - the AVs ahead of it (``0 <= s < window``) clear the way: FASTER, except those that let it
+      in behind them instead (SLOWER):
+
+      - exit (the mission vehicle crosses highway lanes): an AV ahead by less than ``beside``
+        that cannot clear the way (the headway guard forbids FASTER: bumper gap to its leader
+        below ``2 v · guard_headway``), or ahead by less than ``slower_beside`` and slower than
+        the mission vehicle (it falls behind it anyway; speeding up would keep it alongside);
+      - merge: an AV ahead by less than ``merge_beside`` that cannot clear the way, once the
+        mission vehicle is beside its lane (lateral offset below ``adjacent``: the merge lane,
+        not the ramp further out);
     - every other AV, and every AV while no mission is pending, keeps the time headway
       ``headway`` (as :class:`KeepHeadway`).
 
     The headway guard always wins: an AV whose bumper gap to its leader is below
     ``v · guard_headway`` takes SLOWER, and below ``2 v · guard_headway`` it never takes FASTER.
 
-    Measured with the default mask and the default (moderate) mission driver, 100 seeded
-    episodes per cell: aggressive HVs, merge C 1 % MF 5 %, exit C 0 % MF 1 %, the mask
-    intervening in about 4 % of decisions; mixed HVs, MF 23 % (merge) and 21 % (exit).
+    Measured with the default mask and the default (moderate) mission driver: see the closing
+    table of ``benchmarks/cooperation.py`` (``--policies gap-opening``).
 
     :param headway: time headway h kept otherwise [s]
     :param open_headway: time headway of the gap to open in front of the follower-to-be, at the
@@ -180,6 +187,11 @@ class GapOpening:
         [m/s]
     :param catch_up: the gap-opening AV catches up only beyond ``catch_up · wanted`` [-]
     :param beside: exit: how far ahead an AV that cannot clear the way drops back [m]
+    :param slower_beside: exit: how far ahead an AV slower than the mission vehicle drops back
+        [m]
+    :param merge_beside: merge: how far ahead an AV that cannot clear the way drops back [m]
+    :param adjacent: merge: lateral offset [m] of the mission vehicle to the AV below which it
+        is beside the AV's lane
     :param guard_headway: the headway guard's time headway [s]
     """
 
@@ -191,6 +203,9 @@ class GapOpening:
     speed_band: float = 2.0  # [m/s]
     catch_up: float = 2.0  # [-]
     beside: float = 30.0  # [m]
+    slower_beside: float = 20.0  # [m]
+    merge_beside: float = 15.0  # [m]
+    adjacent: float = 6.0  # [m]
     guard_headway: float = 0.8  # [s]
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
@@ -199,25 +214,33 @@ class GapOpening:
         speed = np.maximum(scene.speed[scene.agents], 1.0)
         slot = _mission_pending(scene)
         if slot is not None:
-            x_m = scene.position[slot, 0]
+            x_m, v_m = scene.position[slot, 0], scene.speed[slot]
             s = scene.position[scene.agents, 0] - x_m
+            v_av = scene.speed[scene.agents]
             lanes = scene.lane[scene.agents]
             crossing = scene.road is None or scene.lane[slot] < scene.road.lanes_count
+            blocked = gaps < 2 * speed * self.guard_headway  # the guard forbids FASTER
+            if crossing:  # exit: cannot clear the way, or falls behind it anyway: let it cross
+                drop = (blocked & (s < self.beside)) | ((v_av < v_m) & (s < self.slower_beside))
+            else:  # merge: cannot clear the way while the mission vehicle is beside the lane
+                lateral = np.abs(scene.position[scene.agents, 1] - scene.position[slot, 1])
+                drop = blocked & (s < self.merge_beside) & (lateral < self.adjacent)
             for lane in _lanes_to_cross(scene, slot):
                 in_lane = lanes == lane
                 ahead = in_lane & (s >= 0) & (s < self.window)
                 actions[ahead] = FASTER
-                if crossing:  # exit: beside it and cannot clear the way (close leader): let it in
-                    blocked = ahead & (gaps < 2 * speed * self.guard_headway) & (s < self.beside)
-                    actions[blocked] = SLOWER
+                actions[ahead & drop] = SLOWER
                 behind = np.flatnonzero(in_lane & (s < 0))
                 if behind.size:
                     i = behind[np.argmax(s[behind])]
                     gap = -s[i] - (scene.length[slot] + scene.length[scene.agents[i]]) / 2
-                    wanted = max(scene.speed[slot], 1.0) * self.open_headway + self.open_margin
-                    v_i, v_m = scene.speed[scene.agents[i]], scene.speed[slot]
-                    if gap < wanted:  # drop back, but not below min_speed
-                        actions[i] = SLOWER if v_i - SPEED_STEP >= self.min_speed - 0.5 else IDLE
+                    wanted = max(v_m, 1.0) * self.open_headway + self.open_margin
+                    v_i = v_av[i]
+                    if gap < wanted:  # drop back, but not below min_speed; there, pass if faster
+                        if v_i - SPEED_STEP >= self.min_speed - 0.5:
+                            actions[i] = SLOWER
+                        else:
+                            actions[i] = FASTER if v_i > v_m else IDLE
                     elif v_i > v_m + self.speed_band:  # the gap is open: hold it
                         actions[i] = SLOWER
                     elif v_i < v_m - self.speed_band and gap > self.catch_up * wanted:

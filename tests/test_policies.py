@@ -75,13 +75,41 @@ def test_gap_opening_exit_av_beside_lets_it_cross() -> None:
     assert GapOpening()(exit_scene([305.0], 900.0))[0] == FASTER
     # the same AV with an HV 25 m ahead of it cannot speed up: it drops back to let it cross
     assert GapOpening()(exit_scene([305.0], 330.0))[0] == SLOWER
-    # in merge the same blocked AV only obeys the guard (IDLE), it does not drop back
-    scene = merge_scene([305.0])
-    blocked = make_scene(
-        [[305.0, 4.0], [300.0, 8.0], [336.0, 4.0]], [25.0, 22.0, 25.0], [AV, MISSION, HV],
+    # 10 m ahead with a free road but 5 m/s slower than the mission car: it drops back
+    slow = make_scene(
+        [[310.0, 4.0], [300.0, 0.0], [900.0, 4.0]], [20.0, 25.0, 25.0], [AV, MISSION, HV],
+        lane=[1, 0, 1], lanes_count=2,
+    )
+    assert GapOpening()(slow)[0] == SLOWER
+
+
+def blocked_merge_scene(av_x: float, mission_y: float) -> Scene:
+    """Merge: an AV at ``av_x`` in the rightmost lane with an HV 31 m ahead of it (the guard
+    forbids FASTER); the mission car at x = 300 m, ``mission_y`` (8 m: on the merge lane)."""
+    return make_scene(
+        [[av_x, 4.0], [300.0, mission_y], [av_x + 31.0, 4.0]], [25.0, 22.0, 25.0],
+        [AV, MISSION, HV], lane=[1, 2, 1], lanes_count=2,
+    )
+
+
+def test_gap_opening_merge_blocked_av_beside_drops_back() -> None:
+    # deliberate change: in merge too, a blocked AV just ahead (< merge_beside) of the mission car
+    # on the merge lane drops back to let it in behind (it used to only obey the guard: IDLE)
+    assert GapOpening()(merge_scene([305.0]))[0] == FASTER  # free road: clears the way
+    assert GapOpening()(blocked_merge_scene(305.0, 8.0))[0] == SLOWER
+    # not while the mission car is still on the ramp (lateral offset > adjacent), nor further ahead
+    assert GapOpening()(blocked_merge_scene(305.0, 14.5))[0] == IDLE
+    assert GapOpening()(blocked_merge_scene(320.0, 8.0))[0] == IDLE
+
+
+def test_gap_opening_passes_a_braking_mission_car_at_min_speed() -> None:
+    # 8 m behind at 15 m/s (cannot slow further), the mission car braking at 10 m/s: pass it
+    assert GapOpening()(merge_scene([292.0], [15.0]))[0] == IDLE  # mission car faster (22 m/s)
+    scene = make_scene(
+        [[292.0, 4.0], [300.0, 8.0], [900.0, 4.0]], [15.0, 10.0, 25.0], [AV, MISSION, HV],
         lane=[1, 2, 1], lanes_count=2,
     )
-    assert GapOpening()(scene)[0] == FASTER and GapOpening()(blocked)[0] == IDLE
+    assert GapOpening()(scene)[0] == FASTER
 
 
 def test_escorting_matches_the_mission_cars_position() -> None:
