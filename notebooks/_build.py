@@ -55,7 +55,7 @@ import gymnasium as gym
 from IPython.display import HTML
 
 import mixedtraffic
-from mixedtraffic.policies import Yielding
+from mixedtraffic.policies import GapOpening
 from mixedtraffic.viz import plots, run_rollout
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
 """),
@@ -78,7 +78,7 @@ safety mask read. A scripted policy maps it to actions.
 """),
     code("""
 scene = env.unwrapped.scene()
-policy = Yielding()  # slows down to open a gap while the mission vehicle is beside or ahead
+policy = GapOpening()  # the AV behind the merging car drops back to open a gap, the ones ahead clear
 actions = policy(scene)
 observations, reward, terminated, truncated, info = env.step(actions)
 print("actions:", [mixedtraffic.ACTIONS[a] for a in actions])
@@ -92,7 +92,7 @@ print("mission:", info["mission"])
 reward terms and the safety scores.
 """),
     code("""
-rollout = run_rollout(env, Yielding(), seed=SEED)
+rollout = run_rollout(env, GapOpening(), seed=SEED)
 rollout.metrics()
 """),
     code("""
@@ -108,10 +108,11 @@ HTML(plots.animation_html(plots.animate_rollout(rollout)))
     md("""
 ## Try it
 
-Pick another policy or seed and press **Run**. `blocking` AVs tailgate and leave no gap.
+Pick another policy or seed and press **Run**. `gap-opening` is what good cooperation looks like;
+`yielding` simply slows down near the merging car; `blocking` AVs tailgate and leave no gap.
 """),
     code("""
-RolloutPanel(PanelSettings(behaviour="aggressive"), controls=("policy", "seed"))
+RolloutPanel(PanelSettings(policy="gap-opening", behaviour="aggressive"), controls=("policy", "seed"))
 """),
     md("""
 ## Exercises
@@ -243,7 +244,7 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
-from mixedtraffic.policies import Blocking, Yielding
+from mixedtraffic.policies import Blocking, GapOpening, Yielding
 from mixedtraffic.rewards import (
     RewardContext,
     RewardTerm,
@@ -276,10 +277,11 @@ R(φ) = cos φ · Σ ego + sin φ · Σ social. With a large φ the AVs are paid
 around them, including the merging driver.
 """),
     code("""
+gap_opening = run_rollout(env, GapOpening(), seed=SEED, substeps=False)
 blocking = run_rollout(env, Blocking(), seed=SEED, substeps=False)
 phis = np.radians(np.arange(0, 91, 5))
 fig, ax = plt.subplots(figsize=(6, 3.5))
-for name, rollout in (("yielding", yielding), ("blocking", blocking)):
+for name, rollout in (("gap-opening", gap_opening), ("yielding", yielding), ("blocking", blocking)):
     agents = range(len(rollout.agents))
     ego = np.mean([rollout.term_series(i)["ego"].sum() for i in agents])
     social = np.mean([rollout.term_series(i)["social"].sum() for i in agents])
@@ -289,13 +291,19 @@ ax.set(xlabel="φ [deg]", ylabel="episode return (mean over AVs)")
 ax.legend();
 """),
     md("""
-Read the two curves before you trust a reward: does the episode in which the mission succeeds
-earn more? Slowing down to open a gap costs the yielding AVs their speed term, and slows the
-HVs behind them, which costs sympathy; the mission bonus is paid once, divided by the distance
-to the merging driver. Whether cooperation pays is a property of the reward's weights, not of φ
-alone, and it is what a learned AV will optimise. That is why the default social sum uses a
-mission weight w = 200 (`rewards.DEFAULT_MISSION_WEIGHT`) rather than the term's own 10: with 10,
-yielding never paid, whatever φ.
+Read the curves before you trust a reward: does the episode in which the mission succeeds
+earn more? At φ = 0 it does not: slowing down to open a gap costs the cooperative AVs their
+speed term, and the blocking AVs, which keep their speed, earn the most. As φ grows, the social
+sum takes over. It pays the mean utility of the vehicles around the AV (`average=True`: having
+many HVs near earns nothing by itself) and a mission bonus w = 200 to the mission vehicle's
+**AV follower**, the AV that held the traffic back to open the gap (`MissionBonus(credit=
+"follower")`). So from a moderate φ on, the cooperative episodes earn far more. Whether
+cooperation pays is a property of the reward's weights and of who gets the credit, not of φ
+alone, and it is what a learned AV will optimise: with the paper's plain form (sums, the bonus
+paid to every AV near the merging car, `social_sum(average=False, mission_exponent=1,
+mission_credit="nearby")`) blocking out-earned gap opening even at φ = 45°, because an AV
+alongside the merging car collects the bonus and the one that dropped back is too far to.
+`python benchmarks/cooperation.py` measures these returns over many seeds.
 """),
     md("""
 ## A term of your own
@@ -333,11 +341,11 @@ RolloutPanel(PanelSettings(phi_degrees=0), controls=("policy", "phi", "seed"), a
     md("""
 ## Exercises
 
-1. Which terms make the gap between the two curves? Compare the decompositions of `yielding` and `blocking`.
+1. Which terms make the gap between the curves? Compare the decompositions of `gap_opening` and `blocking`.
 2. Change the mission bonus weight w with
-   `SVOReward.from_degrees(45, social=Cooperation() + Sympathy() + MissionBonus(weight=w))`
-   (the default is 200) and rerun both episodes with that reward. Below which w does the
-   yielding episode stop earning more?
+   `SVOReward.from_degrees(45, social=social_sum(mission_weight=w))` (from `mixedtraffic.rewards`;
+   the default is 200) and rerun the episodes with that reward. Below which w does the
+   gap-opening episode stop earning more? And with `social_sum(mission_credit="nearby")`?
 3. Write a `Comfort` term that penalises `|acceleration|` linearly, and check its values in the decomposition.
 """),
 ]
@@ -349,7 +357,9 @@ NOTEBOOKS["03-aggressiveness"] = [
 Aggressive human drivers keep short gaps and never yield, so the merging driver finds no room
 unless the AVs make some. Here the AVs are the shipped learned policies, **social** (φ = 45°)
 and **egoistic** (φ = 0°), both trained by `mixedtraffic train` over mixed human drivers, beside
-two scripted extremes: **yielding** AVs open a gap, **blocking** AVs close the gaps.
+scripted references: **gap-opening** AVs (the one behind the merging car drops back, the ones
+ahead clear the way), **yielding** AVs (slow down near the merging car) and **blocking** AVs
+(close the gaps).
 
 **Learning goals**
 - measure mission failure and crash rates across behaviours, with confidence intervals;
@@ -363,13 +373,14 @@ THRESHOLD = 1.5  # [s] safety mask for all AVs (0 = off)
 """),
     code("""
 from mixedtraffic import checkpoints
-from mixedtraffic.policies import Blocking, Yielding
+from mixedtraffic.policies import Blocking, GapOpening, Yielding
 from mixedtraffic.viz import plots
 from mixedtraffic.viz.compare import compare_policies, share_table
 from mixedtraffic.viz.widgets import DEFAULT_LEARNED, PanelSettings, RolloutPanel
 
 social, egoistic = checkpoints.pretrained("merge-social"), checkpoints.pretrained("merge-egoistic")
-POLICIES = {"social": social, "egoistic": egoistic, "yielding": Yielding(), "blocking": Blocking()}
+POLICIES = {"social": social, "egoistic": egoistic, "gap-opening": GapOpening(), "yielding": Yielding(),
+            "blocking": Blocking()}
 """),
     code("""
 rows = compare_policies(POLICIES, behaviours=("conservative", "moderate", "aggressive"),
@@ -385,12 +396,13 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 """),
     md("""
 Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the
-AVs do, and blocking AVs make it fail. The learned pair had a small training budget (300
-episodes, `mixedtraffic/checkpoints/README.md`): on 40 test episodes with aggressive HVs the
-shipped social AVs failed the merge about as often as the egoistic ones (37.5 % vs 40 %) and
-crashed more, not the clear gain the paper reports after 10,000 episodes. Check your bars against that, and look at
-the whiskers before calling any difference real. Conservative HVs leave gaps, but a conservative merging
-driver also needs a large one (b_safe = 2 m/s²), so even cooperative AVs do not always suffice.
+AVs do. Gap-opening AVs make room and the merge succeeds; blocking AVs make it fail; the mask
+keeps crashes rare for all of them. The learned pair had a small training budget (300
+episodes) on an earlier version of the environment (`mixedtraffic/checkpoints/README.md`):
+on the demo's 40 aggressive merges (`mixedtraffic demo`, seeds 100000–100039, mask on) the
+social AVs failed 75 % [60, 86] of the merges and the egoistic ones 97.5 % [87, 99.6], gap-opening
+AVs 17.5 % [9, 32] and blocking ones 100 %, with no crash in any of the 160 episodes. The social
+AVs cooperate a little; the scripted reference shows how much room is left. Look at the whiskers before calling any difference real.
 The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
 shown". Raise `EPISODES` in the parameters cell to narrow them.
 """),
@@ -476,8 +488,12 @@ LANE_LEFT acts as IDLE. Braking is the safe way out.
 
 ## Interventions during an episode
 
-Yielding AVs brake to open a gap, but braking can be unsafe for the tailgating HV behind: the
-mask then replaces SLOWER.
+Yielding AVs brake to open a gap. The mask predicts that the HV behind reacts like a cautious
+driver (`others="reactive"`: it keeps its speed for 0.5 s, then brakes at most 3.5 m/s²), so a
+yielding AV may brake in front of a tailgater; the mask replaces SLOWER only when that follower
+is too close or too fast to stop in comfort. Vehicles ahead and beside keep the plain TTC test.
+With `others="constant"` (the paper's constant-speed prediction) the same tailgater would make
+nearly every SLOWER unsafe, and the mask would forbid yielding.
 """),
     code("""
 env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive"})
