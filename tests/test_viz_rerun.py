@@ -14,6 +14,7 @@ from mixedtraffic.policies import Yielding
 from mixedtraffic.safety import ACTION_NAMES, SafetyMask
 from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, replay_command, show
 from mixedtraffic.viz.rollout import PolicyInput, PredictPolicy, as_policy, run_rollout
+from mixedtraffic.viz.traffic import RandomPolicy
 
 SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)
 SMALL = {"behaviour": "aggressive", "duration": 6, "humans_count": 12, "controlled_vehicles": 3}
@@ -21,10 +22,11 @@ SMALL = {"behaviour": "aggressive", "duration": 6, "humans_count": 12, "controll
 
 @pytest.fixture(scope="module")
 def crash_recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
-    """Defaults, aggressive HVs, no mask: seed 0 has HV crashes."""
-    env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config={"behaviour": "aggressive"})
+    """Aggressive HVs, random AVs, no mask, no termination: seed 0 has several crashes."""
+    config = {"behaviour": "aggressive", "safety": None, "terminate_on": "never"}
+    env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config=config)
     path = tmp_path_factory.mktemp("rrd") / "crash.rrd"
-    rollout = record_rollout(env, Yielding(), path, seed=0)
+    rollout = record_rollout(env, RandomPolicy(0), path, seed=0)
     return path, rollout
 
 
@@ -69,7 +71,7 @@ def test_event_log_lists_actions_and_interventions(masked_recording: tuple[Path,
 def test_crashes_are_logged_as_errors(crash_recording: tuple[Path, object]) -> None:
     path, rollout = crash_recording
     crashed = rollout.steps[-1].crashed  # type: ignore[attr-defined]
-    assert crashed, "seed 0 with aggressive HVs should crash"
+    assert crashed, "random AVs without the mask should crash"
     errors = [text for _, level, text in event_log(path) if level == "ERROR"]
     assert errors == [f"crash: {vid}" for vid in crashed]
 
