@@ -120,6 +120,7 @@ def demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     started = time.perf_counter()
     rows: list[dict[str, Any]] = []
+    summaries: list[dict[str, Any]] = []  # the same figures as numbers, for demo_summary.json
     recordings: list[Path] = []
     for label in ("social", "egoistic"):
         name = f"{args.scenario}-{label}"
@@ -133,6 +134,7 @@ def demo(args: argparse.Namespace) -> int:
             model, config.env_id, env_config, args.episodes, args.seed, progress=not args.no_progress
         )
         rows.append(_demo_row(name, report))
+        summaries.append({"policy": name, **report.summary()})
         env = gym.make(config.env_id, config=env_config)
         speeds = tuple(float(v) for v in env.unwrapped.config["av_target_speeds"])  # type: ignore[attr-defined]
         mask = SafetyMask(threshold=args.threshold, target_speeds=speeds) if args.threshold > 0 else None
@@ -147,11 +149,14 @@ def demo(args: argparse.Namespace) -> int:
             progress=not args.no_progress,
         )  # fmt: skip
         rows.append(_demo_row(f"{name} (scripted)", report))
+        summaries.append({"policy": f"{name} (scripted)", **report.summary()})
     mask_text = f"TTC mask {args.threshold:g} s" if args.threshold > 0 else "no safety mask"
     print(f"\n{args.scenario}, {args.behaviour} human drivers, {mask_text}, test seeds "
           f"{args.seed}..{args.seed + args.episodes - 1} (95 % intervals)")  # fmt: skip
     _print_table(rows, list(rows[0]))
-    (out / "demo_summary.json").write_text(json.dumps(rows, indent=2))
+    situation = {"scenario": args.scenario, "behaviour": args.behaviour, "threshold": args.threshold,
+                 "seeds": [args.seed, args.seed + args.episodes - 1]}  # fmt: skip
+    (out / "demo_summary.json").write_text(json.dumps({**situation, "policies": summaries}, indent=2))
     print(f"\n{len(rows) * args.episodes} test episodes and {len(recordings)} recordings in "
           f"{time.perf_counter() - started:.0f} s; table in {out / 'demo_summary.json'}")  # fmt: skip
     print("replay a recording in rerun's viewer:")

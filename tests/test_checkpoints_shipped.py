@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shlex
 from pathlib import Path
 
@@ -89,6 +90,11 @@ def test_demo_prints_the_table_and_writes_two_recordings(
     assert "merge-social" in printed and "merge-egoistic" in printed
     assert "gap-opening (scripted)" in printed and "blocking (scripted)" in printed
     assert "C %" in printed and "MF %" in printed and "DT m" in printed
+    summary = json.loads((tmp_path / "demo_summary.json").read_text())
+    assert [p["policy"] for p in summary["policies"]] == [
+        "merge-social", "merge-egoistic", "gap-opening (scripted)", "blocking (scripted)"
+    ]
+    assert all(isinstance(p[k], float) for p in summary["policies"] for k in ("C", "MF_low", "DT"))
     recordings = sorted(tmp_path.glob("*.rrd"))
     assert [p.name.split("-seed")[0] for p in recordings] == ["merge-egoistic", "merge-social"]
     assert f"mixedtraffic replay {recordings[0]}" in printed
