@@ -38,8 +38,9 @@ from typing import Any
 import numpy as np
 
 from mixedtraffic import policies
-from mixedtraffic.metrics import Estimate, evaluate, mean_interval
-from mixedtraffic.scene import Scene
+from mixedtraffic.metrics import evaluate, mean_interval
+from mixedtraffic.metrics import wilson_interval as rate
+from mixedtraffic.viz.traffic import RandomPolicy
 
 SCENARIOS = ("merge", "exit")
 BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
@@ -58,16 +59,6 @@ COOPERATIVE = ("gap-opening", "yielding")
 UNCOOPERATIVE = ("blocking", "escorting", "driving-fast")
 
 
-class RandomActions:
-    """Uniformly random meta-actions for every AV, from one seeded generator."""
-
-    def __init__(self, seed: int) -> None:
-        self.rng = np.random.default_rng(seed)
-
-    def __call__(self, scene: Scene) -> tuple[int, ...]:
-        return tuple(int(a) for a in self.rng.integers(5, size=scene.agents.size))
-
-
 def make_policy(name: str, seed: int) -> Any:
     """The scripted policy called ``name``."""
     scripted = {
@@ -79,7 +70,7 @@ def make_policy(name: str, seed: int) -> Any:
         "driving-fast": "DrivingFast",
     }
     if name.startswith("random"):
-        return RandomActions(seed)
+        return RandomPolicy(seed)
     return getattr(policies, scripted[name])()
 
 
@@ -118,12 +109,6 @@ def run_cell(scenario: str, behaviour: str, policy: str, episodes: int, seed: in
 
 def cell_path(out: Path, scenario: str, behaviour: str, policy: str) -> Path:
     return out / f"{scenario}-{behaviour}-{policy.replace('/', '-')}.json"
-
-
-def rate(successes: int, trials: int) -> Estimate:
-    from mixedtraffic.metrics import wilson_interval
-
-    return wilson_interval(successes, trials)
 
 
 def triple(values: list[float], digits: int = 1) -> str:
