@@ -30,6 +30,7 @@ LANE_LEFT and LANE_RIGHT act as IDLE (:class:`AutonomousVehicle`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -169,6 +170,47 @@ class SpawnPlan:
         )
 
 
+def platoon_gaps(
+    rng: np.random.Generator,
+    behaviours: Sequence[DriverBehaviour | None],
+    speeds: np.ndarray,
+    spacing: float,
+    available: float,
+    leader: bool = False,
+) -> np.ndarray | None:
+    """Centre-to-centre spawn gaps [m] of a platoon, each behind the vehicle before it.
+
+    Each follower starts near its own IDM equilibrium gap ``d0 + v T + length`` (``spacing`` for
+    an AV, behaviour None), so that nobody brakes hard at t = 0: ``clip(g, spacing, 2.5 spacing)
+    · U(0.9, 1.1)``. If the gaps add up to more than ``available``, they are squeezed
+    proportionally, never below ``0.9 spacing``.
+
+    :param speeds: each vehicle's initial speed [m/s]
+    :param available: the room the gaps may take [m]
+    :param leader: the first vehicle leads the platoon (its gap is 0) rather than following one
+    :return: the gaps, or None if they cannot be squeezed into ``available``
+    """
+    wanted = np.array(
+        [
+            spacing if b is None else b.min_gap + v * b.time_gap + Vehicle.LENGTH
+            for b, v in zip(behaviours, speeds, strict=True)
+        ]
+    )
+    gaps = np.clip(wanted, spacing, 2.5 * spacing) * rng.uniform(0.9, 1.1, size=len(behaviours))
+    if leader:
+        gaps[0] = 0.0
+    if gaps.sum() > available:  # dense traffic: squeeze the gaps, never below 0.9 spacing
+        squeezable = gaps - 0.9 * spacing
+        if leader:
+            squeezable[0] = 0.0
+        excess = gaps.sum() - available
+        if squeezable.sum() < excess:
+            return None
+        gaps -= squeezable * (excess / squeezable.sum())
+    result: np.ndarray = gaps
+    return result
+
+
 def plan_platoons(
     rng: np.random.Generator,
     *,
@@ -219,28 +261,15 @@ def plan_platoons(
             continue
         lane_behaviours = [None if av else next(behaviours) for av in lane_kinds]
         lane_speeds = speed + rng.uniform(-1.0, 1.0, size=count)
-        # each follower starts near its own equilibrium gap, so nobody brakes hard at t = 0
-        wanted = np.array(
-            [
-                spacing if b is None else b.min_gap + v * b.time_gap + Vehicle.LENGTH
-                for b, v in zip(lane_behaviours, lane_speeds, strict=True)
-            ]
-        )
-        gaps = np.clip(wanted, spacing, 2.5 * spacing) * rng.uniform(0.9, 1.1, size=count)
-        gaps[0] = 0.0  # the platoon's leader
         available = 2 * (centre - x_min) - 20.0  # [m] both halves, minus the jitter
-        if gaps.sum() > available:  # dense traffic: squeeze the gaps, never below 0.9 spacing
-            squeezable = gaps - 0.9 * spacing
-            squeezable[0] = 0.0
-            excess = gaps.sum() - available
-            if squeezable.sum() < excess:
-                capacity = int(available // (0.9 * spacing)) + 1
-                raise ValueError(
-                    f"too many vehicles for the road: lane {lane} would hold {count} vehicles but "
-                    f"at most {capacity} fit at spawn_spacing={spacing} m; lower humans_count or "
-                    "controlled_vehicles, raise lanes_count, or lower spawn_spacing"
-                )
-            gaps -= squeezable * (excess / squeezable.sum())
+        gaps = platoon_gaps(rng, lane_behaviours, lane_speeds, spacing, available, leader=True)
+        if gaps is None:
+            capacity = int(available // (0.9 * spacing)) + 1
+            raise ValueError(
+                f"too many vehicles for the road: lane {lane} would hold {count} vehicles but "
+                f"at most {capacity} fit at spawn_spacing={spacing} m; lower humans_count or "
+                "controlled_vehicles, raise lanes_count, or lower spawn_spacing"
+            )
         offsets = np.cumsum(gaps)
         front = centre + offsets[-1] / 2 + rng.uniform(-10.0, 10.0)
         positions = front - offsets
@@ -306,20 +335,15 @@ def plan_avs_ahead(
         if count == 0:
             continue
         lane_behaviours = [next(behaviours) for _ in range(count)]
-        wanted = np.array([b.min_gap + speed * b.time_gap + Vehicle.LENGTH for b in lane_behaviours])
-        gaps = np.clip(wanted, spacing, 2.5 * spacing) * rng.uniform(0.9, 1.1, size=count)
         available = rear - x_min - 5.0  # [m] room behind the last AV
-        if gaps.sum() > available:  # dense traffic: squeeze the gaps, never below 0.9 spacing
-            squeezable = gaps - 0.9 * spacing
-            excess = gaps.sum() - available
-            if squeezable.sum() < excess:
-                capacity = max(0, int(available // (0.9 * spacing)))
-                raise ValueError(
-                    f"too many vehicles for the road: lane {lane} would hold {count} HVs behind the "
-                    f"AVs but at most {capacity} fit at spawn_spacing={spacing} m; lower "
-                    "humans_count, raise lanes_count, or lower spawn_spacing or av_spacing"
-                )
-            gaps -= squeezable * (excess / squeezable.sum())
+        gaps = platoon_gaps(rng, lane_behaviours, np.full(count, float(speed)), spacing, available)
+        if gaps is None:
+            capacity = max(0, int(available // (0.9 * spacing)))
+            raise ValueError(
+                f"too many vehicles for the road: lane {lane} would hold {count} HVs behind the "
+                f"AVs but at most {capacity} fit at spawn_spacing={spacing} m; lower "
+                "humans_count, raise lanes_count, or lower spawn_spacing or av_spacing"
+            )
         lane_ids += [lane] * count
         xs += list(rear - np.cumsum(gaps))
         is_av += [False] * count
