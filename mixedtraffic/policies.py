@@ -61,9 +61,14 @@ def leader_gaps(scene: Scene) -> np.ndarray:
     return result
 
 
+def _gaps_and_speeds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """Each AV's bumper gap to its leader [m] (:func:`leader_gaps`) and its speed [m/s], floored
+    at 1 m/s so that time headways stay finite."""
+    return leader_gaps(scene), np.maximum(scene.speed[scene.agents], 1.0)
+
+
 def _headway_actions(scene: Scene, headway: float) -> np.ndarray:
-    gaps = leader_gaps(scene)
-    speed = np.maximum(scene.speed[scene.agents], 1.0)
+    gaps, speed = _gaps_and_speeds(scene)
     actions = np.full(scene.agents.size, IDLE)
     actions[gaps > 2 * speed * headway] = FASTER
     actions[gaps < speed * headway] = SLOWER
@@ -210,8 +215,7 @@ class GapOpening:
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = _headway_actions(scene, self.headway)
-        gaps = leader_gaps(scene)
-        speed = np.maximum(scene.speed[scene.agents], 1.0)
+        gaps, speed = _gaps_and_speeds(scene)
         slot = _mission_pending(scene)
         if slot is not None:
             x_m, v_m = scene.position[slot, 0], scene.speed[slot]
@@ -285,8 +289,7 @@ class Escorting:
                 wanted = scene.speed[slot] - s[i] / self.time_constant
                 dv = scene.speed[scene.agents[i]] - wanted
                 actions[i] = SLOWER if dv > self.speed_band else FASTER if dv < -self.speed_band else IDLE
-        gaps = leader_gaps(scene)
-        speed = np.maximum(scene.speed[scene.agents], 1.0)
+        gaps, speed = _gaps_and_speeds(scene)
         return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 
 
@@ -302,6 +305,5 @@ class DrivingFast:
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = np.full(scene.agents.size, FASTER)
-        gaps = leader_gaps(scene)
-        speed = np.maximum(scene.speed[scene.agents], 1.0)
+        gaps, speed = _gaps_and_speeds(scene)
         return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
