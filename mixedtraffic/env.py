@@ -192,6 +192,20 @@ class MixedTrafficEnv(AbstractEnv):
                 allowed = f">= {low}" if high is None else f"in [{low}, {high}]"
                 raise ValueError(f"{key}={value!r} must be {allowed}")
 
+        def boolean(key: str) -> None:
+            if not isinstance(config[key], bool):
+                raise ValueError(f"{key}={config[key]!r} must be True or False")
+
+        def bounded(key: str, low: float, high: float, allowed: str) -> None:
+            value = config[key]
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not np.isfinite(value)
+                or not low <= value <= high
+            ):
+                raise ValueError(f"{key}={value!r} {allowed}")
+
         def positive(key: str) -> None:
             value = config[key]
             if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
@@ -220,29 +234,13 @@ class MixedTrafficEnv(AbstractEnv):
             )
         if config["spawn_spacing"] < 12:
             raise ValueError(f"spawn_spacing={config['spawn_spacing']!r} must be >= 12 m")
-        for key in ("human_lane_changes",):
-            if not isinstance(config[key], bool):
-                raise ValueError(f"{key}={config[key]!r} must be True or False")
+        boolean("human_lane_changes")
         for key, choices in (("av_actions", AV_ACTIONS), ("spawn", SPAWNS)):
             if not isinstance(config[key], str) or config[key] not in choices:
                 raise ValueError(f"{key}={config[key]!r} is unknown; choose one of {list(choices)}")
-        av_spacing = config["av_spacing"]
-        if (
-            isinstance(av_spacing, bool)
-            or not isinstance(av_spacing, int | float)
-            or not np.isfinite(av_spacing)
-            or av_spacing < 12
-        ):
-            raise ValueError(f"av_spacing={av_spacing!r} must be a number >= 12 [m] (centre to centre)")
+        bounded("av_spacing", 12, np.inf, "must be a number >= 12 [m] (centre to centre)")
         self._ramp_lengths(config)
-        exit_length = config["exit_length"]
-        if (
-            isinstance(exit_length, bool)
-            or not isinstance(exit_length, int | float)
-            or not np.isfinite(exit_length)
-            or not 10 <= exit_length <= 500
-        ):
-            raise ValueError(f"exit_length={exit_length!r} must be a number in [10, 500] [m]")
+        bounded("exit_length", 10, 500, "must be a number in [10, 500] [m]")
         speeds = np.asarray(config["av_target_speeds"], dtype=float)
         if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
             raise ValueError(
@@ -260,8 +258,7 @@ class MixedTrafficEnv(AbstractEnv):
                 f"neighbour_search={config['neighbour_search']!r} is unknown; choose one of "
                 f"{list(NEIGHBOUR_SEARCHES)}"
             )
-        if not isinstance(config["fast"], bool):
-            raise ValueError(f"fast={config['fast']!r} must be True or False")
+        boolean("fast")
         observation_from_config(config["observation"])
         reward = config["reward"]
         if reward is not None and not callable(reward):
