@@ -40,6 +40,7 @@ import numpy as np
 from mixedtraffic import policies
 from mixedtraffic.metrics import evaluate, mean_interval
 from mixedtraffic.metrics import wilson_interval as rate
+from mixedtraffic.rewards import SVOReward
 from mixedtraffic.viz.traffic import RandomPolicy
 
 SCENARIOS = ("merge", "exit")
@@ -97,7 +98,7 @@ def run_cell(scenario: str, behaviour: str, policy: str, episodes: int, seed: in
         "decisions": decisions,
     }
     for phi in PHIS:
-        c, s = (1.0, 0.0) if phi == 0 else (0.0, 1.0) if phi == 90 else (math.cos(math.radians(phi)), math.sin(math.radians(phi)))
+        c, s = SVOReward.from_degrees(phi).weights  # exactly (1, 0) and (0, 1) at 0° and 90°
         per_episode = [
             float(np.mean(c * np.asarray(r.discounted["ego"]) + s * np.asarray(r.discounted["social"])))
             for r in report.records
