@@ -252,6 +252,53 @@ def test_float16_replay_halves_memory_and_samples_float32() -> None:
         BalancedReplayBuffer(20, space, spaces.Discrete(5), device="cpu", observation_dtype="int8")
 
 
+@pytest.mark.parametrize("dtype", ["float16", None])
+def test_channels_last_storage_samples_the_same_batches_as_the_plain_layout(dtype: str | None) -> None:
+    space = spaces.Box(0.0, 1.5, (5, 2, 4, 6), np.float32)
+    rng = np.random.default_rng(1)
+    observations = rng.uniform(0.0, 1.5, (30, *space.shape)).astype(np.float32)
+    buffers = [
+        BalancedReplayBuffer(25, space, spaces.Discrete(5), device="cpu", observation_dtype=dtype, channels_last=last)
+        for last in (False, True)
+    ]
+    assert buffers[1].observations.shape[2:] == (2, 4, 6, 5)  # the channel axis is stored last
+    for buffer in buffers:
+        for i in range(30):  # wraps around the 25 rows; rows 4 and 7 are rare
+            buffer.add_transition(observations[i], observations[(i + 1) % 30], i % 5, float(i), i % 3 == 0, rare=i in (4, 7))
+    samples = []
+    for buffer in buffers:
+        np.random.seed(5)  # noqa: NPY002  # SB3 samples with numpy's global generator
+        samples.append(buffer.sample_stacked(16))
+    (plain, plain_both), (last, last_both) = samples
+    assert last_both.shape == plain_both.shape == (32, *space.shape) and last_both.dtype == th.float32
+    assert last_both.is_contiguous(memory_format=th.channels_last_3d)
+    assert th.equal(last_both, plain_both)  # a copy of the same stored numbers, no arithmetic
+    for a, b in zip(plain[:5], last[:5], strict=True):
+        assert th.equal(a, b)
+    assert th.equal(last.observations, last_both[:16]) and th.equal(last.next_observations, last_both[16:])
+    assert (last.rewards[-4:] == 4.0).logical_or(last.rewards[-4:] == 7.0).all()  # 0.25 * 16 rare rows
+    for obs, next_obs, reward, done in zip(last.observations, last.next_observations, last.rewards, last.dones, strict=True):
+        i = int(reward.item())  # the reward is the row's index
+        assert np.allclose(obs.numpy(), observations[i], atol=1e-3)
+        assert np.allclose(next_obs.numpy(), observations[(i + 1) % 30], atol=1e-3)
+        assert bool(done.item()) == (i % 3 == 0)
+    with pytest.raises(ValueError, match="channels_last"):
+        BalancedReplayBuffer(20, spaces.Box(0.0, 1.0, (11, 8), np.float32), spaces.Discrete(5), channels_last=True)
+
+
+def test_stacked_samples_match_sb3s_draws() -> None:
+    space = spaces.Box(0.0, 1.0, (3,), np.float32)
+    buffer = BalancedReplayBuffer(50, space, spaces.Discrete(5), device="cpu", rare_fraction=0.0)
+    for i in range(40):
+        buffer.add_transition(np.full(3, i, np.float32), np.full(3, i + 1, np.float32), 0, float(i), False)
+    np.random.seed(9)  # noqa: NPY002
+    ours = buffer.sample(8)
+    np.random.seed(9)  # noqa: NPY002
+    sb3 = super(BalancedReplayBuffer, buffer).sample(8)
+    for a, b in zip(ours[:5], sb3[:5], strict=True):
+        assert th.equal(a, b)
+
+
 @pytest.mark.parametrize(
     ("shape", "replay_dtype", "stored"),
     [((5, 3, 8, 12), "auto", np.float16), ((11, 8), "auto", np.float32), ((5, 3, 8, 12), "float32", np.float32)],

@@ -106,6 +106,7 @@ class SafeDQN(DQN):
         buffer's memory; the observation space's own dtype otherwise)
     :param share_experience: store the partners' ``info["partner_transitions"]`` too
     :param extractor: "auto", "mlp", "conv3d" or "conv2d" when ``policy_kwargs`` has none
+    :param extractor_kwargs: keyword arguments of that extractor (e.g. ``{"channels": (16, 32)}``)
     :param net_arch: hidden layers of the Q head on top of the features
     :param kwargs: any other argument of SB3's DQN (seed, device, verbose, ...)
     """
@@ -136,6 +137,7 @@ class SafeDQN(DQN):
         replay_dtype: str = "auto",
         share_experience: bool = False,
         extractor: str = "auto",
+        extractor_kwargs: dict[str, Any] | None = None,
         net_arch: list[int] | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         device: th.device | str = "cpu",
@@ -182,6 +184,7 @@ class SafeDQN(DQN):
         self.share_experience = share_experience
         self.replay_dtype = replay_dtype
         self.extractor = extractor
+        self.extractor_kwargs = dict(extractor_kwargs or {})
         self.net_arch = list(net_arch) if net_arch is not None else [64]
         self.episode_budget: int | None = None  # total episodes, if the budget is in episodes:
         # then ε decays over episodes, not over steps
@@ -199,10 +202,16 @@ class SafeDQN(DQN):
         kwargs = self.policy_kwargs
         if "features_extractor_class" not in kwargs:
             kwargs["features_extractor_class"] = extractor_for(self.observation_space, self.extractor)
+            if self.extractor_kwargs:
+                kwargs.setdefault("features_extractor_kwargs", dict(self.extractor_kwargs))
         kwargs.setdefault("net_arch", self.net_arch)
         kwargs.setdefault("optimizer_class", th.optim.Adam)
         self.replay_buffer_kwargs.setdefault(
             "observation_dtype", _storage_dtype(self.replay_dtype, self.observation_space)
+        )
+        space = self.observation_space
+        self.replay_buffer_kwargs.setdefault(
+            "channels_last", isinstance(space, spaces.Box) and len(space.shape) == 4
         )
         if kwargs["optimizer_class"] is th.optim.Adam and _FUSED_ADAM:
             # one fused kernel instead of a loop over the 16 parameter tensors: about 20 % less
@@ -248,11 +257,12 @@ class SafeDQN(DQN):
         assert self.replay_buffer is not None
         losses = []
         for _ in range(gradient_steps):
-            batch = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
-            if self.double_q:  # one forward pass of w over s and s'
-                count = batch.observations.shape[0]
-                both = self.q_net(th.cat((batch.observations, batch.next_observations)))
-                q_values, next_online = both[:count], both[count:].detach()
+            if not isinstance(self.replay_buffer, BalancedReplayBuffer):
+                raise TypeError(f"SafeDQN needs a BalancedReplayBuffer; got {type(self.replay_buffer).__name__}")
+            batch, stacked = self.replay_buffer.sample_stacked(batch_size, env=self._vec_normalize_env)
+            if self.double_q:  # one forward pass of w over s and s' (stacked: s, then s')
+                both = self.q_net(stacked)
+                q_values, next_online = both[:batch_size], both[batch_size:].detach()
             else:
                 q_values, next_online = self.q_net(batch.observations), None
             target = self.td_target(batch.rewards, batch.dones, batch.next_observations, next_online)
