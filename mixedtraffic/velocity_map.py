@@ -34,6 +34,7 @@ each ``observe`` pushes one frame.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -239,9 +240,7 @@ class VelocityMap:
             self._road = road
             return
         self._road = road
-        self._road_raster, self._road_origin = _rasterise_road(
-            road, self.resolution / _ROAD_OVERSAMPLE
-        )
+        self._road_raster, self._road_origin = road_raster(road, self.resolution / _ROAD_OVERSAMPLE)
 
     def _sample_road(self, road: RoadLayout | None, ego_pos: np.ndarray) -> np.ndarray:
         self._ensure_road(road)
@@ -362,6 +361,31 @@ def _same_road(a: RoadLayout, b: RoadLayout) -> bool:
         and len(a.centrelines) == len(b.centrelines)
         and all(np.array_equal(p, q) for p, q in zip(a.centrelines, b.centrelines, strict=True))
     )
+
+
+_RASTERS: OrderedDict[tuple[Any, ...], tuple[np.ndarray, tuple[float, float]]] = OrderedDict()
+_RASTERS_KEPT = 8  # roads (and resolutions) whose raster is kept
+
+
+def road_raster(road: RoadLayout | None, cell: float) -> tuple[np.ndarray, tuple[float, float]]:
+    """:func:`_rasterise_road`, computed once per road geometry and cell size, then reused.
+
+    The env builds a new observation model at every reset while its road stays the same, so the
+    raster is kept here, keyed by the lane centrelines, widths and cell size (the last
+    ``_RASTERS_KEPT`` of them). The returned raster is read-only.
+    """
+    if road is None or not road.centrelines:
+        return _rasterise_road(road, cell)
+    key = (cell, road.widths, tuple((line.shape, line.tobytes()) for line in road.centrelines))
+    if key in _RASTERS:
+        _RASTERS.move_to_end(key)
+        return _RASTERS[key]
+    raster, origin = _rasterise_road(road, cell)
+    raster.flags.writeable = False
+    _RASTERS[key] = (raster, origin)
+    while len(_RASTERS) > _RASTERS_KEPT:
+        _RASTERS.popitem(last=False)
+    return raster, origin
 
 
 def _rasterise_road(road: RoadLayout | None, cell: float) -> tuple[np.ndarray, tuple[float, float]]:

@@ -155,6 +155,30 @@ def test_road_channel_follows_a_diagonal_lane() -> None:
     assert road_map[15, 25] == 1.0
 
 
+def test_road_raster_is_computed_once_per_road_and_reused_across_maps() -> None:
+    from mixedtraffic import velocity_map
+
+    def layout(shift: float) -> RoadLayout:
+        return RoadLayout(
+            centrelines=(np.array([[0.0, shift], [300.0, shift]]),), widths=(4.0,), lane_slots=(0,), lanes_count=1
+        )
+
+    base = make_scene([[120, 0]], [25], [AV])
+    scene = type(base)(**{**base.__dict__, "road": layout(0.0)})
+    first = small_map().frame(scene)[0, ROAD_C]
+    raster = small_map()._road_raster  # unset until a frame is drawn
+    assert raster.size == 0
+    again = small_map()  # a new model, as the env builds at each reset, on an equal but new road
+    equal = type(base)(**{**base.__dict__, "road": layout(0.0)})
+    np.testing.assert_array_equal(again.frame(equal)[0, ROAD_C], first)
+    cached = [value for key, value in velocity_map._RASTERS.items() if key[2][0][1] == equal.road.centrelines[0].tobytes()]
+    assert len(cached) == 1 and again._road_raster is cached[0][0]  # the same array, not recomputed
+    assert not again._road_raster.flags.writeable
+    moved = type(base)(**{**base.__dict__, "road": layout(2.0)})  # another road gets its own raster
+    shifted = small_map().frame(moved)[0, ROAD_C]
+    assert not np.array_equal(shifted, first)
+
+
 # ---------------------------------------------------------------- history
 
 
