@@ -62,3 +62,14 @@ def test_extractor_for_picks_by_shape_and_rejects_unknown_names() -> None:
         extractor_for(KinematicsObservation().space(), "resnet")
     with pytest.raises(ValueError, match="4-D Box"):
         VelocityMapConv3D(KinematicsObservation().space())
+
+
+@pytest.mark.parametrize("extractor", [VelocityMapConv3D, StackedConv2D])
+def test_channel_widths_are_configurable_and_checked(extractor: type) -> None:
+    space = VelocityMap(ahead=20, behind=10, lateral=6, history=3).space()
+    net = extractor(space, channels=[4, 6])
+    assert (net.convolutions[0].out_channels, net.convolutions[2].out_channels) == (4, 6)
+    assert net(th.as_tensor(space.sample()[None])).shape == (1, 128)
+    for bad in ((0, 4), (4,), (4.0, 6), "16,32"):
+        with pytest.raises(ValueError, match="channels="):
+            extractor(space, channels=bad)

@@ -132,3 +132,37 @@ def test_train_command_passes_social_json_and_rejects_bad_json(capsys: pytest.Ca
         with pytest.raises(SystemExit):
             parser.parse_args(["train", "--out", "x", "--social", bad])
         assert "--social" in capsys.readouterr().err
+
+
+def test_cpu_knobs_reach_the_learner_the_extractor_and_the_map(tmp_path: Path) -> None:
+    parser = argparse.ArgumentParser()
+    add_train_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(
+        ["train", "--out", "x", "--observation", "velocity_map", "--train-freq", "3", "--channels", "8,12",
+         "--resolution", "2"]
+    )
+    config = training_config(args)
+    assert config.train_freq == 3 and config.extractor_params == {"channels": [8, 12]}
+    assert config.env_config()["observation"] == {"type": "velocity_map", "resolution": 2.0}
+    small = TrainingConfig(
+        observation="velocity_map",
+        observation_params={"resolution": 3.0, "ahead": 30.0, "behind": 15.0, "lateral": 6.0, "history": 3},
+        extractor_params={"channels": [4, 6]},
+        train_freq=3,
+        episodes=2,
+        **SMALL,
+        dqn=DQN,
+    )
+    trainer = run_training(small, tmp_path / "run", progress=False)
+    model = trainer.model
+    convolutions = model.q_net.features_extractor.convolutions
+    assert (convolutions[0].out_channels, convolutions[2].out_channels) == (4, 6)
+    assert model.observation_space.shape == (5, 3, 4, 15)  # 12 m / 3 m/px rows, 45 m / 3 m/px columns
+    assert model.train_freq.frequency == 3
+    card = json.loads((tmp_path / "run" / "final" / "checkpoint.json").read_text())
+    assert card["config"]["train_freq"] == 3 and card["config"]["extractor_params"] == {"channels": [4, 6]}
+    for bad in (["--train-freq", "0"], ["--channels", "16"], ["--channels", "a,b"]):
+        with pytest.raises((SystemExit, ValueError)):
+            training_config(parser.parse_args(["train", "--out", "x", *bad]))
+    with pytest.raises(ValueError, match="train_freq"):
+        TrainingConfig(episodes=1, train_freq=0)

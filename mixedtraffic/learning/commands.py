@@ -60,6 +60,21 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     _environment_options(parser)
     parser.add_argument("--extractor", choices=("auto", "mlp", "conv3d", "conv2d"), default="auto")
+    parser.add_argument(
+        "--channels",
+        type=_channels,
+        default=None,
+        help="output channels of the two convolutions, e.g. 16,32 (default: the extractor's)",
+    )
+    parser.add_argument(
+        "--resolution", type=float, default=None, help="VelocityMap pixel size [m/px] (default: the map's, 1.0)"
+    )
+    parser.add_argument(
+        "--train-freq",
+        type=int,
+        default=TrainingConfig(episodes=1).train_freq,
+        help="env steps between gradient steps",
+    )
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="budget in episodes (default 10000)")
     budget.add_argument("--steps", type=int, help="budget in env steps")
@@ -94,6 +109,17 @@ def json_object(text: str) -> dict[str, Any]:
     return value
 
 
+def _channels(text: str) -> list[int]:
+    """An argparse ``type``: two positive channel counts, "16,32"."""
+    try:
+        values = [int(part) for part in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 2 or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be two positive integers, e.g. 16,32")
+    return values
+
+
 def training_config(args: argparse.Namespace) -> TrainingConfig:
     """The :class:`TrainingConfig` of parsed ``train`` arguments."""
     dqn: dict[str, Any] = {}
@@ -108,6 +134,9 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "safety_threshold": args.safety_threshold,
         "observation": args.observation,
         "extractor": args.extractor,
+        "extractor_params": {} if args.channels is None else {"channels": args.channels},
+        "observation_params": {} if args.resolution is None else {"resolution": args.resolution},
+        "train_freq": args.train_freq,
         "agents": args.agents,
         "humans": args.humans,
         "duration": args.duration,

@@ -37,6 +37,8 @@ class TrainingConfig:
     :param observation: "kinematics" or "velocity_map"
     :param observation_params: parameters of the observation model
     :param extractor: "auto", "mlp", "conv3d" or "conv2d"
+    :param extractor_params: keyword arguments of the extractor (e.g. ``{"channels": [16, 32]}``
+        for the convolutions' output channels)
     :param agents: number of AVs N
     :param humans: number of HVs M (the mission HV included)
     :param duration: episode length [s]
@@ -44,6 +46,8 @@ class TrainingConfig:
     :param steps: budget in env steps (or None with ``episodes``)
     :param seed: seed of the learner and the env
     :param rotation_steps: env steps between syncs w⁻ ← w⁺ and learner rotations
+    :param train_freq: env steps between gradient steps (SB3's ``train_freq``; the paper does not
+        fix it)
     :param share_experience: store the partners' transitions too
     :param checkpoint_every: episodes between checkpoints
     :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
@@ -58,6 +62,7 @@ class TrainingConfig:
     observation: str = "kinematics"
     observation_params: dict[str, Any] = field(default_factory=dict)
     extractor: str = "auto"
+    extractor_params: dict[str, Any] = field(default_factory=dict)
     agents: int = 4
     humans: int = 18
     duration: float = 20.0  # [s]
@@ -65,6 +70,7 @@ class TrainingConfig:
     steps: int | None = None
     seed: int = 0
     rotation_steps: int = 1_000  # [env steps]
+    train_freq: int = 1  # [env steps]
     share_experience: bool = False
     checkpoint_every: int = 500  # [episodes]
     dqn: dict[str, Any] = field(default_factory=dict)
@@ -85,6 +91,10 @@ class TrainingConfig:
             raise ValueError(
                 f"observation={self.observation!r} is unknown; choose 'kinematics' or 'velocity_map'"
             )
+        if isinstance(self.train_freq, bool) or not isinstance(self.train_freq, int) or self.train_freq < 1:
+            raise ValueError(f"train_freq={self.train_freq!r} must be an integer >= 1 [env steps]")
+        if not isinstance(self.extractor_params, dict):
+            raise ValueError(f"extractor_params={self.extractor_params!r} must be a dict")
         allowed = set(inspect.signature(social_sum).parameters)
         unknown = sorted(set(self.social) - allowed)
         if unknown:
@@ -109,7 +119,13 @@ class TrainingConfig:
 
     def agent_kwargs(self) -> dict[str, Any]:
         """SafeDQN arguments of this run."""
-        return {"extractor": self.extractor, "safety": self.safety_threshold > 0, **self.dqn}
+        return {
+            "extractor": self.extractor,
+            "extractor_kwargs": dict(self.extractor_params),
+            "safety": self.safety_threshold > 0,
+            "train_freq": self.train_freq,
+            **self.dqn,
+        }
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)

@@ -50,6 +50,14 @@ def _box_shape(observation_space: spaces.Space[Any], ndim: int, name: str) -> tu
     return tuple(int(s) for s in observation_space.shape)
 
 
+def _channel_pair(channels: Any) -> tuple[int, int]:
+    """``channels`` as two positive ints, or a ValueError naming the parameter."""
+    values = tuple(channels) if isinstance(channels, list | tuple) else ()
+    if len(values) != 2 or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in values):
+        raise ValueError(f"channels={channels!r} must be two positive integers, e.g. (16, 32)")
+    return values[0], values[1]
+
+
 class KinematicsMLP(BaseFeaturesExtractor):
     """Flatten the kinematic vector, then ``Linear → ReLU → Linear → ReLU``.
 
@@ -91,6 +99,7 @@ class VelocityMapConv3D(BaseFeaturesExtractor):
         channels: tuple[int, int] = (16, 32),
     ) -> None:
         super().__init__(observation_space, features_dim)
+        channels = _channel_pair(channels)
         c, t, h, w = _box_shape(observation_space, 4, "VelocityMapConv3D")
         patch = (min(4, h), min(4, w))  # 4 x 4 px, or less on a tiny map
         first_t = min(2, t)
@@ -125,6 +134,7 @@ class StackedConv2D(BaseFeaturesExtractor):
         channels: tuple[int, int] = (16, 32),
     ) -> None:
         super().__init__(observation_space, features_dim)
+        channels = _channel_pair(channels)
         shape = observation_space.shape or ()
         if not isinstance(observation_space, spaces.Box) or len(shape) not in (3, 4):
             raise ValueError(f"StackedConv2D needs a 3-D or 4-D Box; got {observation_space!r}")
