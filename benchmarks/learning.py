@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,12 @@ ENV_ID = "mixedtraffic/merge-v0"
 PAPER_EPISODES = 10_000
 
 
+PIPELINES = {  # name -> env config overrides (observation) and the extractor the learner uses
+    "kinematics + MLP": {"observation": {"type": "kinematics"}},
+    "VelocityMap + Conv3D": {"observation": {"type": "velocity_map"}},
+}
+
+
 def env_only(config: dict[str, Any], steps: int, random: bool, seed: int = 0) -> tuple[float, float]:
     """Env steps/s and mean episode length [steps] with a random (or IDLE) learner, IDLE partners."""
     view = LearnerView(gym.make(ENV_ID, config=config))
@@ -77,9 +84,11 @@ def env_only(config: dict[str, Any], steps: int, random: bool, seed: int = 0) ->
     return steps / (time.perf_counter() - start), float(np.mean(lengths or [length]))
 
 
-def pipeline(config: dict[str, Any], steps: int, share: bool, seed: int = 0) -> tuple[float, float]:
+def pipeline(
+    config: dict[str, Any], steps: int, share: bool, seed: int = 0, train_freq: int = 1
+) -> tuple[float, float]:
     """Env steps/s of semi-sequential SafeDQN training after a short prefill, mean episode length."""
-    agent = {"prefill_episodes": 2, "buffer_size": 8_000}
+    agent = {"prefill_episodes": 2, "buffer_size": 8_000, "train_freq": train_freq}
     trainer = SemiSequentialTrainer(ENV_ID, config, agent, rotation_steps=100, share_experience=share, seed=seed)
     trainer.train(steps=60)  # prefill and warm up
     model = trainer.model
@@ -91,25 +100,32 @@ def pipeline(config: dict[str, Any], steps: int, share: bool, seed: int = 0) -> 
     return (model.num_timesteps - before_steps) / elapsed, (model.num_timesteps - before_steps) / episodes
 
 
+def _load() -> str:
+    return "load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
 def throughput(args: argparse.Namespace) -> None:
     th.set_num_threads(1)
-    config = {"behaviour": "aggressive"}  # defaults: 4 AVs, 18 HVs, 20 s, 15 Hz / 1 Hz
     agents = 4
-    print(f"merge, aggressive HVs, 4 AVs, 18 HVs, 20 s episodes; {args.steps} steps each (noisy, shared CPU)")
-    rows = [("env alone (IDLE learner, mask computed)", *env_only(config, args.steps, False))]
-    rows.append(("env alone (random learner, mask computed)", *env_only(config, args.steps, True)))
-    rows.append(("full pipeline (env + mask + partners + SafeDQN)", *pipeline(config, args.steps, False)))
-    rows.append(("full pipeline, share_experience", *pipeline(config, args.steps, True)))
-    base = rows[0][1]
-    for name, sps, length in rows:
-        hours = PAPER_EPISODES * length / sps / 3600
-        print(
-            f"{name:50s} {sps:6.1f} env steps/s  {agents * sps:6.1f} agent-steps/s  "
-            f"({sps / base:.2f}x env)  mean episode {length:4.1f} steps  "
-            f"-> 10,000 episodes in {hours:.2f} h"
-        )
-    worst = PAPER_EPISODES * 20 / rows[2][1] / 3600
-    print(f"worst case (every episode runs its 20 steps): {worst:.2f} h for the paper schedule")
+    print(f"merge, aggressive HVs, 4 AVs, 18 HVs, 20 s episodes; {args.steps} steps each, one process, 1 torch thread")
+    print(_load())
+    for name, overrides in PIPELINES.items():
+        if args.pipelines and name.split()[0].lower() not in args.pipelines:
+            continue
+        config = {"behaviour": "aggressive", **overrides}
+        rows = [("env alone (random learner, mask computed)", *env_only(config, args.steps, True))]
+        for k in args.train_freq:
+            rows.append((f"full pipeline, train_freq {k}", *pipeline(config, args.steps, False, train_freq=k)))
+        base = rows[0][1]
+        print(f"\n{name}")
+        for label, sps, length in rows:
+            minutes = PAPER_EPISODES * length / sps / 60
+            print(
+                f"  {label:44s} {sps:6.1f} env steps/s  {agents * sps:6.1f} agent-steps/s  "
+                f"({sps / base:.2f}x env)  mean episode {length:4.1f} steps  "
+                f"-> 10,000 episodes in {minutes:.0f} min"
+            )
+    print(_load())
 
 
 def quality(args: argparse.Namespace) -> None:
@@ -170,6 +186,103 @@ def quality(args: argparse.Namespace) -> None:
         print(f"{label:32s} {_line(report)}", flush=True)
         path.write_text(json.dumps(results, indent=2, default=str))
     print(f"results: {path}")
+
+
+def cpu_defaults(args: argparse.Namespace) -> None:
+    """Train the full method at each ``train_freq`` on the same seeds and compare the curves.
+
+    Every run: merge, mixed HVs, VelocityMap + Conv3D, mask on, φ = 45°, the paper's
+    hyper-parameters, ``--episodes`` each; only ``train_freq`` differs. Each run's training log
+    gives the learning curve (mean learner return, crash % and mission-failure % per window of
+    episodes); each final policy is tested on the same seeded episodes (merge, aggressive HVs,
+    mask on). Runs resume, and ``<out>/cpu_defaults.json`` grows as they finish.
+    """
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "cpu_defaults.json"
+    results: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"runs": {}}
+    results["command"] = vars(args)
+    windows = args.windows
+    for k in args.train_freqs:
+        for seed in args.seeds:
+            key = f"train_freq={k} seed={seed}"
+            if key in results["runs"] and results["runs"][key].get("episodes") == args.episodes:
+                continue
+            config = TrainingConfig(
+                scenario="merge",
+                behaviour="mixed",
+                observation="velocity_map",
+                train_freq=k,
+                episodes=args.episodes,
+                seed=seed,
+                checkpoint_every=max(args.episodes // 4, 1),
+            )
+            folder = out / f"tf{k}" / f"s{seed}"
+            load_before = os.getloadavg()[0]
+            start = time.perf_counter()
+            trainer = run_training(config, folder, resume=True, progress=not args.no_progress)
+            minutes = (time.perf_counter() - start) / 60
+            log = _training_log(folder / "episodes.csv")
+            curve = []
+            for window in np.array_split(np.arange(len(log["return"])), windows):
+                curve.append({name: float(np.mean(values[window])) for name, values in log.items()})
+            test_config = config.env_config()
+            test_config.update(behaviour="aggressive")
+            test_config.pop("reward")  # C, MF and DT do not depend on the reward
+            report = evaluate(folder / "final", ENV_ID, test_config, args.test_episodes, args.test_seed, safe=True)
+            results["runs"][key] = {
+                "train_freq": k,
+                "seed": seed,
+                "episodes": trainer.model.completed_episodes,
+                "env_steps": trainer.model.num_timesteps,
+                "minutes": minutes,
+                "load_at_start": load_before,
+                "curve": curve,
+                "test": report.summary(),
+            }
+            print(f"{key}: {minutes:.1f} min, {_line(report)}", flush=True)
+            path.write_text(json.dumps(results, indent=2, default=str))
+    _print_cpu_defaults(results, args.train_freqs, windows)
+
+
+def _training_log(path: Path) -> dict[str, np.ndarray]:
+    import csv
+
+    with path.open() as file:
+        rows = list(csv.DictReader(file))
+    return {
+        "return": np.array([float(r["return"]) for r in rows]),
+        "crash %": np.array([100.0 * int(r["crashed"]) for r in rows]),
+        "MF %": np.array([100.0 * (r["mission"] != "accomplished") for r in rows]),
+    }
+
+
+def _print_cpu_defaults(results: dict[str, Any], train_freqs: list[int], windows: int) -> None:
+    runs = results["runs"]
+    print(f"\nlearning curves: mean over seeds [95% t interval], {windows} windows of the training episodes")
+    by_k = {k: [r for r in runs.values() if r["train_freq"] == k] for k in train_freqs}
+    for name in ("return", "crash %", "MF %"):
+        print(f"  {name}")
+        for k, group in by_k.items():
+            if not group:
+                continue
+            cells = []
+            for w in range(windows):
+                e = mean_interval(r["curve"][w][name] for r in group)
+                cells.append(f"{e.value:6.2f} [{e.low:6.2f}, {e.high:6.2f}]")
+            print(f"    train_freq {k} (n={len(group)}): " + "  ".join(cells))
+    print("  test, merge, aggressive HVs, mask on: mean over seeds [95% t interval]; wall time per run")
+    for k, group in by_k.items():
+        if not group:
+            continue
+        c = mean_interval(r["test"]["C"] for r in group)
+        mf = mean_interval(r["test"]["MF"] for r in group)
+        minutes = np.mean([r["minutes"] for r in group])
+        steps = np.mean([r["env_steps"] / (60 * r["minutes"]) for r in group])
+        print(
+            f"    train_freq {k} (n={len(group)}): C {c.value:5.1f} [{c.low:5.1f}, {c.high:5.1f}]  "
+            f"MF {mf.value:5.1f} [{mf.low:5.1f}, {mf.high:5.1f}]  {minutes:5.1f} min/run  {steps:5.1f} env steps/s"
+        )
 
 
 def summary(args: argparse.Namespace) -> None:
@@ -238,6 +351,8 @@ def main() -> None:
     sub = parser.add_subparsers(dest="what", required=True)
     t = sub.add_parser("throughput")
     t.add_argument("--steps", type=int, default=400)
+    t.add_argument("--train-freq", type=int, nargs="+", default=[1, 2, 4], help="gradient steps every k env steps")
+    t.add_argument("--pipelines", nargs="*", choices=["kinematics", "velocitymap"], default=[])
     q = sub.add_parser("quality")
     q.add_argument("--episodes", type=int, default=600)
     q.add_argument("--prefill", type=int, default=50)
@@ -257,11 +372,20 @@ def main() -> None:
     q.add_argument("--scripted", nargs="*", default=[], choices=["yielding", "blocking", "keep-headway"])
     q.add_argument("--out", default="runs/bench_learning")
     q.add_argument("--no-progress", action="store_true")
+    d = sub.add_parser("cpu-defaults")
+    d.add_argument("--episodes", type=int, default=600)
+    d.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    d.add_argument("--train-freqs", type=int, nargs="+", default=[4, 1])
+    d.add_argument("--windows", type=int, default=5)
+    d.add_argument("--test-episodes", type=int, default=100)
+    d.add_argument("--test-seed", type=int, default=100_000)
+    d.add_argument("--out", default="runs/cpu_defaults")
+    d.add_argument("--no-progress", action="store_true")
     m = sub.add_parser("summary")
     m.add_argument("folders", nargs="+", help="output folders of `quality` runs")
     m.add_argument("--json", help="also write the means and the paired gaps to this file")
     args = parser.parse_args()
-    {"throughput": throughput, "quality": quality, "summary": summary}[args.what](args)
+    {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults}[args.what](args)
 
 
 if __name__ == "__main__":
