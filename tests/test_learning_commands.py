@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -166,3 +167,36 @@ def test_cpu_knobs_reach_the_learner_the_extractor_and_the_map(tmp_path: Path) -
             training_config(parser.parse_args(["train", "--out", "x", *bad]))
     with pytest.raises(ValueError, match="train_freq"):
         TrainingConfig(episodes=1, train_freq=0)
+
+
+def test_budgets_must_be_positive_and_zero_is_not_the_default() -> None:
+    parser = argparse.ArgumentParser()
+    add_train_parser(parser.add_subparsers(dest="command"))
+    assert training_config(parser.parse_args(["train", "--out", "x"])).episodes == 10_000
+    for bad in (["--episodes", "0"], ["--episodes", "-5"], ["--steps", "0"], ["--checkpoint-every", "0"]):
+        with pytest.raises(ValueError, match=bad[0].lstrip("-").replace("-", "_")):
+            training_config(parser.parse_args(["train", "--out", "x", *bad]))
+
+
+def test_the_episode_log_is_flushed_row_by_row_and_gets_its_header_back(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "episodes.csv").write_text("")  # what a kill before the first flush used to leave
+    config = TrainingConfig(episodes=3, **SMALL, dqn=DQN)
+    seen: list[int] = []
+    from mixedtraffic.learning import training
+
+    original = training.TrainingMonitor._end_episode
+
+    def spy(self: Any, model: Any, info: Any) -> None:
+        original(self, model, info)
+        seen.append(len((out / "episodes.csv").read_text().splitlines()))  # read while the file is open
+
+    training.TrainingMonitor._end_episode = spy  # type: ignore[method-assign]
+    try:
+        run_training(config, out, progress=False)
+    finally:
+        training.TrainingMonitor._end_episode = original  # type: ignore[method-assign]
+    assert seen == [2, 3, 4]  # the header, then one more row per finished episode
+    with (out / "episodes.csv").open() as file:
+        assert [int(row["episode"]) for row in csv.DictReader(file)] == [1, 2, 3]

@@ -140,7 +140,7 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "agents": args.agents,
         "humans": args.humans,
         "duration": args.duration,
-        "episodes": args.episodes if args.episodes or args.steps else 10_000,
+        "episodes": 10_000 if args.episodes is None and args.steps is None else args.episodes,
         "steps": args.steps,
         "seed": args.seed,
         "rotation_steps": args.rotation_steps,

@@ -83,6 +83,10 @@ class TrainingConfig:
             raise ValueError(
                 f"give exactly one budget: episodes={self.episodes!r}, steps={self.steps!r}"
             )
+        for name in ("episodes", "steps", "checkpoint_every", "rotation_steps"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+                raise ValueError(f"{name}={value!r} must be a positive integer")
         if not 0 <= self.phi_degrees <= 90:
             raise ValueError(f"phi_degrees={self.phi_degrees!r} must lie in [0, 90] [°]")
         if not self.safety_threshold >= 0:

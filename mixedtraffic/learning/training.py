@@ -58,7 +58,7 @@ class TrainingMonitor(BaseCallback):
         self.log_path = out / "episodes.csv"
 
     def _on_training_start(self) -> None:
-        new_file = not self.log_path.exists()
+        new_file = not self.log_path.exists() or self.log_path.stat().st_size == 0
         self.log_file = self.log_path.open("a", newline="")
         self.log = csv.writer(self.log_file)
         if new_file:
@@ -104,6 +104,7 @@ class TrainingMonitor(BaseCallback):
                 f"{model.exploration_rate:.4f}",
             ]
         )
+        self.log_file.flush()  # a killed run keeps every finished episode
         self.episode_return, self.episode_length = 0.0, 0
         if self.bar is not None:
             elapsed = max(time.perf_counter() - self.started, 1e-9)
