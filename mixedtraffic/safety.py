@@ -146,6 +146,9 @@ class SafetyMask:
         a positive number [m/s²]
     :param speed_time_constant: τ_a of the AVs' speed controller [s]
     :param lateral_time_constant: τ_lat of the lane-change lateral response [s]
+    :param compiled: score the "reactive" and "constant" predictions with the compiled kernel of
+        :mod:`~mixedtraffic.safety_kernel`: the same scores as the numpy path, about 4 times
+        faster, compiled on first use (about 2 s, once: it is cached on disk). False: numpy only
 
     >>> from mixedtraffic.scene import AV, HV, make_scene
     >>> scene = make_scene([[0, 4], [45, 4]], [30, 20], [AV, HV])  # 40 m gap, closing at 10 m/s
@@ -164,8 +167,11 @@ class SafetyMask:
     follower_braking: float = 3.5
     speed_time_constant: float = ControlledVehicle.TAU_ACC
     lateral_time_constant: float = ControlledVehicle.TAU_LATERAL
+    compiled: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.compiled, bool | np.bool_):
+            raise ValueError(f"compiled={self.compiled!r} must be True or False")
         for key in ("threshold", "horizon", "step", "speed_time_constant", "lateral_time_constant"):
             value = getattr(self, key)
             if not (np.isfinite(value) and value >= 0 and (key == "threshold" or value > 0)):
@@ -229,6 +235,28 @@ class SafetyMask:
         new_lane = self._action_lanes(scene, ego)  # (N, 5) target lane slot per action
         ego_x, ego_v, ego_y = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t)
         oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
+        if self.compiled and self.others != "idm":
+            scores = self._compiled_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+        else:
+            scores = self._scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+        scores[self._alongside(scene, ego, new_lane)] = 0.0
+        mask = scores >= self.threshold
+        mask[scene.crashed[ego]] = True  # a crashed AV's action changes nothing
+        return SafetyAssessment(scores=scores, mask=mask, threshold=self.threshold)
+
+    def _scores(
+        self,
+        scene: Scene,
+        ego: np.ndarray,
+        new_lane: np.ndarray,
+        ego_x: np.ndarray,
+        ego_v: np.ndarray,
+        ego_y: np.ndarray,
+        oth_y: np.ndarray,
+        t: np.ndarray,
+        lane_width: float,
+    ) -> np.ndarray:
+        """(N, 5) smallest TTC [s] over the other vehicles and planning steps, in numpy."""
         if self.others == "idm":
             oth_x, oth_v = self._predict_idm(scene, ego, ego_x, ego_v, ego_y, oth_y, lane_width)
         elif self.others == "reactive":
@@ -248,11 +276,52 @@ class SafetyMask:
         with np.errstate(divide="ignore", invalid="ignore"):
             ttc = np.where(closing > 0, gap / closing, np.inf)
         ttc = np.where(gap <= 0, 0.0, ttc)
-        scores = np.where(in_path, ttc, np.inf).min(axis=(2, 3))
-        scores[self._alongside(scene, ego, new_lane)] = 0.0
-        mask = scores >= self.threshold
-        mask[scene.crashed[ego]] = True  # a crashed AV's action changes nothing
-        return SafetyAssessment(scores=scores, mask=mask, threshold=self.threshold)
+        scores: np.ndarray = np.where(in_path, ttc, np.inf).min(axis=(2, 3))
+        return scores
+
+    def _compiled_scores(
+        self,
+        scene: Scene,
+        ego: np.ndarray,
+        new_lane: np.ndarray,
+        ego_x: np.ndarray,
+        ego_v: np.ndarray,
+        ego_y: np.ndarray,
+        oth_y: np.ndarray,
+        t: np.ndarray,
+        lane_width: float,
+    ) -> np.ndarray:
+        """:meth:`_scores` for "reactive" and "constant", by :func:`~mixedtraffic.safety_kernel.ttc_scores`."""
+        from mixedtraffic.safety_kernel import ttc_scores
+
+        x_c, v_c = _predict_constant(scene, t)
+        if self.others == "reactive":
+            follower = self._followers(scene, ego, new_lane)
+        else:
+            follower = np.zeros((ego.size, ACTIONS_COUNT, scene.count), dtype=bool)
+
+        def floats(array: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(array, dtype=float)
+
+        scores: np.ndarray = ttc_scores(
+            np.ascontiguousarray(ego, dtype=np.int64),
+            floats(ego_x),
+            floats(ego_v),
+            floats(ego_y),
+            floats(scene.position[:, 0]),
+            floats(scene.velocity[:, 0]),
+            floats(x_c),
+            floats(v_c),
+            floats(oth_y),
+            floats(scene.length),
+            floats(scene.width),
+            np.ascontiguousarray(follower),
+            floats(t),
+            float(self.follower_delay),
+            float(self.follower_braking),
+            float(lane_width),
+        )
+        return scores
 
     def _action_lanes(self, scene: Scene, ego: np.ndarray) -> np.ndarray:
         """(N, 5) target lane slot of each action; an unreachable lane change keeps the lane."""
@@ -330,14 +399,7 @@ class SafetyMask:
         """
         x_c, v_c = _predict_constant(scene, t)  # (n, K)
         n_agents, n, steps = ego.size, scene.count, t.size
-        lane = scene.target_lane[ego].astype(int)  # (N,)
-        keeps = new_lane == lane[:, None]  # (N, 5)
-        behind = scene.position[None, :, 0] < scene.position[ego, 0][:, None]  # (N, n)
-        same_lane = (scene.lane[None, :] == lane[:, None]) | (
-            scene.target_lane[None, :] == lane[:, None]
-        )
-        human = (scene.kind != AV) & ~scene.crashed  # (n,)
-        follower = keeps[:, :, None] & (behind & same_lane & human[None, :])[:, None, :]
+        follower = self._followers(scene, ego, new_lane)
         if not follower.any():
             shape = (n_agents, ACTIONS_COUNT, n, steps)
             return np.broadcast_to(x_c, shape), np.broadcast_to(v_c, shape)
@@ -355,6 +417,16 @@ class SafetyMask:
             xs[..., k], vs[..., k] = x, v
             previous_t = t[k]
         return np.where(follower[..., None], xs, x_c), np.where(follower[..., None], vs, v_c)
+
+    def _followers(self, scene: Scene, ego: np.ndarray, new_lane: np.ndarray) -> np.ndarray:
+        """(N, 5, n) whether vehicle j brakes for AV i under action a (see :meth:`_predict_reactive`)."""
+        lane = scene.target_lane[ego].astype(int)  # (N,)
+        keeps = new_lane == lane[:, None]  # (N, 5)
+        behind = scene.position[None, :, 0] < scene.position[ego, 0][:, None]  # (N, n)
+        same_lane = (scene.lane[None, :] == lane[:, None]) | (scene.target_lane[None, :] == lane[:, None])
+        human = (scene.kind != AV) & ~scene.crashed  # (n,)
+        follower: np.ndarray = keeps[:, :, None] & (behind & same_lane & human[None, :])[:, None, :]
+        return follower
 
     def _predict_idm(
         self,

@@ -316,5 +316,36 @@ def test_wrapper_replaces_unsafe_actions_and_reports_them() -> None:
     assert info["safety_interventions"] == ()
 
 
+def traffic_scenes() -> list[Scene]:
+    """Scenes of seeded random-action episodes: both scenarios, every behaviour, crashes included."""
+    scenes = []
+    for scenario in ("merge", "exit"):
+        for k, behaviour in enumerate(("aggressive", "moderate", "conservative", "mixed")):
+            env = MixedTrafficEnv(scenario, config={"behaviour": behaviour, "safety": None})
+            env.reset(seed=k)
+            rng = np.random.default_rng(k)
+            for _ in range(8):
+                scenes.append(env.scene())
+                _, _, terminated, truncated, _ = env.step(tuple(int(a) for a in rng.integers(5, size=4)))
+                if terminated or truncated:
+                    env.reset(seed=k + 10)
+    return scenes
+
+
+@pytest.mark.parametrize("others", ["reactive", "constant"])
+def test_compiled_scores_equal_the_numpy_path(others: str) -> None:
+    scenes = [*traffic_scenes(), closing_on_slow_leader(), tailgater(6.0), tailgater(30.0)]
+    crashed = traffic_scenes()[3]
+    scenes.append(type(crashed)(**{**crashed.__dict__, "crashed": np.arange(crashed.count) % 3 == 0}))
+    assert any(scene.crashed.any() for scene in scenes)
+    compiled, plain = SafetyMask(others=others), SafetyMask(others=others, compiled=False)
+    for scene in scenes:
+        a, b = compiled.evaluate(scene), plain.evaluate(scene)
+        np.testing.assert_allclose(a.scores, b.scores, rtol=1e-12, atol=0)  # inf where inf
+        np.testing.assert_array_equal(a.mask, b.mask)
+    masked = [plain.evaluate(scene).mask for scene in scenes]
+    assert any(not m.all() for m in masked) and any(m.any() for m in masked)  # both verdicts occur
+
+
 def test_module_doctests() -> None:
     assert doctest.testmod(safety_module).failed == 0
