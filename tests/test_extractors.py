@@ -73,3 +73,29 @@ def test_channel_widths_are_configurable_and_checked(extractor: type) -> None:
     for bad in ((0, 4), (4,), (4.0, 6), "16,32"):
         with pytest.raises(ValueError, match="channels="):
             extractor(space, channels=bad)
+
+
+@pytest.mark.parametrize(
+    ("shape", "size", "reference"),
+    [
+        ((3, 32, 1, 4, 11), (1, 4, 8), th.nn.AdaptiveAvgPool3d),
+        ((2, 4, 3, 7, 22), (1, 4, 8), th.nn.AdaptiveAvgPool3d),
+        ((3, 32, 4, 11), (4, 8), th.nn.AdaptiveAvgPool2d),
+        ((2, 5, 9, 5), (4, 8), th.nn.AdaptiveAvgPool2d),  # growing an axis repeats values
+    ],
+)
+def test_average_pool_matches_adaptive_pooling_values_and_gradients(
+    shape: tuple[int, ...], size: tuple[int, ...], reference: type
+) -> None:
+    from mixedtraffic.learning.extractors import AveragePool
+
+    x = th.rand(*shape, generator=th.Generator().manual_seed(0), requires_grad=True)
+    weights = th.rand(*shape[:-len(size)], *size, generator=th.Generator().manual_seed(1))
+    ours, theirs = AveragePool(size)(x), reference(size)(x)
+    assert ours.shape == theirs.shape
+    th.testing.assert_close(ours, theirs, rtol=1e-6, atol=1e-6)
+    (gradient,) = th.autograd.grad((ours * weights).sum(), x)
+    (expected,) = th.autograd.grad((theirs * weights).sum(), x)
+    th.testing.assert_close(gradient, expected, rtol=1e-6, atol=1e-6)
+    channels_last = x.detach().contiguous(memory_format=th.channels_last_3d if x.dim() == 5 else th.channels_last)
+    th.testing.assert_close(AveragePool(size)(channels_last), theirs.detach(), rtol=1e-6, atol=1e-6)

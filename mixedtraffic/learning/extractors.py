@@ -9,7 +9,7 @@ Q-network puts a small MLP head on the features (``net_arch``) and outputs the f
 
       Conv3d(C → 16, kernel (2, 4, 4), stride (1, 4, 4)) → ReLU      4 x 4 px patches, frame pairs
       Conv3d(16 → 32, kernel (T-1, 3, 3), stride (1, 2, 2)) → ReLU    time folded away
-      AdaptiveAvgPool3d(1, 4, 8) → flatten → Linear(1024 → 128) → ReLU
+      average pool to (1, 4, 8) → flatten → Linear(1024 → 128) → ReLU
 
 - :class:`StackedConv2D`, the "Conv2D + DQN" baseline: the same input with time stacked into
   the channels, ``(C · T, H, W)``, read by 2D convolutions (motion only appears after mixing
@@ -35,6 +35,7 @@ from torch import nn
 
 __all__ = [
     "EXTRACTORS",
+    "AveragePool",
     "KinematicsMLP",
     "StackedConv2D",
     "VelocityMapConv3D",
@@ -56,6 +57,49 @@ def _channel_pair(channels: Any) -> tuple[int, int]:
     if len(values) != 2 or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in values):
         raise ValueError(f"channels={channels!r} must be two positive integers, e.g. (16, 32)")
     return values[0], values[1]
+
+
+class AveragePool(nn.Module):
+    """``nn.AdaptiveAvgPool{2,3}d(output_size)`` as a product with fixed averaging matrices.
+
+    Adaptive pooling averages, along each spatial axis of size n, the windows
+    ``[floor(i n / m), ceil((i + 1) n / m))`` for the m outputs i. That is a linear map of the
+    axis, a fixed (n, m) matrix, so the pool is a matrix product per axis whose size changes (an
+    axis that keeps its size is left alone). On a CPU the product and its gradient take about a
+    tenth of the time of PyTorch's adaptive kernels; the values agree with them to float32
+    rounding (the windows of 3 are summed as thirds). The matrices are built on the first input
+    of each shape; the module has no parameters or state, so checkpoints are unchanged.
+
+    :param output_size: the output's spatial size, one entry per axis
+    """
+
+    def __init__(self, output_size: tuple[int, ...]) -> None:
+        super().__init__()
+        self.output_size = tuple(int(m) for m in output_size)
+        self._matrices: dict[tuple[int, int, th.dtype, th.device], th.Tensor] = {}
+
+    def _matrix(self, n: int, m: int, like: th.Tensor) -> th.Tensor:
+        key = (n, m, like.dtype, like.device)
+        if key not in self._matrices:
+            matrix = th.zeros(n, m, dtype=like.dtype, device=like.device)
+            for i in range(m):
+                start, end = (i * n) // m, -(-((i + 1) * n) // m)
+                matrix[start:end, i] = 1.0 / (end - start)
+            self._matrices[key] = matrix
+        return self._matrices[key]
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        axes = len(self.output_size)
+        x = x.contiguous()
+        for offset, m in enumerate(self.output_size):
+            axis = x.dim() - axes + offset
+            n = x.shape[axis]
+            if n != m:
+                x = (x.movedim(axis, -1) @ self._matrix(n, m, x)).movedim(-1, axis)
+        return x
+
+    def extra_repr(self) -> str:
+        return f"output_size={self.output_size}"
 
 
 class KinematicsMLP(BaseFeaturesExtractor):
@@ -109,7 +153,7 @@ class VelocityMapConv3D(BaseFeaturesExtractor):
             nn.ReLU(),
             nn.Conv3d(channels[0], channels[1], kernel_size=(second_t, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1)),
             nn.ReLU(),
-            nn.AdaptiveAvgPool3d((1, 4, 8)),
+            AveragePool((1, 4, 8)),
             nn.Flatten(),
         )
         self.head = nn.Sequential(nn.Linear(channels[1] * 32, features_dim), nn.ReLU())
@@ -145,7 +189,7 @@ class StackedConv2D(BaseFeaturesExtractor):
             nn.ReLU(),
             nn.Conv2d(channels[0], channels[1], kernel_size=3, stride=2, padding=1),
             nn.ReLU(),
-            nn.AdaptiveAvgPool2d((4, 8)),
+            AveragePool((4, 8)),
             nn.Flatten(),
         )
         self.head = nn.Sequential(nn.Linear(channels[1] * 32, features_dim), nn.ReLU())
