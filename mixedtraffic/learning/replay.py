@@ -217,7 +217,7 @@ class BalancedReplayBuffer(ReplayBuffer):
                 main = ReplayBufferSamples(*(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True)))
             both = th.cat((main.observations, main.next_observations)).float()
         else:
-            sources = [(self, _draw_rows(self, batch_size - rare_count))]
+            sources: list[tuple[ReplayBuffer, np.ndarray]] = [(self, _draw_rows(self, batch_size - rare_count))]
             if rare_count > 0:
                 sources.append((self.rare, _draw_rows(self.rare, rare_count)))
             stacked = np.empty((2 * batch_size, *self.obs_shape), dtype=self.observations.dtype)
