@@ -200,3 +200,10 @@ def test_the_episode_log_is_flushed_row_by_row_and_gets_its_header_back(tmp_path
     assert seen == [2, 3, 4]  # the header, then one more row per finished episode
     with (out / "episodes.csv").open() as file:
         assert [int(row["episode"]) for row in csv.DictReader(file)] == [1, 2, 3]
+
+
+def test_cards_without_train_freq_read_as_one_gradient_step_per_env_step() -> None:
+    card = TrainingConfig(episodes=5, train_freq=3).to_json()
+    assert TrainingConfig.from_json(card).train_freq == 3
+    del card["train_freq"]
+    assert TrainingConfig.from_json(card).train_freq == 1

@@ -137,4 +137,6 @@ class TrainingConfig:
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> TrainingConfig:
         known = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in data.items() if k in known})
+        values = {k: v for k, v in data.items() if k in known}
+        values.setdefault("train_freq", 1)  # cards written before the field trained at 1
+        return cls(**values)
