@@ -176,9 +176,7 @@ class BalancedReplayBuffer(ReplayBuffer):
         :param timeout: whether the episode ended by its time limit (then it bootstraps)
         :param rare: also store it in the rare buffer
         """
-        observation, next_observation = np.asarray(observation), np.asarray(next_observation)
-        if self.channels_last:
-            observation, next_observation = np.moveaxis(observation, 0, -1), np.moveaxis(next_observation, 0, -1)
+        observation, next_observation = self._stored(observation), self._stored(next_observation)
         args = (
             observation[None],
             next_observation[None],
@@ -192,6 +190,25 @@ class BalancedReplayBuffer(ReplayBuffer):
         if rare:
             self.rare.add(*args)
             self.rare_count += 1
+
+    def _stored(self, observation: np.ndarray) -> np.ndarray:
+        """``observation`` in the stored layout (channels last or not) and dtype.
+
+        torch does the transpose and the cast in one pass, several times faster than numpy's
+        float16 conversion, which would otherwise run on assignment into the buffer.
+        """
+        array = np.asarray(observation)
+        stored = self.observations.dtype
+        if array.dtype == stored and not self.channels_last:
+            return array
+        if array.dtype.kind != "f" or stored.kind != "f":
+            return np.moveaxis(array, 0, -1) if self.channels_last else array
+        tensor = th.from_numpy(np.ascontiguousarray(array))
+        if self.channels_last:
+            tensor = tensor.movedim(0, -1)
+        out = np.empty(tensor.shape, dtype=stored)
+        th.from_numpy(out).copy_(tensor)
+        return out
 
     def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
         """A batch of ``batch_size``: a share ``rare_fraction`` from the rare buffer, if any."""
