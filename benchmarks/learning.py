@@ -189,49 +189,58 @@ def quality(args: argparse.Namespace) -> None:
 
 
 def cpu_defaults(args: argparse.Namespace) -> None:
-    """Train the full method at each ``train_freq`` on the same seeds and compare the curves.
+    """Train the full method at each setting on the same seeds and compare the learning curves.
 
     Every run: merge, mixed HVs, VelocityMap + Conv3D, mask on, φ = 45°, the paper's
-    hyper-parameters, ``--episodes`` each; only ``train_freq`` differs. Each run's training log
-    gives the learning curve (mean learner return, crash % and mission-failure % per window of
-    episodes); each final policy is tested on the same seeded episodes (merge, aggressive HVs,
-    mask on). Runs resume, and ``<out>/cpu_defaults.json`` grows as they finish.
+    hyper-parameters, ``--episodes`` each; only ``train_freq`` and the VelocityMap
+    ``resolution`` differ. Each run's training log gives the learning curve (mean learner
+    return, crash % and mission-failure % per window of episodes); each final policy is tested
+    on the same seeded episodes (merge, aggressive HVs, mask on). Runs resume, and
+    ``<out>/cpu_defaults.json`` grows as they finish; ``--print-only`` prints the runs of several
+    output folders together.
     """
+    results: dict[str, Any] = {"runs": {}}
+    for folder in args.also:
+        other = Path(folder) / "cpu_defaults.json"
+        if not other.exists():
+            raise SystemExit(f"cpu-defaults: {other} does not exist (no run of that folder has finished)")
+        results["runs"].update(json.loads(other.read_text())["runs"])
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     path = out / "cpu_defaults.json"
-    results: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"runs": {}}
-    results["command"] = vars(args)
-    windows = args.windows
-    for k in args.train_freqs:
+    if path.exists():
+        results["runs"].update(json.loads(path.read_text())["runs"])
+    for k in [] if args.print_only else args.train_freqs:
         for seed in args.seeds:
-            key = f"train_freq={k} seed={seed}"
+            setting = _setting(k, args.resolution)
+            key = f"{setting} seed={seed}"
             if key in results["runs"] and results["runs"][key].get("episodes") == args.episodes:
                 continue
+            out.mkdir(parents=True, exist_ok=True)
             config = TrainingConfig(
                 scenario="merge",
                 behaviour="mixed",
                 observation="velocity_map",
+                observation_params={} if args.resolution == 1.0 else {"resolution": args.resolution},
                 train_freq=k,
                 episodes=args.episodes,
                 seed=seed,
                 checkpoint_every=max(args.episodes // 4, 1),
             )
-            folder = out / f"tf{k}" / f"s{seed}"
+            folder = out / setting.replace(" ", "_").replace("=", "") / f"s{seed}"
             load_before = os.getloadavg()[0]
             start = time.perf_counter()
             trainer = run_training(config, folder, resume=True, progress=not args.no_progress)
             minutes = (time.perf_counter() - start) / 60
             log = _training_log(folder / "episodes.csv")
             curve = []
-            for window in np.array_split(np.arange(len(log["return"])), windows):
+            for window in np.array_split(np.arange(len(log["return"])), args.windows):
                 curve.append({name: float(np.mean(values[window])) for name, values in log.items()})
             test_config = config.env_config()
             test_config.update(behaviour="aggressive")
             test_config.pop("reward")  # C, MF and DT do not depend on the reward
             report = evaluate(folder / "final", ENV_ID, test_config, args.test_episodes, args.test_seed, safe=True)
             results["runs"][key] = {
-                "train_freq": k,
+                "setting": setting,
                 "seed": seed,
                 "episodes": trainer.model.completed_episodes,
                 "env_steps": trainer.model.num_timesteps,
@@ -241,8 +250,14 @@ def cpu_defaults(args: argparse.Namespace) -> None:
                 "test": report.summary(),
             }
             print(f"{key}: {minutes:.1f} min, {_line(report)}", flush=True)
-            path.write_text(json.dumps(results, indent=2, default=str))
-    _print_cpu_defaults(results, args.train_freqs, windows)
+            own = json.loads(path.read_text())["runs"] if path.exists() else {}
+            own[key] = results["runs"][key]
+            path.write_text(json.dumps({"command": vars(args), "runs": own}, indent=2, default=str))
+    _print_cpu_defaults(results)
+
+
+def _setting(train_freq: int, resolution: float) -> str:
+    return f"train_freq={train_freq} resolution={resolution:g}"
 
 
 def _training_log(path: Path) -> dict[str, np.ndarray]:
@@ -257,31 +272,34 @@ def _training_log(path: Path) -> dict[str, np.ndarray]:
     }
 
 
-def _print_cpu_defaults(results: dict[str, Any], train_freqs: list[int], windows: int) -> None:
-    runs = results["runs"]
+def _print_cpu_defaults(results: dict[str, Any]) -> None:
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for run in results["runs"].values():
+        setting = run.get("setting") or _setting(run["train_freq"], 1.0)  # runs logged before resolution
+        groups.setdefault(setting, []).append(run)
+    if not groups:
+        return
+    windows = min(len(run["curve"]) for group in groups.values() for run in group)
     print(f"\nlearning curves: mean over seeds [95% t interval], {windows} windows of the training episodes")
-    by_k = {k: [r for r in runs.values() if r["train_freq"] == k] for k in train_freqs}
     for name in ("return", "crash %", "MF %"):
         print(f"  {name}")
-        for k, group in by_k.items():
-            if not group:
-                continue
+        for setting, group in sorted(groups.items()):
             cells = []
             for w in range(windows):
                 e = mean_interval(r["curve"][w][name] for r in group)
-                cells.append(f"{e.value:6.2f} [{e.low:6.2f}, {e.high:6.2f}]")
-            print(f"    train_freq {k} (n={len(group)}): " + "  ".join(cells))
+                cells.append(f"{e.value:6.1f} [{e.low:6.1f}, {e.high:6.1f}]")
+            print(f"    {setting:30s} (n={len(group)}): " + "  ".join(cells))
     print("  test, merge, aggressive HVs, mask on: mean over seeds [95% t interval]; wall time per run")
-    for k, group in by_k.items():
-        if not group:
-            continue
+    for setting, group in sorted(groups.items()):
         c = mean_interval(r["test"]["C"] for r in group)
         mf = mean_interval(r["test"]["MF"] for r in group)
         minutes = np.mean([r["minutes"] for r in group])
         steps = np.mean([r["env_steps"] / (60 * r["minutes"]) for r in group])
+        load = np.mean([r["load_at_start"] for r in group])
         print(
-            f"    train_freq {k} (n={len(group)}): C {c.value:5.1f} [{c.low:5.1f}, {c.high:5.1f}]  "
-            f"MF {mf.value:5.1f} [{mf.low:5.1f}, {mf.high:5.1f}]  {minutes:5.1f} min/run  {steps:5.1f} env steps/s"
+            f"    {setting:30s} (n={len(group)}): C {c.value:5.1f} [{c.low:5.1f}, {c.high:5.1f}]  "
+            f"MF {mf.value:5.1f} [{mf.low:5.1f}, {mf.high:5.1f}]  {minutes:5.1f} min/run  "
+            f"{steps:5.1f} env steps/s (load {load:.1f})"
         )
 
 
@@ -376,10 +394,13 @@ def main() -> None:
     d.add_argument("--episodes", type=int, default=600)
     d.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     d.add_argument("--train-freqs", type=int, nargs="+", default=[4, 1])
+    d.add_argument("--resolution", type=float, default=1.0, help="VelocityMap pixel size [m/px] of these runs")
     d.add_argument("--windows", type=int, default=5)
     d.add_argument("--test-episodes", type=int, default=100)
     d.add_argument("--test-seed", type=int, default=100_000)
     d.add_argument("--out", default="runs/cpu_defaults")
+    d.add_argument("--also", nargs="*", default=[], help="other cpu-defaults folders to print with these runs")
+    d.add_argument("--print-only", action="store_true", help="train nothing, print the runs found")
     d.add_argument("--no-progress", action="store_true")
     m = sub.add_parser("summary")
     m.add_argument("folders", nargs="+", help="output folders of `quality` runs")
