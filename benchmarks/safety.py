@@ -62,9 +62,16 @@ def time_per_call(mask: SafetyMask, scenes: list[Scene], repeats: int = 5) -> fl
 def micro_benchmark() -> None:
     rng = np.random.default_rng(0)
     scenes = [random_scene(rng) for _ in range(200)]
+    start = time.perf_counter()
+    SafetyMask().evaluate(scenes[0])  # loads the compiled kernel (compiles it if not cached)
+    print(f"first compiled call (numba import, kernel compile or cache load): {time.perf_counter() - start:.2f} s")
     for others in OTHERS:
         cost = time_per_call(SafetyMask(others=others), scenes)
-        print(f"evaluate, 4 AVs / 22 vehicles, others={others:8s}: {1e3 * cost:.3f} ms per step")
+        line = f"evaluate, 4 AVs / 22 vehicles, others={others:8s}: {1e3 * cost:.3f} ms per step"
+        if others != "idm":  # the compiled kernel against the numpy path, same scenes
+            plain = time_per_call(SafetyMask(others=others, compiled=False), scenes)
+            line += f" (numpy path {1e3 * plain:.3f} ms, {plain / cost:.1f}x)"
+        print(line)
 
 
 def wilson(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
