@@ -109,7 +109,12 @@ def throughput(args: argparse.Namespace) -> None:
     agents = 4
     print(f"merge, aggressive HVs, 4 AVs, 18 HVs, 20 s episodes; {args.steps} steps each, one process, 1 torch thread")
     print(_load())
-    for name, overrides in PIPELINES.items():
+    pipelines = dict(PIPELINES)
+    for resolution in args.resolutions:
+        pipelines[f"VelocityMap {resolution:g} m/px + Conv3D"] = {
+            "observation": {"type": "velocity_map", "resolution": resolution}
+        }
+    for name, overrides in pipelines.items():
         if args.pipelines and name.split()[0].lower() not in args.pipelines:
             continue
         config = {"behaviour": "aggressive", **overrides}
@@ -371,6 +376,9 @@ def main() -> None:
     t.add_argument("--steps", type=int, default=400)
     t.add_argument("--train-freq", type=int, nargs="+", default=[1, 2, 4], help="gradient steps every k env steps")
     t.add_argument("--pipelines", nargs="*", choices=["kinematics", "velocitymap"], default=[])
+    t.add_argument(
+        "--resolutions", type=float, nargs="*", default=[], help="also VelocityMap at these pixel sizes [m/px]"
+    )
     q = sub.add_parser("quality")
     q.add_argument("--episodes", type=int, default=600)
     q.add_argument("--prefill", type=int, default=50)
