@@ -1,35 +1,47 @@
-"""Exact speed-ups of highway-env's simulation frame loop, behind the env's ``fast`` switch.
+"""Speed-ups of highway-env's simulation frame loop, behind the env's ``fast`` switch.
 
 One simulation frame of highway-env 1.12.1 is ``Road.act()`` (every vehicle decides: IDM and
 MOBIL for the HVs, the lane and speed controllers for the AVs) then ``Road.step(dt)`` (every
 vehicle integrates its bicycle model, looks up its closest lane, then all pairs are tested for
-collisions). This module's :class:`FastRoad` accelerates exactly those hot paths:
+collisions). This module's :class:`FastRoad` runs those hot paths as compiled kernels over
+structure-of-arrays state (:mod:`~mixedtraffic.fastsim_kernels`, numba, cached on disk):
 
 - **lane projections** (:mod:`~mixedtraffic.fastsim_lanes`): every vehicle and object on every
-  lane, once per frame, in one array operation; steering, the end-of-lane test, IDM gaps, the
-  neighbour index and the closest lane all read it (the step computes it, the next ``act``
-  reuses it);
+  lane, once per frame; steering, the end-of-lane test, IDM gaps, MOBIL, the neighbour index
+  and the closest lane all read it (the step computes it, the next ``act`` reuses it);
 - **neighbour index** (:mod:`~mixedtraffic.fastsim_frame`): one index per lane sorted by
   longitudinal coordinate; front and rear neighbours are a binary search, not a scan;
-- **IDM, steering** (:mod:`~mixedtraffic.fastsim_controllers`) **and kinematics**: over all
-  vehicles, written back to the vehicle objects (:mod:`~mixedtraffic.fastsim_vehicles`);
+- **IDM, steering, MOBIL** (:mod:`~mixedtraffic.fastsim_controllers`) **and kinematics**: over
+  all vehicles, one kernel call for the commands and one for the step (kinematics, closest
+  lanes, next frame, collision pre-filter); the results are written to the vehicle objects
+  once per frame (:mod:`~mixedtraffic.fastsim_vehicles`), since the decisions read them;
 - **collisions** (:mod:`~mixedtraffic.fastsim_collisions`): only the pairs a sort-and-sweep
-  pre-filter keeps get the exact polygon test (``handle_collisions``), in the original order.
+  pre-filter keeps get the polygon test, compiled; ``handle_collisions`` runs on the pairs that
+  touch, in the original order.
 
-What stays per vehicle, in Python, with highway-env's own methods: the rare decisions
-(MOBIL every ``LANE_CHANGE_DELAY`` seconds, aborting a lane change, switching to the next lane
-at a lane's end), the AVs' meta-actions, and the polygon tests.
+What stays per vehicle, in Python, with highway-env's own methods: the rare decisions' control
+flow (MOBIL every ``LANE_CHANGE_DELAY`` seconds, whose restricted-lane and route checks stay in
+Python and whose accelerations run compiled; aborting a lane change; switching to the next lane
+at a lane's end), the AVs' meta-actions, and ``handle_collisions``.
 
-Exactness: every float operation is highway-env's, in the same order, applied elementwise to
-arrays (numpy's ufuncs give an array the same result as a scalar), so trajectories are identical,
-not merely close. ``tests/test_fastsim.py`` checks it. A frame falls back to highway-env's own
-``Road.act``/``Road.step`` whenever it holds something this module does not reproduce: a vehicle
-class other than the three of :mod:`~mixedtraffic.fastsim_vehicles`, a lane type other than
-straight, sine and circular lanes, ``record_history`` or ``neighbour_vehicles_connected_lanes``.
+Exactness: every float operation is highway-env's, in the same order; the kernels' ``asin``,
+``atan``, ``tan``, ``atan2`` and ``pow`` are the C library's, which differ from numpy's (SIMD,
+e.g. on AVX-512) in the last bit for a few percent of inputs, so the fast path is not bit-identical
+to highway-env's. The contract, on any CPU, checked by ``tests/test_fastsim.py`` on a fixed suite
+of seeded episodes (both scenarios, every behaviour): the same discrete events (lane changes,
+crashes, mission outcome) at the same policy steps, and positions, speeds and headings within
+1e-6 (m, m/s, rad) at every policy step. highway-env's lateral controller is unstable below about
+0.5 m/s (its gain grows as 1 / speed), where a last-bit difference can grow several-fold per frame:
+a nearly stopped vehicle's state may leave 1e-6 within an episode outside that suite.
+A frame falls back to highway-env's own ``Road.act``/``Road.step`` whenever it holds something
+this module does not reproduce: a vehicle class other than the three of
+:mod:`~mixedtraffic.fastsim_vehicles`, a lane type other than straight, sine and circular lanes,
+``record_history`` or ``neighbour_vehicles_connected_lanes``.
 """
 
 from __future__ import annotations
 
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -37,14 +49,10 @@ from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.objects import Landmark
 
 from mixedtraffic import fastsim_vehicles
-from mixedtraffic.fastsim_collisions import (
-    PairTable,
-    candidate_pairs,
-    pair_table,
-    polygons_intersecting,
-)
-from mixedtraffic.fastsim_controllers import idm_acceleration, steering_control, vehicle_params
+from mixedtraffic.fastsim_collisions import polygons_intersecting
+from mixedtraffic.fastsim_controllers import vehicle_params
 from mixedtraffic.fastsim_frame import _ActState, _Frame
+from mixedtraffic.fastsim_kernels import advance, after_end, controls
 from mixedtraffic.fastsim_lanes import LaneTable
 from mixedtraffic.fastsim_vehicles import (
     _BATCHED,
@@ -66,6 +74,11 @@ __all__ = [
 ]
 
 
+_TARGET_LANE_INDEX, _LANE_INDEX, _LANE = attrgetter("target_lane_index"), attrgetter("lane_index"), attrgetter("lane")
+_SPEED, _TARGET_SPEED, _CRASHED = attrgetter("speed"), attrgetter("target_speed"), attrgetter("crashed")
+_HEADING, _LANE_CHANGE = attrgetter("heading"), attrgetter("enable_lane_change", "timer", "LANE_CHANGE_DELAY")
+
+
 class FastRoad(MixedRoad):
     """:class:`~mixedtraffic.road.MixedRoad` with the frame loop batched over arrays (see the module docstring)."""
 
@@ -81,19 +94,15 @@ class FastRoad(MixedRoad):
         self._collision_results: dict[tuple[int, int], Any] | None = None
         self._act_state: _ActState | None = None
         self._everyone: list[Any] = []
-        self._pairs_key: tuple[Any, list[Any]] | None = None
-        self._pairs: tuple[np.ndarray, PairTable | None, tuple[list[float], list[float]]] = (
-            np.zeros((3, 0)),
-            None,
-            ([], []),
-        )
-        self._headings: tuple[list[Any], list[Any], np.ndarray, list[float], list[float]] | None = None
-        self._cos_sin_lists: tuple[list[float], list[float]] = ([], [])
+        self._size_key: tuple[Any, list[Any]] | None = None
+        self._size: np.ndarray = np.zeros((3, 0))
+        self._headings: tuple[list[Any], list[Any], np.ndarray] | None = None
         self._everyone_key: tuple[list[Any], list[Any]] | None = None
         self._members_key: tuple[int, list[Any]] | None = None
         self._moved: tuple[np.ndarray, list[np.ndarray]] | None = None
-        self._members_mask: np.ndarray | None = None
-        self._lines_ids: tuple[Any, list[np.ndarray]] | None = None
+        self._members_mask: np.ndarray = np.ones(0, dtype=bool)
+        self._lines_ids: tuple[Any, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+        self._past_end: tuple[_Frame, list[int], list[int]] | None = None
 
     # ------------------------------------------------------------------ set-up
 
@@ -105,48 +114,54 @@ class FastRoad(MixedRoad):
             self._frame = None
         return self._table
 
-    def _batchable(self) -> bool:
+    def _setup(self) -> tuple[LaneTable, dict[str, Any], tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
+        """The lane table, the vehicles' constants and the lane lines; None if the frame falls back."""
         if self.record_history or self.neighbour_vehicles_connected_lanes:
-            return False
-        key = self._params_key
-        checked = key is not None and key[0] == fastsim_vehicles._params_version and key[1] == self.vehicles
-        if not checked and not all(type(v) in _BATCHED for v in self.vehicles):
-            return False
-        return self.lane_table().supported
-
-    def _vehicle_params(self) -> dict[str, Any]:
+            return None
         key = self._params_key  # the vehicles themselves (not ids, which can be reused)
-        if key is not None and key[0] == fastsim_vehicles._params_version and key[1] == self.vehicles:
-            return self._params
-        vehicles = self.vehicles
-        is_idm = np.array([_BATCHED[type(v)] for v in vehicles], dtype=bool)
-        self._params = params = vehicle_params(vehicles, is_idm)
-        self._params_key = (fastsim_vehicles._params_version, list(vehicles))
-        return params
+        if key is None or key[0] != fastsim_vehicles._params_version or key[1] != self.vehicles:
+            vehicles = self.vehicles
+            if not all(type(v) in _BATCHED for v in vehicles):
+                return None
+            is_idm = np.array([_BATCHED[type(v)] for v in vehicles], dtype=bool)
+            self._params = vehicle_params(vehicles, is_idm)
+            self._params_key = (fastsim_vehicles._params_version, list(vehicles))
+        table = self.lane_table()
+        if not table.supported:
+            return None
+        return table, self._params, self._line_ids(table)
 
-    def _frame_at(self, table: LaneTable, points: np.ndarray, moved: bool = False) -> _Frame:
+    def _frame_at(self, table: LaneTable, points: np.ndarray) -> _Frame:
         frame = self._frame
-        if moved or frame is None or frame.points.shape != points.shape or not np.array_equal(frame.points, points):
-            frame = self._frame = _Frame(table, points, self._members(), self._line_ids(table))
+        if frame is None or frame.points.shape != points.shape or frame.points.tobytes() != points.tobytes():
+            frame = self._frame = _Frame.at(table, points, self._members(), self._line_ids(table))
         return frame
 
-    def _line_ids(self, table: LaneTable) -> list[np.ndarray]:
-        """The lane ids of each lane line of :meth:`MixedRoad.lines` (none: highway-env's search)."""
-        lines = self.lines()
-        key = (table, self.neighbour_search, self.neighbour_vehicles_connected_lanes, self._lines_key)
+    def _line_ids(self, table: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The lane lines of :meth:`MixedRoad.lines` as :func:`~mixedtraffic.fastsim_kernels.lane_index` reads them.
+
+        Each lane's line (-1: none, highway-env's search), the lines' lane ids concatenated, and
+        their bounds in it.
+        """
+        key = (table, self.neighbour_search, self.neighbour_vehicles_connected_lanes)  # new table: lanes added
         if self._lines_ids is None or self._lines_ids[0] != key:
-            groups = {tuple(table.id_of[index] for index in members) for members in lines.values()}
-            self._lines_ids = (key, [np.array(group, dtype=int) for group in sorted(groups)])
+            lines = self.lines()
+            groups = sorted({tuple(table.id_of[index] for index in members) for members in lines.values()})
+            line_of = np.full(len(table.lanes), -1, dtype=np.int64)
+            for g, group in enumerate(groups):
+                line_of[list(group)] = g
+            lanes = np.array([lane for group in groups for lane in group], dtype=np.int64)
+            bounds = np.cumsum([0] + [len(group) for group in groups]).astype(np.int64)
+            self._lines_ids = (key, (line_of, lanes, bounds))
         return self._lines_ids[1]
 
-    def _members(self) -> np.ndarray | None:
-        """Which columns the lane index holds (None: all): the vehicles, and the objects but landmarks."""
+    def _members(self) -> np.ndarray:
+        """Which columns the lane index holds: the vehicles, and the objects but landmarks."""
         n, objects = len(self.vehicles), self.objects
         key = self._members_key
         if key is None or key[0] != n or key[1] != objects:
-            landmarks = [isinstance(o, Landmark) for o in objects]
-            members = np.array([True] * n + [not landmark for landmark in landmarks]) if any(landmarks) else None
-            self._members_key, self._members_mask = (n, list(objects)), members
+            self._members_mask = np.array([True] * n + [not isinstance(o, Landmark) for o in objects], dtype=bool)
+            self._members_key = (n, list(objects))
         return self._members_mask
 
     def _same_headings(self, headings: list[Any], object_headings: list[Any]) -> bool:
@@ -180,50 +195,69 @@ class FastRoad(MixedRoad):
     def act(self) -> None:
         """Every vehicle decides, as ``Road.act``, on one frozen projection of all positions."""
         self._pending = None
-        if not self._batchable():
+        setup = self._setup()
+        if setup is None:
             super().act()
             return
-        table, params = self._table, self._vehicle_params()
-        assert table is not None  # _batchable built it
+        table, params, lines = setup
         vehicles, objects = self.vehicles, self.objects
         id_of = table.id_of
         try:
-            target_list = [id_of[v.target_lane_index] for v in vehicles]
+            target_list = list(map(id_of.__getitem__, map(_TARGET_LANE_INDEX, vehicles)))
         except KeyError:
             super().act()
             return
+        try:
+            current = list(map(id_of.__getitem__, map(_LANE_INDEX, vehicles)))
+            own = [table.id_of_lane[id(lane)] for lane in map(_LANE, vehicles)]
+        except KeyError as error:  # the step gave every vehicle a lane of the network
+            raise RuntimeError(f"lane {error} is not in the road network") from None
+        lane_ids = np.array([target_list, current, own], dtype=np.int64).reshape(3, -1)
+        target, lanes = lane_ids[0], lane_ids[1:]  # lanes: as fastsim_kernels.controls reads them
         frame = self._frame_at(table, self._points())
-        s_lists, end = frame.s_lists(), table.end_list
-        after_end = [s_lists[t][k] > end[t] for k, t in enumerate(target_list)]
+        ahead = self._past_end  # the step's after_end on the targets it was given, if still those
+        if ahead is not None and ahead[0] is frame and ahead[1] == target_list:
+            past_end = ahead[2]
+        else:
+            past_end = after_end(frame.s, table.geometry, target).tolist()
         key = self._everyone_key
         if key is None or key[0] != vehicles or key[1] != objects:
             self._everyone = [*vehicles, *objects]
             self._index = {id(v): k for k, v in enumerate(self._everyone)}
             self._everyone_key = (list(vehicles), list(objects))
-        speed_list = [float(v.speed) for v in vehicles]
-        crashed_list = [v.crashed for v in vehicles]
+        crashed_list = list(map(_CRASHED, vehicles))
+        n, m = len(vehicles), len(vehicles) + len(objects)
         handoff = self._headings
         if handoff is not None and self._same_headings(handoff[0], handoff[1]):
-            everyone_heading, cos, sin = handoff[2:]
+            motion = handoff[2].copy()  # as fastsim_kernels.controls reads it
         else:
-            headings = [v.heading for v in vehicles]
-            if objects:
-                headings += [float(o.heading) for o in objects]
-            everyone_heading = np.array(headings, dtype=float)
-            cos, sin = np.cos(everyone_heading).tolist(), np.sin(everyone_heading).tolist()
-        heading = everyone_heading[: len(vehicles)]
-        self._cos_sin_lists = cos, sin
+            motion = np.zeros((5, m))
+            motion[4] = [*map(_HEADING, vehicles), *map(_HEADING, objects)]
+            motion[2], motion[3] = np.cos(motion[4]), np.sin(motion[4])
+        motion[0] = [*map(_SPEED, vehicles), *map(_SPEED, objects)]
+        motion[1, :n] = list(map(_TARGET_SPEED, vehicles))  # ControlledVehicles all
+        kernel = (frame.s, table.geometry, params["constants"], lanes, motion, *frame.index)
         self._act_state = _ActState(
-            self._index, len(vehicles), cos, sin, s_lists, table.id_of_lane, id_of, table.lanes, frame
+            self._index, n, motion[2].tolist(), motion[3].tolist(), table.id_of_lane, id_of, table.lanes, frame, kernel
         )
         self._acting = True
+        # the vehicles with a decision to take: at a lane's end, or (IDM drivers) changing lane or
+        # due for MOBIL; only a vehicle's own decisions change these of its attributes
+        lane_change = zip(params["idm_list"], map(_LANE_CHANGE, params["idm_vehicles"]), strict=True)
+        due = {
+            k
+            for k, (enabled, timer, delay) in lane_change
+            if enabled and (current[k] != target_list[k] or timer > delay) and not crashed_list[k]
+        }
         decided = []
         try:  # the rare decisions, in vehicle order, with highway-env's own methods
-            for k, (vehicle, is_idm) in enumerate(zip(vehicles, params["is_idm_list"], strict=True)):
-                if is_idm:
+            is_idm_list = params["is_idm_list"]
+            for k in sorted(due.union(past_end)):
+                vehicle = vehicles[k]
+                if is_idm_list[k]:
                     if crashed_list[k]:
                         continue
-                    if after_end[k]:
+                    if k in past_end:
                         vehicle.follow_road()
                         decided.append(k)
                     if vehicle.enable_lane_change and (
@@ -232,7 +266,7 @@ class FastRoad(MixedRoad):
                     ):
                         vehicle.change_lane_policy()
                         decided.append(k)
-                elif after_end[k]:
+                else:
                     vehicle.follow_road()
                     decided.append(k)
         finally:
@@ -240,38 +274,25 @@ class FastRoad(MixedRoad):
             self._act_state = None
         try:
             for k in decided:  # only a vehicle's own decisions change its target lane
-                target_list[k] = id_of[vehicles[k].target_lane_index]
-            current = [id_of[v.lane_index] for v in vehicles]
-            id_of_lane = table.id_of_lane
-            own_lane = [id_of_lane[id(v.lane)] for v in vehicles]
+                target[k] = id_of[vehicles[k].target_lane_index]
         except KeyError as error:  # next_lane always resolves a lane id, so this is a bug
             raise RuntimeError(f"lane {error} is not in the road network") from None
-        target_speed = [float(getattr(v, "target_speed", 0)) for v in vehicles]
-        speed = np.array(speed_list)
-        steering = steering_control(table, frame, params, target_list, speed_list, heading)
-        acceleration = params["kp_a"] * (np.array(target_speed) - speed)
-        drivers = [k for k in params["idm_list"] if not crashed_list[k]]
-        if drivers:
-            acceleration[drivers] = idm_acceleration(
-                table,
-                frame,
-                params,
-                drivers,
-                current,
-                target_list,
-                own_lane,
-                speed_list,
-                target_speed,
-                self._cos_sin_lists,
-                self.objects,
-            )
         crashed = np.array(crashed_list, dtype=bool)
-        high, low = params["max_speed_list"], params["min_speed_list"]
-        out_of_range = any(v > h or v < lo for v, h, lo in zip(speed_list, high, low, strict=True))
-        flags = (any(crashed_list), out_of_range)
-        self._pending = (
-            list(vehicles), steering, acceleration, frame.points[: len(vehicles)], speed, heading, crashed, flags
+        steering, acceleration = controls(
+            frame.s,
+            frame.r,
+            table.geometry,
+            params["constants"],
+            params["is_idm"],
+            crashed,
+            target,
+            lanes,
+            motion,
+            *frame.index,
         )
+        position = frame.points[:n]
+        pending = (steering, acceleration, position, motion[0, :n], motion[4, :n], crashed, target)
+        self._pending = (list(vehicles), *pending, setup)
 
     def frame_lane_distance(self, vehicle: Any, other: Any, lane: Any) -> float | None:
         """``vehicle.lane_distance_to(other, lane)`` [m] from the frame's projection (during ``act``)."""
@@ -282,8 +303,8 @@ class FastRoad(MixedRoad):
         ego, target = self._index.get(id(vehicle)), self._index.get(id(other))
         if lane_id is None or ego is None or target is None:
             return None
-        row = frame.s_lists()[lane_id]
-        return row[target] - row[ego]
+        s = frame.s
+        return float(s[lane_id, target]) - float(s[lane_id, ego])
 
     def neighbour_vehicles(
         self, vehicle: Any, lane_index: LaneIndex | None = None
@@ -299,7 +320,7 @@ class FastRoad(MixedRoad):
         ego = self._index.get(id(vehicle), -1)
         if lane is None or ego < 0:
             return super().neighbour_vehicles(vehicle, lane_index)
-        front, rear = frame.neighbours(lane, frame.s_lists()[lane][ego], ego)
+        front, rear = frame.neighbours(lane, float(frame.s[lane, ego]), ego)
         everyone = self._everyone
         return (everyone[front] if front >= 0 else None), (everyone[rear] if rear >= 0 else None)
 
@@ -311,111 +332,102 @@ class FastRoad(MixedRoad):
         vehicles = self.vehicles
         n = len(vehicles)
         if pending is not None and pending[0] == vehicles:  # right after our act: its arrays hold
-            _, steering, acceleration, position, speed, heading, crashed, (any_crashed, out_of_range) = pending
-            params, table = self._params, self._table
-            assert table is not None
+            _, steering, acceleration, position, speed, heading, crashed, target, (table, params, lines) = pending
         else:
-            if not self._batchable():
+            setup = self._setup()
+            if setup is None:
                 super().step(dt)
                 return
-            params, table = self._vehicle_params(), self.lane_table()
+            table, params, lines = setup
             steering = np.array([float(v.action["steering"]) for v in vehicles])
             acceleration = np.array([float(v.action["acceleration"]) for v in vehicles])
             speed = np.array([float(v.speed) for v in vehicles])
             heading = np.array([v.heading for v in vehicles], dtype=float)
             position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
             crashed = np.array([v.crashed for v in vehicles], dtype=bool)
-            any_crashed = bool(crashed.any())
-            out_of_range = bool((speed > params["max_speed"]).any() or (speed < params["min_speed"]).any())
-        # Vehicle.clip_actions
-        if any_crashed:
-            steering = np.where(crashed, 0.0, steering)
-            acceleration = np.where(crashed, -1.0 * speed, acceleration)
-        if out_of_range:
-            over, under = speed > params["max_speed"], speed < params["min_speed"]
-            cap = 1.0 * (params["max_speed"] - speed)
-            acceleration = np.where(over & (cap < acceleration), cap, acceleration)
-            floor = 1.0 * (params["min_speed"] - speed)
-            acceleration = np.where(~over & under & (floor > acceleration), floor, acceleration)
-        # Vehicle.step: bicycle model
-        beta = np.arctan(1 / 2 * np.tan(steering))
-        angle = heading + beta
+            try:
+                target = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=np.int64)
+            except KeyError:
+                target = np.zeros(n, dtype=np.int64)  # the next act will not read its after_end
         objects = self.objects
-        points = np.empty((n + len(objects), 2))
-        points[:n, 0] = position[:, 0] + speed * np.cos(angle) * dt
-        points[:n, 1] = position[:, 1] + speed * np.sin(angle) * dt
-        hit = [k for k, v in enumerate(vehicles) if v.impact is not None]
-        for k in hit:
-            points[k] = points[k] + vehicles[k].impact
-        for k, o in enumerate(objects, start=n):
-            points[k] = o.position
-        new_heading = heading + speed * np.sin(beta) / params["half_length"] * dt
-        new_speed = (speed + acceleration * dt).tolist()
-        steering_list, acceleration_list = steering.tolist(), acceleration.tolist()
-        for k in hit:
+        impact = np.zeros((n, 2))  # Vehicle.step: the impacts of the last collisions, then crashed
+        for k in [k for k, v in enumerate(vehicles) if v.impact is not None]:
+            impact[k] = vehicles[k].impact
             vehicles[k].crashed, vehicles[k].impact = True, None
-        # on_state_update: closest lane, from the projection the next act reuses
-        frame = self._frame_at(table, points, moved=True)
-        wave = None if frame.wave is None else frame.wave[:, :n]
-        lanes = table.closest(frame.s[:, :n], frame.r[:, :n], new_heading, wave).tolist()
+        object_states = np.array([[*o.position, o.heading, o.speed] for o in objects], dtype=float).reshape(-1, 4)
+        line_of, line_lanes, line_bounds = lines
+        # Vehicle.step (clip_actions, steering and acceleration clipped in place; the bicycle
+        # model; on_state_update's closest lane) from the frame the next act reuses, and the
+        # pairs of Road.step's collision checks that need the polygon test
+        points, motion, s, r, bounds, keys, who, lanes_array, first, second, past_end = advance(
+            position,
+            heading,
+            speed,
+            steering,
+            acceleration,
+            crashed,
+            params["constants"],
+            dt,
+            impact,
+            object_states,
+            self._sizes(params),
+            table.geometry,
+            line_of,
+            line_lanes,
+            line_bounds,
+            self._members(),
+            target,
+        )
+        frame = self._frame = _Frame(points, s, r, (bounds, keys, who))
+        self._past_end = (frame, target.tolist(), past_end.tolist())
         indices, lane_objects = table.indices, table.lanes
-        headings = list(new_heading)  # np.float64, as Vehicle.step leaves them
+        headings = list(motion[4, :n])  # np.float64, as Vehicle.step leaves them
         positions = list(points[:n])
         self._moved = points, positions
-        rows = zip(vehicles, params["is_idm_list"], positions, headings, new_speed, lanes, strict=True)
-        for k, (vehicle, is_idm, vehicle_position, vehicle_heading, vehicle_speed, lane) in enumerate(rows):
+        rows = zip(
+            vehicles,
+            params["is_idm_list"],
+            positions,
+            headings,
+            motion[0, :n].tolist(),
+            steering.tolist(),
+            acceleration.tolist(),
+            lanes_array.tolist(),
+            strict=True,
+        )
+        for vehicle, is_idm, vehicle_position, vehicle_heading, vehicle_speed, steer, accelerate, lane in rows:
             if is_idm:
                 vehicle.timer += dt
             vehicle.position = vehicle_position  # a row of this step's own array (the frame holds a copy)
             vehicle.heading = vehicle_heading
             vehicle.speed = vehicle_speed
-            vehicle.action = {"steering": steering_list[k], "acceleration": acceleration_list[k]}
+            vehicle.action = {"steering": steer, "acceleration": accelerate}
             vehicle.lane_index = indices[lane]
             vehicle.lane = lane_objects[lane]
-        objects = self.objects
-        if objects:
-            object_headings = [o.heading for o in objects]
-            everyone_heading = np.concatenate([new_heading, [float(h) for h in object_headings]])
-            everyone_speed = new_speed + [float(o.speed) for o in objects]
-        else:
-            object_headings, everyone_heading, everyone_speed = [], new_heading, new_speed
-        cos, sin = np.cos(everyone_heading).tolist(), np.sin(everyone_heading).tolist()
-        # the next act reads these headings' cos and sin while the vehicles still hold them
-        self._headings = (headings, object_headings, everyone_heading, cos, sin)
-        self._collisions(frame.points, everyone_heading, everyone_speed, cos, sin, dt)
+        # the next act reads these headings (and their cos and sin) while the vehicles and objects hold them
+        self._headings = (headings, [o.heading for o in objects], motion)
+        if first.size:
+            self._collisions(frame.points, motion, first, second, dt)
 
-    def _collisions(
-        self,
-        points: np.ndarray,
-        heading: np.ndarray,
-        speed: list[float],
-        cos: list[float],
-        sin: list[float],
-        dt: float,
-    ) -> None:
-        """Road.step's pairwise collision checks on the pairs :func:`candidate_pairs` leaves.
+    def _sizes(self, params: dict[str, Any]) -> np.ndarray:
+        """The diagonals, half lengths and half widths [m] of the vehicles then the objects, (3, m)."""
+        key = (params["size"], list(self.objects))
+        if self._size_key is None or self._size_key[0] is not key[0] or self._size_key[1] != key[1]:
+            size = key[0]
+            if self.objects:
+                size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in self.objects]])
+            self._size_key, self._size = key, size.T.copy()
+        return self._size
 
-        Of the vehicles then the objects: ``heading`` [rad] and ``speed`` [m/s], and the heading's
-        ``np.cos`` and ``np.sin``.
+    def _collisions(self, points: np.ndarray, motion: np.ndarray, first: np.ndarray, second: np.ndarray, dt: float) -> None:
+        """Road.step's pairwise collision checks on the pairs (first, second) the pre-filter leaves.
+
+        :param points: (m, 2) positions [m] of the vehicles then the objects
+        :param motion: (5, m) as :func:`~mixedtraffic.fastsim_kernels.controls` reads it
         """
         vehicles, objects = self.vehicles, self.objects
-        n = len(vehicles)
-        params = self._params
-        key = (params["size"], list(objects))
-        if self._pairs_key is None or self._pairs_key[0] is not key[0] or self._pairs_key[1] != key[1]:
-            size = params["size"]
-            if objects:
-                size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in objects]])
-            halves = (size[:, 1].tolist(), size[:, 2].tolist())
-            self._pairs_key, self._pairs = key, (size.T.copy(), pair_table(size.T, n), halves)
-        size, table, halves = self._pairs
-        first, second = candidate_pairs(
-            points, heading, np.array(speed), size, n, dt, table, lists=(cos, sin, speed, *halves)
-        )
-        if first.size == 0:
-            return
         everyone = [*vehicles, *objects]
-        results = polygons_intersecting(everyone, first, second, dt, (cos, sin, speed))
+        results = polygons_intersecting(everyone, first, second, dt, (points, motion[2], motion[3], motion[0], self._size))
         touching = [k for k, (now, soon, _) in enumerate(results) if now or soon]  # others: nothing happens
         if not touching:
             return

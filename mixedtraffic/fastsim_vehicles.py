@@ -2,8 +2,9 @@
 
 While :class:`~mixedtraffic.fastsim.FastRoad` acts, a vehicle's own decisions (MOBIL's
 ``change_lane_policy``, IDM's ``acceleration`` and ``desired_gap``, ``lane_distance_to``) read the
-frame's lane projection and frozen headings instead of recomputing them, and ``_is_colliding``
-reads the polygon test FastRoad batched; outside ``act`` each is highway-env's own.
+frame's lane projection and frozen headings instead of recomputing them (MOBIL itself runs
+compiled, :func:`~mixedtraffic.fastsim_kernels.mobil`), and ``_is_colliding`` reads the polygon
+test FastRoad batched; outside ``act`` each is highway-env's own.
 ``set_behaviour`` bumps ``_params_version``, which tells FastRoad to re-read the IDM/MOBIL
 constants.
 """
@@ -20,6 +21,7 @@ from highway_env.utils import not_zero
 
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.fastsim_frame import _ActState
+from mixedtraffic.fastsim_kernels import mobil
 from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver
 
 __all__ = ["FastAutonomousVehicle", "FastHumanDriver", "FastMissionDriver"]
@@ -54,7 +56,32 @@ class _PrecomputedCollisions:
 
 
 class FastAutonomousVehicle(_PrecomputedCollisions, AutonomousVehicle):
-    """:class:`~mixedtraffic.scenarios.AutonomousVehicle` whose frame loop :class:`FastRoad` batches."""
+    """:class:`~mixedtraffic.scenarios.AutonomousVehicle` whose frame loop :class:`FastRoad` batches.
+
+    On a FastRoad, a meta-action (``act(action)``) only updates the target lane and speed: its
+    steering and acceleration commands are left at 0, since the road's next ``act`` computes every
+    vehicle's (highway-env computes them twice, and the first is overwritten before it is used).
+    """
+
+    _deferred = False
+
+    def act(self, action: dict | str | None = None) -> None:
+        from mixedtraffic.fastsim import FastRoad  # fastsim imports this module
+
+        if action is None or not isinstance(self.road, FastRoad):
+            super().act(action)
+            return
+        self._deferred = True
+        try:
+            super().act(action)
+        finally:
+            self._deferred = False
+
+    def steering_control(self, target_lane_index: LaneIndex) -> Any:
+        return 0.0 if self._deferred else super().steering_control(target_lane_index)
+
+    def speed_control(self, target_speed: float) -> Any:
+        return 0.0 if self._deferred else super().speed_control(target_speed)
 
 
 class _FastIDM(_PrecomputedCollisions):
@@ -62,7 +89,8 @@ class _FastIDM(_PrecomputedCollisions):
 
     While :class:`FastRoad` acts, speeds and headings are frozen; these read them, and the
     frame's lane projection, instead of building velocity vectors, with highway-env's float
-    operations in highway-env's order. Outside ``act`` they are highway-env's own.
+    operations in highway-env's order (the powers with Python's ``**``, the C library's ``pow``,
+    which may differ from numpy's in the last bit). Outside ``act`` they are highway-env's own.
     """
 
     COMFORT_ACC_MAX: float
@@ -115,7 +143,7 @@ class _FastIDM(_PrecomputedCollisions):
                 reachable = network.get_lane(side).is_reachable_from(self.position)
             else:  # AbstractLane.is_reachable_from
                 lane = state.frame_lanes[lane_id]
-                s, r = state.s[lane_id][column], state.frame.r_lists()[lane_id][column]
+                s, r = float(state.frame.s[lane_id, column]), float(state.frame.r[lane_id, column])
                 reachable = not lane.forbidden and (
                     abs(r) <= 2 * lane.width_at(s) and 0 <= s < lane.length + lane.VEHICLE_LENGTH
                 )
@@ -123,8 +151,26 @@ class _FastIDM(_PrecomputedCollisions):
                 continue
             if abs(self.speed) < 1:  # only change lane when moving
                 continue
-            if self.mobil(side):  # type: ignore[attr-defined]
+            if self._mobil(state, column, side, lane_id):
                 self.target_lane_index = side
+
+    def _mobil(self, state: _ActState, column: int, side: LaneIndex, lane_id: int | None) -> bool:
+        """HumanDriver.mobil: the restricted lanes and the route's direction here, then MOBIL compiled.
+
+        Any other ``mobil`` (a subclass's), or a lane outside the frame, is the vehicle's own.
+        """
+        if lane_id is None or getattr(type(self), "mobil", None) is not HumanDriver.mobil:
+            return bool(self.mobil(side))  # type: ignore[attr-defined]
+        restricted = getattr(self.road, "restricted_lanes", ())
+        if side in restricted and side not in self.mission_lanes:  # type: ignore[attr-defined]
+            return False
+        route: Any = self.route  # type: ignore[attr-defined]
+        on_route = bool(route) and route[0][2] is not None
+        if on_route:  # the wrong direction for the route
+            target = self.target_lane_index[2]
+            if np.sign(side[2] - target) != np.sign(route[0][2] - target):
+                return False
+        return bool(mobil(*state.kernel, column, lane_id, on_route))
 
     def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
         state: _ActState | None = getattr(self.road, "_act_state", None)
@@ -136,19 +182,18 @@ class _FastIDM(_PrecomputedCollisions):
         if lane and lane.speed_limit is not None:
             ego_target_speed = min(max(ego_target_speed, 0), lane.speed_limit)  # np.clip
         speed = ego_vehicle.speed
-        acceleration = self.COMFORT_ACC_MAX * (
-            1 - np.power(max(speed, 0) / abs(not_zero(ego_target_speed)), self.DELTA)
-        )
+        acceleration = self.COMFORT_ACC_MAX * (1 - (max(speed, 0) / abs(not_zero(ego_target_speed))) ** self.DELTA)
         if front_vehicle:
             f, lane_id = state.columns.get(id(front_vehicle)), state.lane_ids.get(id(lane))
             if f is None or lane_id is None:
                 d = ego_vehicle.lane_distance_to(front_vehicle)
                 gap = self.desired_gap(ego_vehicle, front_vehicle)
             else:  # lane_distance_to and desired_gap, from the frame
-                row = state.s[lane_id]
-                d = row[f] - row[e]
+                s = state.frame.s
+                d = float(s[lane_id, f]) - float(s[lane_id, e])
                 gap = self._gap(state, e, f, speed, front_vehicle.speed)
-            acceleration -= self.COMFORT_ACC_MAX * np.power(gap / not_zero(d), 2)
+            ratio = gap / not_zero(d)
+            acceleration -= self.COMFORT_ACC_MAX * (ratio * ratio)
         return acceleration
 
     def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:

@@ -1,4 +1,10 @@
-"""The fast simulation (mixedtraffic.fastsim) gives highway-env's trajectories, not approximations."""
+"""The fast simulation (mixedtraffic.fastsim) drives highway-env's trajectories.
+
+The contract (fastsim's "Exactness"): the same discrete events (lane changes, crashes, mission
+outcome) at the same policy steps, and positions, speeds and headings within ``ATOL`` at every
+policy step, on any CPU (the compiled kernels' ``asin``, ``atan``, ``pow`` may differ from numpy's
+in the last bit).
+"""
 
 from __future__ import annotations
 
@@ -12,6 +18,7 @@ from mixedtraffic.fastsim import FastRoad
 from mixedtraffic.road import MixedRoad
 
 STEPS = 15  # policy steps, i.e. 225 simulation frames per rollout
+ATOL = 1e-6  # [m], [m/s], [rad]
 BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
 
 
@@ -54,10 +61,11 @@ def rollout(
 
 
 def assert_same_trajectories(plain: list[dict[str, Any]], fast: list[dict[str, Any]]) -> None:
+    """The same events at every step, and the same states within ``ATOL``."""
     for step, (expected, actual) in enumerate(zip(plain, fast, strict=True)):
         for key in ("position", "speed", "heading"):
             np.testing.assert_allclose(
-                actual[key], expected[key], rtol=0, atol=1e-9, err_msg=f"{key} at step {step}"
+                actual[key], expected[key], rtol=0, atol=ATOL, err_msg=f"{key} at step {step}"
             )
         for key in ("lane", "target_lane", "crashed", "crash_events", "mission", "can_change"):
             assert actual[key] == expected[key], f"{key} differs at step {step}"
@@ -65,8 +73,18 @@ def assert_same_trajectories(plain: list[dict[str, Any]], fast: list[dict[str, A
 
 @pytest.mark.parametrize("scenario", ["merge", "exit"])
 @pytest.mark.parametrize("behaviour", BEHAVIOURS)
-def test_fast_and_plain_simulations_drive_the_same_trajectories(scenario: str, behaviour: str) -> None:
-    assert_same_trajectories(rollout(scenario, behaviour, fast=False), rollout(scenario, behaviour, fast=True))
+def test_fast_and_plain_simulations_drive_the_same_trajectories(
+    scenario: str, behaviour: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    plain = rollout(scenario, behaviour, fast=False)
+
+    def fallback(self: Any, *args: Any) -> None:
+        raise AssertionError("the fast rollout fell back to highway-env's frame loop")
+
+    # the whole fast frame loop runs: act and step never fall back to Road.act / Road.step
+    monkeypatch.setattr(MixedRoad, "act", fallback)
+    monkeypatch.setattr(MixedRoad, "step", fallback)
+    assert_same_trajectories(plain, rollout(scenario, behaviour, fast=True))
 
 
 @pytest.mark.parametrize("scenario", ["merge", "exit"])
@@ -105,12 +123,12 @@ def _random_traffic(rng: np.random.Generator, m: int) -> tuple[Any, ...]:
 
 
 def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
-    """Both pre-filters (all pairs, sort and sweep) keep every pair highway-env's ``_is_colliding`` finds
-    touching, in Road.step's order, and the polygon test gives its verdicts exactly and its
-    translations to rounding (numpy's SIMD kernels may differ in the last bit between CPUs)."""
+    """The pre-filter keeps every pair highway-env's ``_is_colliding`` finds touching, in Road.step's
+    order, and the polygon test gives its verdicts exactly and its translations to rounding
+    (numpy's SIMD kernels may differ in the last bit between CPUs)."""
     from highway_env.vehicle.objects import Obstacle
 
-    from mixedtraffic.fastsim_collisions import candidate_pairs, pair_table, polygons_intersecting
+    from mixedtraffic.fastsim_collisions import collision_pairs, polygons_intersecting
 
     rng = np.random.default_rng(3)
     dt = 1 / 15
@@ -132,12 +150,15 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
                 if now or soon:
                     expected[(a, b)] = (now, soon, translation if soon else None)
         touching_pairs += len(expected)
-        for table in (pair_table(size, n), None):  # all pairs at once, and sort and sweep
-            first, second = candidate_pairs(points, heading, speed, size, n, dt, table)
-            pairs = list(zip(first.tolist(), second.tolist(), strict=True))
-            assert pairs == sorted(pairs), "Road.step's order"
-            assert set(expected) <= set(pairs), f"trial {trial}: a touching pair was skipped"
-            results = polygons_intersecting(objects, first, second, dt)
+        first, second = collision_pairs(points, heading, speed, size, n, dt)
+        pairs = list(zip(first.tolist(), second.tolist(), strict=True))
+        assert pairs == sorted(pairs), "Road.step's order"
+        assert set(expected) <= set(pairs), f"trial {trial}: a touching pair was skipped"
+        motion = (points, np.cos(heading), np.sin(heading), speed, size)
+        for results in (  # each object's polygon(), and the compiled rectangles
+            polygons_intersecting(objects, first, second, dt),
+            polygons_intersecting(objects, first, second, dt, motion),
+        ):
             got = {p: r for p, r in zip(pairs, results, strict=True) if r[0] or r[1]}
             assert got.keys() == expected.keys()
             for pair, (now, soon, translation) in expected.items():
@@ -147,3 +168,58 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
                         got[pair][2], translation, rtol=0, atol=1e-12, err_msg=f"translation of {pair}"
                     )
     assert touching_pairs > 50, "the random traffic should exercise intersecting pairs"
+
+
+def test_compiled_mobil_decides_as_highway_env_mobil(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every MOBIL decision of a rollout: the compiled one equals the vehicle's own ``mobil``."""
+    from mixedtraffic import fastsim_vehicles
+
+    compiled_mobil = fastsim_vehicles._FastIDM._mobil
+    decisions: list[tuple[bool, bool]] = []
+
+    def both(self: Any, state: Any, column: int, side: Any, lane_id: int | None) -> bool:
+        compiled = compiled_mobil(self, state, column, side, lane_id)
+        decisions.append((compiled, bool(self.mobil(side))))
+        return compiled
+
+    monkeypatch.setattr(fastsim_vehicles._FastIDM, "_mobil", both)
+    for scenario, behaviour in (("merge", "aggressive"), ("exit", "mixed")):
+        rollout(scenario, behaviour, fast=True)
+    assert all(compiled == own for compiled, own in decisions)
+    assert {own for _, own in decisions} == {True, False}, "the rollouts should change lanes and refuse to"
+
+
+def test_fast_and_plain_agree_with_an_obstacle_and_a_landmark_on_the_road() -> None:
+    """Objects join the frame: an obstacle is a neighbour and a collider, a landmark neither."""
+    from highway_env.vehicle.objects import Landmark, Obstacle
+
+    runs = []
+    for fast in (False, True):
+        env = MixedTrafficEnv(
+            "merge",
+            config={"fast": fast, "behaviour": "aggressive", "terminate_on": "never", "duration": 1000, "lanes_count": 3},
+        )
+        env.reset(seed=3)
+        road = env.road
+        lane = road.network.get_lane(road.vehicles[5].lane_index)
+        s = lane.local_coordinates(road.vehicles[5].position)[0]
+        road.objects += [
+            Landmark(road, lane.position(s + 60, 0), lane.heading_at(s + 60)),
+            Obstacle(road, lane.position(s + 120, 0), lane.heading_at(s + 120)),
+        ]
+        rng = np.random.default_rng(3)
+        states = []
+        for _ in range(8):
+            env.step(tuple(int(a) for a in rng.integers(5, size=4)))
+            states.append(
+                (
+                    np.array([[*v.position, v.speed, v.heading] for v in road.vehicles]),
+                    [(v.lane_index, v.target_lane_index, bool(v.crashed)) for v in road.vehicles],
+                )
+            )
+        runs.append(states)
+        env.close()
+    for step, ((plain, plain_events), (fast, fast_events)) in enumerate(zip(*runs, strict=True)):
+        np.testing.assert_allclose(fast, plain, rtol=0, atol=ATOL, err_msg=f"states at step {step}")
+        assert fast_events == plain_events, f"events differ at step {step}"
+    assert sum(crashed for *_, crashed in runs[1][-1][1]) > 0, "the rollout should crash vehicles"
