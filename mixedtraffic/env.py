@@ -145,7 +145,7 @@ class MixedTrafficEnv(AbstractEnv):
                 "screen_height": 200,  # [px]
                 "centering_position": [0.3, 0.5],
                 "scaling": 4.0,
-                "fast": True,  # exact speed-ups, see fastsim.py
+                "fast": True,  # compiled speed-ups of the frame loop, see fastsim.py
                 # "lane_line": leaders and followers are found across lane segments (road.py);
                 # "segment": highway-env's own search, blind past a segment's end
                 "neighbour_search": "lane_line",
