@@ -47,7 +47,8 @@ class TrainingConfig:
     :param seed: seed of the learner and the env
     :param rotation_steps: env steps between syncs w⁻ ← w⁺ and learner rotations
     :param train_freq: env steps between gradient steps (SB3's ``train_freq``; the paper does not
-        fix it)
+        fix it; 2, the cheapest setting that learned as well as 1 in a comparison over seeds,
+        see environment.md, "CPU defaults")
     :param share_experience: store the partners' transitions too
     :param checkpoint_every: episodes between checkpoints
     :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
@@ -70,7 +71,7 @@ class TrainingConfig:
     steps: int | None = None
     seed: int = 0
     rotation_steps: int = 1_000  # [env steps]
-    train_freq: int = 1  # [env steps]
+    train_freq: int = 2  # [env steps]; chosen by `benchmarks/learning.py cpu-defaults` (environment.md)
     share_experience: bool = False
     checkpoint_every: int = 500  # [episodes]
     dqn: dict[str, Any] = field(default_factory=dict)
