@@ -36,6 +36,20 @@ def idle_partners(observations: Sequence[np.ndarray], agents: Sequence[int]) -> 
     return [IDLE] * len(agents)
 
 
+def meta_action(value: Any, name: str) -> int:
+    """``value`` as a meta-action id, or a ValueError naming ``name``.
+
+    Integers (Python or numpy, or a one-element integer array, as SB3 passes them) in
+    0..4 are accepted; floats, strings and booleans are refused rather than truncated.
+    """
+    array = np.asarray(value)
+    if array.size == 1 and array.dtype.kind in "iu" and not isinstance(value, bool):
+        action = int(array.reshape(()))
+        if 0 <= action < len(ACTIONS):
+            return action
+    raise ValueError(f"{name}={value!r} must be an integer in 0..{len(ACTIONS) - 1} {ACTIONS}")
+
+
 class LearnerView(gym.Env[np.ndarray, int]):
     """One AV of a :class:`MixedTrafficEnv` as a single-agent env.
 
@@ -93,11 +107,11 @@ class LearnerView(gym.Env[np.ndarray, int]):
     def step(self, action: int) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
         partners = self.partners
         joint = [IDLE] * self.agents_count
-        joint[self.learner] = int(action)
+        joint[self.learner] = meta_action(action, "action")
         if partners:
             chosen = self.partner_policy([self._observations[i] for i in partners], partners)
             for i, partner_action in zip(partners, chosen, strict=True):
-                joint[i] = int(partner_action)
+                joint[i] = meta_action(partner_action, f"partner action of AV {i}")
         observations, _, terminated, truncated, info = self.env.step(tuple(joint))
         self._observations = tuple(observations)
         reward = float(info["agents_rewards"][self.learner])
@@ -174,7 +188,7 @@ class MixedTrafficParallelEnv(ParallelEnv[str, np.ndarray, int]):
         unknown = sorted(set(actions) - set(self.agents))
         if unknown:
             raise ValueError(f"actions for agents {unknown} that are not alive; alive: {self.agents}")
-        joint = tuple(int(actions.get(agent, IDLE)) for agent in self.possible_agents)
+        joint = tuple(meta_action(actions.get(agent, IDLE), f"actions[{agent!r}]") for agent in self.possible_agents)
         observations, _, terminated, truncated, info = self.env.step(joint)
         alive = list(self.agents)
         obs = {a: observations[self._index[a]] for a in alive}
