@@ -207,3 +207,10 @@ def test_cards_without_train_freq_read_as_one_gradient_step_per_env_step() -> No
     assert TrainingConfig.from_json(card).train_freq == 3
     del card["train_freq"]
     assert TrainingConfig.from_json(card).train_freq == 1
+
+
+def test_evaluate_accepts_a_shipped_checkpoint_name(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "merge-social", "--smoke", "--no-progress"]) == 0
+    assert "MF" in capsys.readouterr().out
+    with pytest.raises(FileNotFoundError, match="merge-socail"):
+        main(["evaluate", "merge-socail", "--smoke", "--no-progress"])

@@ -175,7 +175,13 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "evaluate", help="test a checkpoint or a scripted policy: C %%, MF %%, DT (paper §8)"
     )
-    parser.add_argument("checkpoint", nargs="?", type=Path, help="checkpoint folder (or --scripted)")
+    parser.add_argument(
+        "checkpoint",
+        nargs="?",
+        type=Path,
+        help="checkpoint folder, or the name of a shipped one (merge-social, merge-egoistic, exit-social, "
+        "exit-egoistic); or use --scripted",
+    )
     parser.add_argument("--scripted", choices=SCRIPTED, help="evaluate a scripted policy instead")
     _environment_options(parser, defaults=False)
     parser.add_argument("--episodes", type=int, default=200)
@@ -196,6 +202,7 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
     if (args.checkpoint is None) == (args.scripted is None):
         raise SystemExit("evaluate: give a checkpoint folder or --scripted, not both")
     if args.checkpoint is not None:
+        args.checkpoint = _checkpoint_folder(args.checkpoint)
         saved = TrainingConfig.from_json(read_card(args.checkpoint)["config"])
     else:
         saved = TrainingConfig(episodes=1)
@@ -223,6 +230,18 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
     model, _ = load_policy(args.checkpoint, env)  # raises if the shapes do not fit
     env.close()
     return config, model
+
+
+def _checkpoint_folder(path: Path) -> Path:
+    """``path``, or the shipped checkpoint of that name when no such folder exists."""
+    from mixedtraffic import checkpoints
+
+    if path.exists():
+        return path
+    shipped = checkpoints.list_pretrained()
+    if str(path) in shipped:
+        return checkpoints.pretrained_path(str(path))
+    raise FileNotFoundError(f"checkpoint={str(path)!r} is neither a folder nor a shipped checkpoint; shipped: {shipped}")
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
