@@ -62,9 +62,12 @@ def test_trained_model_predicts_the_same_after_save_and_reload(tmp_path: Path) -
     assert with_model.to_frame() == with_path.to_frame()
 
 
-def test_smoke_command_writes_a_checkpoint_card_and_evaluates_it(tmp_path: Path) -> None:
+def test_smoke_command_writes_a_checkpoint_card_and_evaluates_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "run"
     assert main(["train", "--smoke", "--out", str(out), "--no-progress", "--seed", "3"]) == 0
+    assert capsys.readouterr().out.startswith(f"training 4 episodes into {out}\n")
     card = json.loads((out / "final" / "checkpoint.json").read_text())
     assert card["library_version"] == mixedtraffic.__version__
     assert card["config"]["seed"] == 3 and card["config"]["phi_degrees"] == 45.0
@@ -214,3 +217,18 @@ def test_evaluate_accepts_a_shipped_checkpoint_name(capsys: pytest.CaptureFixtur
     assert "MF" in capsys.readouterr().out
     with pytest.raises(FileNotFoundError, match="merge-socail"):
         main(["evaluate", "merge-socail", "--smoke", "--no-progress"])
+
+
+def test_train_says_when_it_starts_the_papers_budget(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    from mixedtraffic.learning import commands, training
+
+    class Stop(Exception):
+        pass
+
+    def stop(*args: Any, **kwargs: Any) -> None:
+        raise Stop
+
+    monkeypatch.setattr(training, "run_training", stop)
+    with pytest.raises(Stop):
+        commands.main(["train", "--out", "x", "--no-progress"])
+    assert capsys.readouterr().out == "training 10,000 episodes (the paper's budget; --episodes N for fewer) into x\n"

@@ -161,6 +161,10 @@ def train_command(args: argparse.Namespace) -> int:
     from mixedtraffic.learning.training import run_training
 
     config = training_config(args)
+    budget = f"{config.episodes:,} episodes" if config.episodes is not None else f"{config.steps:,} env steps"
+    chosen = args.smoke or args.episodes is not None or args.steps is not None
+    default = "" if chosen else " (the paper's budget; --episodes N for fewer)"
+    print(f"training {budget}{default} into {args.out}", flush=True)
     trainer = run_training(config, args.out, resume=args.resume, progress=not args.no_progress)
     model = trainer.model
     print(
