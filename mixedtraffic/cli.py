@@ -175,6 +175,7 @@ def _positive_int(text: str) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mixedtraffic", description=__doc__.split("\n")[0])
     parser.add_argument("--version", action="version", version=mixedtraffic.__version__)
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
     demo_parser = commands.add_parser(
         "demo", help="the main job: shipped social vs egoistic AVs, metrics and .rrd recordings"
@@ -216,8 +217,19 @@ def _register_learning(commands: Any) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one subcommand. An error in the input is one line on stderr and exit status 2
+    (``--debug`` shows the traceback instead); Ctrl-C exits with 130."""
     args = build_parser().parse_args(argv)
-    result: int = args.func(args)
+    try:
+        result: int = args.func(args)
+    except (ValueError, TypeError, OSError) as error:
+        if args.debug:
+            raise
+        print(f"mixedtraffic {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mixedtraffic {args.command}: interrupted", file=sys.stderr)
+        return 130
     return result
 
 

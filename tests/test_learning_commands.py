@@ -232,3 +232,17 @@ def test_train_says_when_it_starts_the_papers_budget(monkeypatch: pytest.MonkeyP
     with pytest.raises(Stop):
         commands.main(["train", "--out", "x", "--no-progress"])
     assert capsys.readouterr().out == "training 10,000 episodes (the paper's budget; --episodes N for fewer) into x\n"
+
+
+def test_cli_reports_an_input_error_in_one_line_and_debug_shows_the_traceback(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from mixedtraffic.cli import main as cli_main
+
+    assert cli_main(["evaluate", "merge-socail", "--smoke", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("mixedtraffic evaluate: error: checkpoint='merge-socail'") and err.count("\n") == 1
+    assert cli_main(["train", "--out", "x", "--episodes", "0"]) == 2
+    assert "episodes=0 must be a positive integer" in capsys.readouterr().err
+    with pytest.raises(FileNotFoundError):
+        cli_main(["--debug", "evaluate", "merge-socail", "--smoke", "--no-progress"])

@@ -205,9 +205,9 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
 
     if (args.checkpoint is None) == (args.scripted is None):
         raise SystemExit("evaluate: give a checkpoint folder or --scripted, not both")
-    if args.checkpoint is not None:
-        args.checkpoint = _checkpoint_folder(args.checkpoint)
-        saved = TrainingConfig.from_json(read_card(args.checkpoint)["config"])
+    folder = None if args.checkpoint is None else _checkpoint_folder(args.checkpoint)
+    if folder is not None:
+        saved = TrainingConfig.from_json(read_card(folder)["config"])
     else:
         saved = TrainingConfig(episodes=1)
     overrides = {
@@ -231,7 +231,8 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
     import gymnasium as gym
 
     env = gym.make(config.env_id, config=config.env_config())
-    model, _ = load_policy(args.checkpoint, env)  # raises if the shapes do not fit
+    assert folder is not None  # a checkpoint, not --scripted
+    model, _ = load_policy(folder, env)  # raises if the shapes do not fit
     env.close()
     return config, model
 
