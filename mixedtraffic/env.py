@@ -76,6 +76,15 @@ class _ObservationAdapter:
         return tuple(self.model.observe(self.env.scene()))
 
 
+# upper bounds of the config, so that a typo cannot hang or exhaust memory
+MAX_AVS = 64
+MAX_HUMANS = 500
+MAX_SIMULATION_FREQUENCY = 1000  # [Hz]
+MAX_SPEED = 100.0  # [m/s]
+MAX_SPAWN_SPACING = 1000.0  # [m]
+MAX_DURATION = 3600.0  # [s]
+
+
 class MixedTrafficEnv(AbstractEnv):
     """N AVs help (or hinder) a human driver's merge or exit among M other HVs.
 
@@ -199,20 +208,22 @@ class MixedTrafficEnv(AbstractEnv):
         def bounded(key: str, low: float, high: float, allowed: str) -> None:
             value = config[key]
             if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
+                isinstance(value, bool | np.bool_)
+                or not isinstance(value, int | float | np.integer | np.floating)
                 or not np.isfinite(value)
                 or not low <= value <= high
             ):
                 raise ValueError(f"{key}={value!r} {allowed}")
 
-        def positive(key: str) -> None:
+        def positive(key: str, high: float, unit: str) -> None:
             value = config[key]
-            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-                raise ValueError(f"{key}={value!r} must be a positive number")
+            bounded(key, 0.0, high, f"must be a positive number <= {high:g} [{unit}]")
+            if not value > 0:
+                raise ValueError(f"{key}={value!r} must be a positive number <= {high:g} [{unit}]")
 
-        integer("controlled_vehicles", 1)
-        integer("humans_count", 1)
+        # upper bounds keep memory and time finite (environment.md, "Configuration and defaults")
+        integer("controlled_vehicles", 1, MAX_AVS)
+        integer("humans_count", 1, MAX_HUMANS)
         if scenario == "merge":
             integer("lanes_count", 1, 6)
         else:
@@ -223,10 +234,12 @@ class MixedTrafficEnv(AbstractEnv):
                     "1 is allowed in merge only"
                 )
             integer("lanes_count", 2, 6)
-        integer("simulation_frequency", 1)
-        integer("policy_frequency", 1)
-        for key in ("speed_limit", "initial_speed", "spawn_spacing", "duration"):
-            positive(key)
+        integer("simulation_frequency", 1, MAX_SIMULATION_FREQUENCY)
+        integer("policy_frequency", 1, MAX_SIMULATION_FREQUENCY)
+        positive("speed_limit", MAX_SPEED, "m/s")
+        positive("initial_speed", MAX_SPEED, "m/s")
+        positive("spawn_spacing", MAX_SPAWN_SPACING, "m")
+        positive("duration", MAX_DURATION, "s")
         if config["simulation_frequency"] % config["policy_frequency"]:
             raise ValueError(
                 f"simulation_frequency={config['simulation_frequency']} must be a multiple of "
@@ -241,12 +254,24 @@ class MixedTrafficEnv(AbstractEnv):
         bounded("av_spacing", 12, np.inf, "must be a number >= 12 [m] (centre to centre)")
         self._ramp_lengths(config)
         bounded("exit_length", 10, 500, "must be a number in [10, 500] [m]")
-        speeds = np.asarray(config["av_target_speeds"], dtype=float)
-        if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
-            raise ValueError(
-                f"av_target_speeds={config['av_target_speeds']!r} must list at least two "
-                "increasing speeds [m/s]"
-            )
+        message = (
+            f"av_target_speeds={config['av_target_speeds']!r} must list at least two increasing "
+            f"speeds in [0, {MAX_SPEED:g}] [m/s]"
+        )
+        try:
+            speeds = np.asarray(config["av_target_speeds"], dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(message) from None
+        if (
+            isinstance(config["av_target_speeds"], str | bytes)
+            or speeds.ndim != 1
+            or speeds.size < 2
+            or not np.all(np.isfinite(speeds))
+            or np.any(np.diff(speeds) <= 0)
+            or speeds[0] < 0
+            or speeds[-1] > MAX_SPEED
+        ):
+            raise ValueError(message)
         if config["terminate_on"] not in TERMINATE_ON:
             raise ValueError(
                 f"terminate_on={config['terminate_on']!r} is unknown; choose one of {list(TERMINATE_ON)}"

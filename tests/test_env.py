@@ -198,6 +198,19 @@ def test_kinematics_observation_is_relative_to_each_agent() -> None:
         ({"safety": {"ttc": 2}}, "unknown keys \\['ttc'\\]"),
         ({"reward": 3}, "reward=3"),
         ({"safety": SafetyMask(target_speeds=(15, 20, 25, 30, 35))}, "must equal av_target_speeds"),
+        ({"initial_speed": float("inf")}, "initial_speed=inf must be a positive number <= 100"),
+        ({"initial_speed": 1e308}, "initial_speed=1e\\+308"),
+        ({"spawn_spacing": float("inf")}, "spawn_spacing=inf"),
+        ({"duration": float("nan")}, "duration=nan"),
+        ({"duration": float("inf"), "terminate_on": "never"}, "duration=inf"),
+        ({"speed_limit": "30"}, "speed_limit='30'"),
+        ({"controlled_vehicles": 1_000_000}, "controlled_vehicles=1000000 must be in \\[1, 64\\]"),
+        ({"simulation_frequency": 10**9}, "simulation_frequency=1000000000"),
+        ({"av_target_speeds": [10.0, float("nan"), 30.0]}, "av_target_speeds="),
+        ({"av_target_speeds": ["a", "b"]}, "av_target_speeds=\\['a', 'b'\\]"),
+        ({"av_target_speeds": [{}]}, "av_target_speeds=\\[\\{\\}\\]"),
+        ({"av_target_speeds": "1020"}, "av_target_speeds='1020'"),
+        ({"av_target_speeds": [10.0, 500.0]}, "in \\[0, 100\\]"),
     ],
 )
 def test_bad_config_names_the_key_and_what_is_allowed(config: dict[str, Any], match: str) -> None:
@@ -319,3 +332,16 @@ def test_a_students_reward_term_works_end_to_end_in_the_env() -> None:
     np.testing.assert_allclose(
         np.array(brake["agents_rewards"]), np.array(plain_brake["agents_rewards"]) - 1.0
     )
+
+
+def test_numpy_scalars_are_accepted_where_python_numbers_are() -> None:
+    env = make(
+        "merge",
+        controlled_vehicles=np.int64(2),
+        humans_count=np.int32(6),
+        initial_speed=np.float32(25.0),
+        duration=np.float64(3.0),
+        spawn_spacing=np.float32(25.0),
+    )
+    env.reset(seed=0)
+    env.step((1, 1))
