@@ -457,7 +457,7 @@ class MixedTrafficEnv(AbstractEnv):
             dt=1 / self.config["policy_frequency"],
             previous_scene=previous_scene,
         )
-        self._last_rewards = tuple(float(self.reward_function(ctx, i)) for i in range(len(actions)))
+        self._last_rewards = tuple(self._reward(ctx, i) for i in range(len(actions)))
         decompose = getattr(self.reward_function, "decompose", None)
         self._last_terms = (
             tuple(decompose(ctx, i) for i in range(len(actions))) if decompose is not None else ()
@@ -492,6 +492,16 @@ class MixedTrafficEnv(AbstractEnv):
                 )
             checked.append(int(value))
         return tuple(checked)
+
+    def _reward(self, ctx: RewardContext, agent: int) -> float:
+        """AV ``agent``'s reward, checked: a reward must return a finite real number."""
+        value = self.reward_function(ctx, agent)
+        number = np.asarray(value) if isinstance(value, np.ndarray | np.generic | int | float) else None
+        if number is None or isinstance(value, bool) or number.shape != () or number.dtype.kind not in "iuf":
+            raise TypeError(f"the reward returned {value!r} for agent {agent}; it must return a finite number")
+        if not np.isfinite(number):
+            raise ValueError(f"the reward returned {value!r} for agent {agent}; it must return a finite number")
+        return float(number)
 
     def _executed(self, actions: tuple[int, ...]) -> tuple[int, ...]:
         """The actions the AVs execute: with ``av_actions="longitudinal"`` a lane change is IDLE."""

@@ -345,3 +345,23 @@ def test_numpy_scalars_are_accepted_where_python_numbers_are() -> None:
     )
     env.reset(seed=0)
     env.step((1, 1))
+
+
+@pytest.mark.parametrize(
+    ("value", "error"),
+    [(None, TypeError), ("1", TypeError), (True, TypeError), (np.array([1.0, 2.0]), TypeError),
+     (float("nan"), ValueError), (np.float32("inf"), ValueError)],
+)
+def test_a_reward_that_returns_no_finite_number_is_named(value: Any, error: type) -> None:
+    env = make("merge", reward=lambda ctx, agent: value, duration=3)
+    env.reset(seed=0)
+    with pytest.raises(error, match="the reward returned .* for agent 0; it must return a finite number"):
+        env.step((1, 1, 1, 1))
+
+
+def test_rewards_may_be_numpy_numbers() -> None:
+    for value in (np.float32(0.5), np.int64(2), np.array(1.5)):
+        env = make("merge", reward=lambda ctx, agent, value=value: value, duration=3)
+        env.reset(seed=0)
+        _, reward, *_ = env.step((1, 1, 1, 1))
+        assert reward == pytest.approx(float(value))
