@@ -111,6 +111,8 @@ class MixedTrafficEnv(AbstractEnv):
         self._crash_step: dict[str, int] = {}
         self._policy_steps = 0
         self._last_rewards: tuple[float, ...] = ()
+        if config is not None and not isinstance(config, dict):
+            raise TypeError(f"config={config!r} must be a dict of config keys or None")
         super().__init__(config={"scenario": scenario, **(config or {})}, render_mode=render_mode)
 
     # ------------------------------------------------------------------ configuration
@@ -164,10 +166,12 @@ class MixedTrafficEnv(AbstractEnv):
 
     def configure(self, config: dict[str, Any] | None) -> None:
         """Merge ``config`` into the current configuration, after validating it."""
-        if not config:
+        if config is None:
             return
         if not isinstance(config, dict):
-            raise ValueError(f"config={config!r} must be a dict")
+            raise TypeError(f"config={config!r} must be a dict of config keys or None")
+        if not config:
+            return
         allowed = self.default_config()
         unknown = sorted(set(config) - set(allowed))
         if unknown:

@@ -365,3 +365,11 @@ def test_rewards_may_be_numpy_numbers() -> None:
         env.reset(seed=0)
         _, reward, *_ = env.step((1, 1, 1, 1))
         assert reward == pytest.approx(float(value))
+
+
+@pytest.mark.parametrize("config", [[("duration", 3)], 0, False, [], "duration=3", 1.5])
+def test_a_config_that_is_not_a_dict_is_refused(config: Any) -> None:
+    with pytest.raises(TypeError, match="must be a dict of config keys or None"):
+        mixedtraffic.MixedTrafficEnv("merge", config=config)
+    with pytest.raises(TypeError, match="must be a dict of config keys or None"):
+        gym.make("mixedtraffic/merge-v0", config=config)
