@@ -129,6 +129,15 @@ class Intervention:
         )
 
 
+MAX_HORIZON = 60.0  # [s] the longest prediction horizon
+MAX_PLANNING_STEPS = 1_000  # horizon / step at most: the (N, 5, n, K) plan grows with K
+
+
+def _is_number(value: Any) -> bool:
+    """Whether ``value`` is a real number (Python or numpy), not a bool or a string."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
+
+
 @dataclass(frozen=True)
 class SafetyMask:
     """TTC safety prioritizer (paper §7, Algorithm 2) for all AVs and meta-actions at once.
@@ -174,25 +183,34 @@ class SafetyMask:
             raise ValueError(f"compiled={self.compiled!r} must be True or False")
         for key in ("threshold", "horizon", "step", "speed_time_constant", "lateral_time_constant"):
             value = getattr(self, key)
-            if not (np.isfinite(value) and value >= 0 and (key == "threshold" or value > 0)):
-                allowed = ">= 0" if key == "threshold" else "> 0"
+            allowed = ">= 0" if key == "threshold" else "> 0"
+            if not _is_number(value) or not (np.isfinite(value) and value >= 0 and (key == "threshold" or value > 0)):
                 raise ValueError(f"{key}={value!r} must be a finite number {allowed} [s]")
         if self.step > self.horizon:
             raise ValueError(f"step={self.step!r} must not exceed horizon={self.horizon!r} [s]")
-        speeds = np.asarray(self.target_speeds, dtype=float)
-        if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
+        if self.horizon > MAX_HORIZON or self.horizon / self.step > MAX_PLANNING_STEPS:
             raise ValueError(
-                f"target_speeds={self.target_speeds!r} must be at least two increasing speeds [m/s]"
+                f"horizon={self.horizon!r} and step={self.step!r} must give at most {MAX_PLANNING_STEPS} "
+                f"planning steps over at most {MAX_HORIZON:g} s (memory and time grow with both)"
             )
-        if self.others not in OTHERS:
+        message = f"target_speeds={self.target_speeds!r} must be at least two increasing speeds [m/s]"
+        try:
+            speeds = np.asarray(self.target_speeds, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(message) from None
+        if speeds.ndim != 1 or speeds.size < 2 or not np.all(np.isfinite(speeds)) or np.any(np.diff(speeds) <= 0):
+            raise ValueError(message)
+        if not isinstance(self.others, str) or self.others not in OTHERS:
             raise ValueError(
                 f"others={self.others!r} must be one of {', '.join(repr(o) for o in OTHERS)}"
             )
-        if not (np.isfinite(self.follower_delay) and self.follower_delay >= 0):
+        if not _is_number(self.follower_delay) or not (np.isfinite(self.follower_delay) and self.follower_delay >= 0):
             raise ValueError(
                 f"follower_delay={self.follower_delay!r} must be a finite number >= 0 [s]"
             )
-        if not (np.isfinite(self.follower_braking) and self.follower_braking > 0):
+        if not _is_number(self.follower_braking) or not (
+            np.isfinite(self.follower_braking) and self.follower_braking > 0
+        ):
             raise ValueError(
                 f"follower_braking={self.follower_braking!r} must be a finite number > 0 [m/s²]"
             )

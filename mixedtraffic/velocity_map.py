@@ -81,8 +81,16 @@ def linear_speed_map(dv: np.ndarray | float, clip: float) -> np.ndarray:
     return np.clip(np.asarray(dv, dtype=float) / clip, -1.0, 1.0)
 
 
+MAX_PIXELS = 250_000  # rows x columns of one channel: memory grows with it
+MAX_HISTORY = 64  # frames
+
+
 def _positive(name: str, value: Any, allow_zero: bool = False) -> None:
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    ok = (
+        isinstance(value, int | float | np.integer | np.floating)
+        and not isinstance(value, bool | np.bool_)
+        and math.isfinite(value)
+    )
     if not ok or value < 0 or (value == 0 and not allow_zero):
         allowed = "a number >= 0" if allow_zero else "a positive number"
         raise ValueError(f"{name}={value!r} must be {allowed}")
@@ -137,9 +145,17 @@ class VelocityMap:
                 f"occupied={self.occupied!r} must be 0 or exceed speed_gain={self.speed_gain!r}, "
                 "otherwise a fast-approaching vehicle would look like empty road"
             )
+        if self.history > MAX_HISTORY:
+            raise ValueError(f"history={self.history!r} must be at most {MAX_HISTORY} frames")
         res = self.resolution
         self.columns = max(1, round((self.ahead + self.behind) / res))
         self.rows = max(1, round(2 * self.lateral / res))
+        if self.rows * self.columns > MAX_PIXELS:
+            raise ValueError(
+                f"resolution={res!r} gives {self.rows} x {self.columns} pixels per channel for an extent of "
+                f"{self.ahead + self.behind:g} x {2 * self.lateral:g} m; at most {MAX_PIXELS:,} are allowed "
+                "(a replay buffer holds 16,000 maps)"
+            )
         # pixel centres in the ego frame [m]
         self._dx = -self.behind + (np.arange(self.columns) + 0.5) * res
         self._dy = -self.lateral + (np.arange(self.rows) + 0.5) * res

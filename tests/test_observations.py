@@ -232,3 +232,13 @@ def test_rendering_puts_channels_side_by_side() -> None:
     fig = vm.plot(obs)
     assert len(fig.axes) == len(CHANNELS)
     assert [ax.get_title() for ax in fig.axes] == list(CHANNELS)
+
+
+def test_map_sizes_that_would_exhaust_memory_are_refused() -> None:
+    with pytest.raises(ValueError, match="resolution=0.001 gives 28000 x 90000 pixels"):
+        VelocityMap(resolution=0.001)
+    with pytest.raises(ValueError, match="history=1000 must be at most 64"):
+        VelocityMap(history=1000)
+    with pytest.raises(ValueError, match="ahead=inf"):
+        VelocityMap(ahead=float("inf"))
+    assert VelocityMap(resolution=np.float32(2.0)).shape == (5, 4, 14, 45)

@@ -190,6 +190,26 @@ def test_bad_parameters_name_the_parameter() -> None:
         select_action(np.zeros(5), np.ones(5, bool), np.zeros(5), mode="eval")  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize(
+    ("parameters", "match"),
+    [
+        ({"threshold": "1.5"}, "threshold='1.5' must be a finite number"),
+        ({"threshold": float("nan")}, "threshold=nan"),
+        ({"follower_delay": "x"}, "follower_delay='x'"),
+        ({"follower_braking": None}, "follower_braking=None"),
+        ({"step": 1e-9}, "at most 1000 planning steps"),
+        ({"horizon": 1e9, "step": 1e6}, "over at most 60 s"),
+        ({"target_speeds": ("a", "b")}, "target_speeds=\\('a', 'b'\\)"),
+        ({"target_speeds": (10.0, float("nan"))}, "target_speeds="),
+        ({"others": ["idm"]}, "others=\\['idm'\\]"),
+    ],
+)
+def test_wrong_types_and_unbounded_plans_are_refused_before_any_work(parameters: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        SafetyMask(**parameters)
+    assert SafetyMask(threshold=np.float32(1.5), horizon=np.int64(3)).steps == 12  # numpy numbers are fine
+
+
 # -- Algorithm 3 --------------------------------------------------------------------------------
 
 Q = np.array([0.0, 1.0, 5.0, 3.0, 2.0])  # greedy: LANE_RIGHT, then FASTER, SLOWER
