@@ -28,6 +28,7 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import MultiAgentAction
 
+from mixedtraffic.actions import ACTIONS, DEFAULT_TARGET_SPEEDS, IDLE, LANE_CHANGES
 from mixedtraffic.behaviours import (
     DriverBehaviour,
     HumanDriver,
@@ -37,18 +38,15 @@ from mixedtraffic.behaviours import (
 from mixedtraffic.observations import ObservationModel, observation_from_config
 from mixedtraffic.rewards import RewardContext, default_reward
 from mixedtraffic.road import NEIGHBOUR_SEARCHES
-from mixedtraffic.safety import DEFAULT_TARGET_SPEEDS, SafetyAssessment, SafetyMask
+from mixedtraffic.safety import SafetyAssessment, SafetyMask
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
 
 __all__ = ["ACTIONS", "AV_ACTIONS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
 
-ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 TERMINATE_ON = ("av_crash", "any_crash", "never")
 AV_ACTIONS = ("all", "longitudinal")
 SPAWNS = ("interleaved", "avs_ahead")
-_LATERAL = (ACTIONS.index("LANE_LEFT"), ACTIONS.index("LANE_RIGHT"))
-_IDLE = ACTIONS.index("IDLE")
 
 _RENDER_KEYS = (
     "screen_width",
@@ -511,7 +509,7 @@ class MixedTrafficEnv(AbstractEnv):
         """The actions the AVs execute: with ``av_actions="longitudinal"`` a lane change is IDLE."""
         if self.config["av_actions"] == "all":
             return actions
-        return tuple(_IDLE if a in _LATERAL else a for a in actions)
+        return tuple(IDLE if a in LANE_CHANGES else a for a in actions)
 
     def _update_events(self) -> None:
         for vehicle in self.road.vehicles:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mixedtraffic.actions import FASTER, IDLE, SLOWER
 from mixedtraffic.scene import Scene
 
 __all__ = [
@@ -41,7 +42,6 @@ __all__ = [
     "leader_gaps",
 ]
 
-IDLE, FASTER, SLOWER = 1, 3, 4
 SPEED_STEP = 5.0  # [m/s] between the AVs' speed set-points
 
 

@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from mixedtraffic.actions import LANE_CHANGES
 from mixedtraffic.scene import Scene
 
 __all__ = [
-    "LANE_CHANGE_ACTIONS",
     "Crash",
     "LaneChange",
     "MissionAccomplished",
@@ -44,7 +44,6 @@ __all__ = [
     "recent_mission_credit",
 ]
 
-LANE_CHANGE_ACTIONS = (0, 2)  # LANE_LEFT, LANE_RIGHT
 _TIME_TOLERANCE = 1e-6  # [s] slack when comparing simulation times
 
 
@@ -405,4 +404,4 @@ class LaneChange(RewardTerm):
     name: str = "lane_change"
 
     def __call__(self, ctx: RewardContext, agent: int) -> float:
-        return float(int(ctx.actions[agent]) in LANE_CHANGE_ACTIONS)
+        return float(int(ctx.actions[agent]) in LANE_CHANGES)

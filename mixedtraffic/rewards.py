@@ -61,8 +61,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mixedtraffic.actions import LANE_CHANGES as LANE_CHANGE_ACTIONS  # exported under this name
 from mixedtraffic.reward_terms import (
-    LANE_CHANGE_ACTIONS,
     Crash,
     LaneChange,
     MissionAccomplished,

@@ -55,6 +55,18 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from highway_env.vehicle.controller import ControlledVehicle
 
+from mixedtraffic.actions import (
+    ACTIONS as ACTION_NAMES,  # the names, under the name this module exports
+)
+from mixedtraffic.actions import (
+    ACTIONS_COUNT,
+    DEFAULT_TARGET_SPEEDS,
+    FASTER,
+    IDLE,
+    LANE_LEFT,
+    LANE_RIGHT,
+    SLOWER,
+)
 from mixedtraffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.scene import AV, Scene
 
@@ -78,10 +90,6 @@ __all__ = [
     "select_action",
 ]
 
-LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
-ACTION_NAMES = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
-ACTIONS_COUNT = len(ACTION_NAMES)
-DEFAULT_TARGET_SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)  # [m/s] the AVs' MDPVehicle speeds, as in the env
 Others = Literal["reactive", "constant", "idm"]
 OTHERS: tuple[Others, ...] = ("reactive", "constant", "idm")  # the values of SafetyMask.others
 

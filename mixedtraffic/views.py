@@ -21,11 +21,11 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from mixedtraffic.env import ACTIONS, MixedTrafficEnv
+from mixedtraffic.actions import ACTIONS, IDLE
+from mixedtraffic.env import MixedTrafficEnv
 
 __all__ = ["IDLE", "LearnerView", "MixedTrafficParallelEnv", "PartnerPolicy"]
 
-IDLE = ACTIONS.index("IDLE")
 
 PartnerPolicy = Callable[[Sequence[np.ndarray], Sequence[int]], Sequence[int]]
 """``partner_policy(observations, agents) -> actions``: one action per listed partner agent."""

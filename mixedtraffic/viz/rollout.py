@@ -24,6 +24,7 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
+from mixedtraffic.actions import ACTIONS_COUNT
 from mixedtraffic.safety import Intervention, SafetyAssessment, SafetyMask, apply_safety
 from mixedtraffic.scene import RoadLayout, Scene
 
@@ -360,7 +361,7 @@ def run_rollout(
                 mask.evaluate(scene) if mask is not None else unwrapped.safety_assessment()
             )
             masks = (
-                assessment.mask if assessment is not None else np.ones((scene.agents.size, 5), bool)
+                assessment.mask if assessment is not None else np.ones((scene.agents.size, ACTIONS_COUNT), bool)
             )
             chosen = tuple(
                 int(a) for a in actor.act(PolicyInput(scene, tuple(observations), masks))
