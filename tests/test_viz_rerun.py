@@ -99,7 +99,7 @@ def test_rollout_is_seeded() -> None:
 
 
 def test_predict_policy_gets_each_observation_and_mask() -> None:
-    calls: list[tuple[np.ndarray, np.ndarray]] = []
+    calls: list[tuple[np.ndarray, np.ndarray | None]] = []
 
     class Model:
         def predict(
@@ -108,7 +108,6 @@ def test_predict_policy_gets_each_observation_and_mask() -> None:
             deterministic: bool = True,
             action_masks: np.ndarray | None = None,
         ) -> tuple[int, None]:
-            assert action_masks is not None
             calls.append((observation, action_masks))
             return 4, None
 
@@ -117,7 +116,9 @@ def test_predict_policy_gets_each_observation_and_mask() -> None:
     env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config=SMALL)
     rollout = run_rollout(env, Model(), seed=0, substeps=False)
     assert all(r.chosen == (4, 4, 4) for r in rollout.steps)
-    assert len(calls) == 3 * len(rollout.steps)
+    masked = [c for c in calls if c[1] is not None]  # the others are the unmasked proposals
+    assert len(masked) == 3 * len(rollout.steps)
+    assert len(calls) - len(masked) == 3 * sum(not (r.safety_scores >= 1.5).all() for r in rollout.steps)
     observations, info = env.reset(seed=0)
     state = PolicyInput(env.unwrapped.scene(), tuple(observations), np.ones((3, 5), bool))  # type: ignore[attr-defined]
     assert tuple(as_policy(Yielding()).act(state)) == Yielding()(state.scene)
@@ -142,3 +143,28 @@ def test_replay_command_dry_run(
     assert "-m rerun" in capsys.readouterr().out
     assert main(["replay", "missing.rrd", "--dry-run"]) == 2
     assert "not a file" in capsys.readouterr().err
+
+
+def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(tmp_path: Path) -> None:
+    from mixedtraffic import checkpoints
+    from mixedtraffic.metrics import evaluate
+
+    config = checkpoints.training_config("merge-social").env_config()
+    config.update(behaviour="aggressive", duration=8)
+    model = checkpoints.pretrained("merge-social")
+    report = evaluate(model, "mixedtraffic/merge-v0", config, 2, 100_000, progress=False)
+    env = gym.make("mixedtraffic/merge-v0", config=config)
+    counts = []
+    for k, record in enumerate(report.records):
+        rollout = run_rollout(env, model, 100_000 + k, substeps=False)
+        counts.append(sum(len(step.interventions) for step in rollout.steps))
+        assert counts[-1] == record.interventions  # what evaluate counts, the rollout records
+        for step in rollout.steps:
+            for intervention in step.interventions:  # the greedy action was unsafe, the executed one is not
+                assert intervention.original_score < rollout.safety_threshold <= intervention.replacement_score
+                assert step.executed[intervention.agent] == intervention.replacement
+    assert sum(counts) > 0
+    path = tmp_path / "learned.rrd"
+    record_rollout(env, model, path, seed=100_000, substeps=False)
+    logged = [text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")]
+    assert len(logged) == counts[0]

@@ -106,7 +106,7 @@ class PredictPolicy:
     deterministic: bool = True
 
     def act(self, state: PolicyInput) -> Sequence[int]:
-        masked = "action_masks" in inspect.signature(self.model.predict).parameters
+        masked = self._takes_masks()
         actions = []
         for i, observation in enumerate(state.observations):
             kwargs: dict[str, Any] = {"deterministic": self.deterministic}
@@ -115,6 +115,23 @@ class PredictPolicy:
             action, _ = self.model.predict(observation, **kwargs)
             actions.append(int(np.asarray(action).reshape(-1)[0]))
         return tuple(actions)
+
+    def propose(self, state: PolicyInput) -> Sequence[int] | None:
+        """The greedy actions without the mask, or None when the mask never reaches the model.
+
+        :func:`run_rollout` records an intervention wherever the mask inside ``predict`` made the
+        model take another action than this one (as :class:`~mixedtraffic.metrics.QNetworkPolicy`
+        counts them).
+        """
+        if not self._takes_masks() or not self.deterministic or state.action_masks.all():
+            return None
+        return tuple(
+            int(np.asarray(self.model.predict(observation, deterministic=True)[0]).reshape(-1)[0])
+            for observation in state.observations
+        )
+
+    def _takes_masks(self) -> bool:
+        return "action_masks" in inspect.signature(self.model.predict).parameters
 
 
 def as_policy(policy: Any) -> RolloutPolicy:
@@ -363,14 +380,23 @@ def run_rollout(
             masks = (
                 assessment.mask if assessment is not None else np.ones((scene.agents.size, ACTIONS_COUNT), bool)
             )
-            chosen = tuple(
-                int(a) for a in actor.act(PolicyInput(scene, tuple(observations), masks))
-            )
+            state = PolicyInput(scene, tuple(observations), masks)
+            chosen = tuple(int(a) for a in actor.act(state))
             executed: tuple[int, ...] = chosen
             interventions: tuple[Intervention, ...] = ()
+            propose = getattr(actor, "propose", None)
+            proposed = propose(state) if propose is not None and assessment is not None else None
+            if proposed is not None and assessment is not None:  # the mask acted inside the policy
+                scores = assessment.scores
+                interventions = tuple(
+                    Intervention(i, int(p), float(scores[i, p]), int(c), float(scores[i, c]))
+                    for i, (p, c) in enumerate(zip(proposed, chosen, strict=True))
+                    if p != c
+                )
             if mask is not None and assessment is not None:
-                replaced, interventions = apply_safety(chosen, assessment)
+                replaced, replacements = apply_safety(chosen, assessment)
                 executed = tuple(int(a) for a in replaced)
+                interventions = interventions + replacements
             observations, _, terminated, truncated, info = env.step(executed)
             if "executed_action" in info:  # a SafeActions wrapper replaced them
                 executed = tuple(info["executed_action"])
