@@ -246,3 +246,32 @@ def test_cli_reports_an_input_error_in_one_line_and_debug_shows_the_traceback(
     assert "episodes=0 must be a positive integer" in capsys.readouterr().err
     with pytest.raises(FileNotFoundError):
         cli_main(["--debug", "evaluate", "merge-socail", "--smoke", "--no-progress"])
+
+
+def test_resume_after_a_kill_mid_save_uses_the_previous_checkpoint_and_logs_each_episode_once(tmp_path: Path) -> None:
+    import shutil
+
+    run_training(TrainingConfig(episodes=4, **SMALL, dqn=DQN), tmp_path, progress=False)  # checkpoints at 2 and 4
+    checkpoint = tmp_path / "checkpoint"
+    saved = json.loads((checkpoint / "checkpoint.json").read_text())["progress"]["episodes"]
+    assert saved == 4
+    # a kill between save_checkpoint's two renames: the complete checkpoint is only in .old,
+    # and the log already holds rows past it (logged before the kill)
+    shutil.move(str(checkpoint), str(checkpoint.with_name("checkpoint.old")))
+    with (tmp_path / "episodes.csv").open("a", newline="") as handle:
+        csv.writer(handle).writerow([5, 999, 0, "1.0", 3, 0, 0, "failed", "0.5"])
+    with pytest.warns(UserWarning, match="interrupted save"):
+        trainer = run_training(TrainingConfig(episodes=6, **SMALL, dqn=DQN), tmp_path, resume=True, progress=False)
+    assert trainer.model.completed_episodes == 6
+    with (tmp_path / "episodes.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4, 5, 6]  # the stale row 5 was dropped
+    assert rows[4]["timesteps"] != "999"
+
+
+def test_resume_without_a_checkpoint_says_so_and_starts_a_clean_log(tmp_path: Path) -> None:
+    (tmp_path / "episodes.csv").write_text("episode,timesteps,learner,return,length,crashed,av_crashed,mission,epsilon\n7,1,0,0,1,0,0,failed,1\n")
+    with pytest.warns(UserWarning, match="no checkpoint"):
+        run_training(TrainingConfig(episodes=2, **SMALL, dqn=DQN), tmp_path, resume=True, progress=False)
+    with (tmp_path / "episodes.csv").open() as handle:
+        assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2]

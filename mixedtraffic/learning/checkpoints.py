@@ -38,6 +38,7 @@ __all__ = [
     "check_compatible",
     "load_policy",
     "read_card",
+    "recover_checkpoint",
     "restore_trainer",
     "save_checkpoint",
 ]
@@ -129,6 +130,7 @@ def save_checkpoint(
         },
     }
     (staging / CARD).write_text(json.dumps(card, indent=2, default=str))
+    recover_checkpoint(folder)  # a save killed between its two renames left the last one as .old
     old = folder.with_name(folder.name + ".old")
     shutil.rmtree(old, ignore_errors=True)
     if folder.exists():
@@ -136,6 +138,24 @@ def save_checkpoint(
     staging.rename(folder)
     shutil.rmtree(old, ignore_errors=True)
     return folder
+
+
+def recover_checkpoint(folder: str | os.PathLike[str]) -> bool:
+    """Put back the previous checkpoint if a save was killed between its two renames.
+
+    :func:`save_checkpoint` moves the current checkpoint to ``<folder>.old``, then the complete
+    new one (``<folder>.partial``) into place. Killed in between, ``folder`` is missing and
+    ``.old`` holds the newest complete checkpoint: it is renamed back.
+
+    :return: whether a checkpoint was recovered
+    """
+    folder = Path(folder)
+    old = folder.with_name(folder.name + ".old")
+    complete = (old / MODEL).is_file() and (old / CARD).is_file()
+    if folder.exists() or not complete:
+        return False
+    old.rename(folder)
+    return True
 
 
 def load_policy(

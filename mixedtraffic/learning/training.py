@@ -25,7 +25,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
-from mixedtraffic.learning.checkpoints import restore_trainer, save_checkpoint
+from mixedtraffic.learning.checkpoints import recover_checkpoint, restore_trainer, save_checkpoint
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
 from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
@@ -154,6 +154,10 @@ def run_training(
         seed=config.seed,
     )
     checkpoint = out / "checkpoint"
+    if resume and recover_checkpoint(checkpoint):
+        warnings.warn(f"{str(checkpoint)!r} was missing after an interrupted save; resuming from the previous one", stacklevel=2)
+    if resume and not (checkpoint / "model.zip").is_file():
+        warnings.warn(f"resume: no checkpoint in {str(checkpoint)!r}; training starts from episode 0", stacklevel=2)
     if resume and (checkpoint / "model.zip").is_file():
         card = restore_trainer(trainer, checkpoint)
         saved = TrainingConfig.from_json(card["config"]).to_json()
@@ -163,6 +167,7 @@ def run_training(
             warnings.warn(f"resuming {str(checkpoint)!r} with changed settings {changed}", stacklevel=2)
     (out / "config.json").write_text(_json(config.to_json()))
     model = trainer.model
+    _truncate_log(out / "episodes.csv", model.completed_episodes)
     monitor = TrainingMonitor(trainer, config, out, progress)
     if config.episodes is not None:
         remaining = config.episodes - model.completed_episodes
@@ -177,6 +182,25 @@ def run_training(
     save_checkpoint(out / "final", trainer, config.to_json(), resumable=False)
     save_checkpoint(checkpoint, trainer, config.to_json())
     return trainer
+
+
+def _truncate_log(path: Path, episodes: int) -> None:
+    """Keep the header and the first ``episodes`` episode rows of a training log.
+
+    A run resumed from a checkpoint (or restarted without one) goes on from the model's
+    episode count, so rows logged after that checkpoint would otherwise appear twice.
+    """
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with path.open(newline="") as file:
+        rows = list(csv.reader(file))
+    header, body = rows[0], [row for row in rows[1:] if row and int(row[0]) <= episodes]
+    if len(body) == len(rows) - 1:
+        return
+    staging = path.with_name(path.name + ".partial")
+    with staging.open("w", newline="") as file:
+        csv.writer(file).writerows([header, *body])
+    staging.replace(path)
 
 
 def _json(data: dict[str, Any]) -> str:
