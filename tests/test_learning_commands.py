@@ -275,3 +275,26 @@ def test_resume_without_a_checkpoint_says_so_and_starts_a_clean_log(tmp_path: Pa
         run_training(TrainingConfig(episodes=2, **SMALL, dqn=DQN), tmp_path, resume=True, progress=False)
     with (tmp_path / "episodes.csv").open() as handle:
         assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2]
+
+
+def test_ctrl_c_saves_a_checkpoint_that_resume_continues_from(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from mixedtraffic.learning import training
+
+    original = training.TrainingMonitor._end_episode
+
+    def interrupt_after_three(self: Any, model: Any, info: Any) -> None:
+        original(self, model, info)
+        if model.completed_episodes + 1 == 3:  # the third episode has just been logged
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(training.TrainingMonitor, "_end_episode", interrupt_after_three)
+    config = TrainingConfig(episodes=5, **{**SMALL, "checkpoint_every": 100}, dqn=DQN)
+    with pytest.raises(KeyboardInterrupt):
+        run_training(config, tmp_path, progress=False)
+    card = json.loads((tmp_path / "checkpoint" / "checkpoint.json").read_text())
+    assert card["progress"]["episodes"] == 2  # the third had not been counted when Ctrl-C came
+    monkeypatch.setattr(training.TrainingMonitor, "_end_episode", original)
+    trainer = run_training(config, tmp_path, resume=True, progress=False)
+    assert trainer.model.completed_episodes == 5
+    with (tmp_path / "episodes.csv").open() as handle:
+        assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2, 3, 4, 5]

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 import time
 import warnings
 from collections import deque
@@ -169,16 +170,25 @@ def run_training(
     model = trainer.model
     _truncate_log(out / "episodes.csv", model.completed_episodes)
     monitor = TrainingMonitor(trainer, config, out, progress)
-    if config.episodes is not None:
-        remaining = config.episodes - model.completed_episodes
-        model.episode_budget = config.episodes
-        if remaining > 0:
-            trainer.train(episodes=remaining, callbacks=[monitor])
-    else:
-        assert config.steps is not None
-        remaining = config.steps - model.num_timesteps
-        if remaining > 0:
-            trainer.train(steps=remaining, callbacks=[monitor])
+    try:
+        if config.episodes is not None:
+            remaining = config.episodes - model.completed_episodes
+            model.episode_budget = config.episodes
+            if remaining > 0:
+                trainer.train(episodes=remaining, callbacks=[monitor])
+        else:
+            assert config.steps is not None
+            remaining = config.steps - model.num_timesteps
+            if remaining > 0:
+                trainer.train(steps=remaining, callbacks=[monitor])
+    except KeyboardInterrupt:  # Ctrl-C: keep what was learned; --resume goes on from here
+        save_checkpoint(checkpoint, trainer, config.to_json())
+        print(
+            f"interrupted: checkpoint of {trainer.model.completed_episodes} episodes saved in {checkpoint}; "
+            "run the same command with --resume to go on",
+            file=sys.stderr,
+        )
+        raise
     save_checkpoint(out / "final", trainer, config.to_json(), resumable=False)
     save_checkpoint(checkpoint, trainer, config.to_json())
     return trainer
