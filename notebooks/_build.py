@@ -450,7 +450,8 @@ scoring below the threshold are removed, and an unsafe choice is replaced.
 **Learning goals**
 - compute TTC scores on a hand-built scene and read which actions the mask removes;
 - follow the mask's interventions during an episode;
-- measure crashes with and without the mask.
+- measure crashes with and without the mask;
+- know what the mask does during training: explore among safe actions, learn from the unsafe ones.
 """),
     parameters("""
 EPISODES = 2 if SMOKE else 10  # random-AV episodes per behaviour, with and without the mask
@@ -520,6 +521,25 @@ for row in rows:
     row["mask"] = f"TTC ≥ {row['threshold']} s" if row["threshold"] else "no mask"
 plots.metric_bars(share_table(rows, "av_crash", series="mask"), ylabel="episodes with an AV crash [%]",
                   title=f"random AVs, {EPISODES} episodes per bar (95 % Wilson CI)");
+"""),
+    md("""
+## The mask during training
+
+At test time (above) the mask replaces an unsafe action by the safe one the policy prefers
+most. During training (`mixedtraffic/learning/dqn.py`, Algorithm 3) it does two things more:
+
+1. **Exploration stays among the safe actions.** The learner proposes an action: a random one
+   with probability ε, otherwise its greedy one. If the proposal is unsafe, the executed action
+   is drawn the same way among the safe actions only. So the AV never tries an unsafe action
+   to find out what happens.
+2. **The unsafe proposal is still learned from.** The pair (s, a_unsafe) goes into the replay
+   buffer with the reward r_unsafe = −5 and a terminal next state, so its target is just −5:
+
+   `y = r_unsafe`  (no bootstrapping from s')
+
+   The network learns that the action is bad without the AV ever taking it.
+
+`docs/method.md` (section 6) states both rules with the test-time one.
 """),
     md("""
 ## Try it
