@@ -38,6 +38,8 @@ NOTEBOOKS["00-quickstart"] = [
     md("""
 # 00 · Quickstart: one merge, four AVs
 
+The method, in short: [docs/method.md](../docs/method.md).
+
 A human driver (magenta) must merge from an on-ramp onto a busy highway. Four autonomous
 vehicles (AVs, green) share the road with human drivers (HVs, red = aggressive). Whether the
 merge succeeds depends on what the AVs do.
@@ -126,6 +128,8 @@ RolloutPanel(PanelSettings(policy="gap-opening", behaviour="aggressive"), contro
 NOTEBOOKS["01-scenarios-and-human-drivers"] = [
     md("""
 # 01 · Scenarios and human drivers
+
+The method behind it: [docs/method.md](../docs/method.md), section 1 (traffic: IDM, MOBIL and the presets).
 
 **Learning goals**
 - know the two scenarios, merge and exit, and what the mission vehicle must do in each;
@@ -223,6 +227,8 @@ RolloutPanel(
 NOTEBOOKS["02-svo-and-reward-terms"] = [
     md("""
 # 02 · The SVO reward and its terms
+
+The method behind it: [docs/method.md](../docs/method.md), section 4 (the SVO reward).
 
 Each AV i gets its own reward R_i = cos φ · r_i + sin φ · [social terms]. The social value
 orientation angle φ sets how much the AV cares about the others: φ = 0 is egoistic,
@@ -443,6 +449,8 @@ NOTEBOOKS["04-safety-mask"] = [
     md("""
 # 04 · The safety mask
 
+The method behind it: [docs/method.md](../docs/method.md), section 6 (the prioritizer, Algorithms 2 and 3).
+
 Before an AV acts, the safety prioritizer predicts a few seconds of driving under each of its
 five meta-actions and scores each by its time to collision (TTC = gap / closing speed). Actions
 scoring below the threshold are removed, and an unsafe choice is replaced.
@@ -562,7 +570,9 @@ NOTEBOOKS["05-semi-sequential-training"] = [
     md("""
 # 05 · Semi-sequential training: one network, a rotating learner
 
-All AVs share one Q-network (paper §6). Training them all at once makes each AV's world move
+The method behind it: [docs/method.md](../docs/method.md), section 5 (double DQN, semi-sequential training).
+
+All AVs share one Q-network. Training them all at once makes each AV's world move
 under its feet. Semi-sequential training keeps it still: one AV, the **learner**, acts and
 learns with the live weights w⁺; the other AVs, its **partners**, drive with a **frozen copy**
 w⁻. Every `rotation_steps` env steps the copy catches up (w⁻ ← w⁺) and the learner role passes
