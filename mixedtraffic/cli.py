@@ -172,19 +172,41 @@ def _positive_int(text: str) -> int:
     return value
 
 
+DESCRIPTION = (
+    "Cooperative autonomous vehicles among human drivers: learn, evaluate and replay them. "
+    "Start with `mixedtraffic demo`; `mixedtraffic COMMAND --help` describes each command."
+)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """argparse's help with each option's default, where it has a meaningful one."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        meaningless = default is None or default is False or default == argparse.SUPPRESS
+        if not action.option_strings or meaningless or "%(default)" in text:
+            return action.help
+        shown = f"default: {default}"
+        return f"{text} ({shown})" if text else shown
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mixedtraffic", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="mixedtraffic", description=DESCRIPTION, formatter_class=_HelpFormatter)
     parser.add_argument("--version", action="version", version=mixedtraffic.__version__)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
     demo_parser = commands.add_parser(
         "demo", help="the main job: shipped social vs egoistic AVs, metrics and .rrd recordings"
     )
-    demo_parser.add_argument("--scenario", choices=sorted(mixedtraffic.SCENARIO_IDS), default="merge")
+    demo_parser.add_argument(
+        "--scenario", choices=sorted(mixedtraffic.SCENARIO_IDS), default="merge", help="the human driver's mission"
+    )
     demo_parser.add_argument(
         "--behaviour",
         choices=["aggressive", "moderate", "conservative", "mixed"],
         default="aggressive",
+        help="how the human drivers drive",
     )
     demo_parser.add_argument("--episodes", type=_positive_int, default=40, help="test episodes per policy")
     demo_parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
@@ -199,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
         func=lambda args: importlib.import_module("mixedtraffic.viz.rerun").replay_main(args)
     )
     _register_learning(commands)
+    for command in commands.choices.values():
+        command.formatter_class = _HelpFormatter
     return parser
 
 

@@ -298,3 +298,17 @@ def test_ctrl_c_saves_a_checkpoint_that_resume_continues_from(tmp_path: Path, mo
     assert trainer.model.completed_episodes == 5
     with (tmp_path / "episodes.csv").open() as handle:
         assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2, 3, 4, 5]
+
+
+def test_help_is_plain_text_and_shows_the_defaults() -> None:
+    from mixedtraffic.cli import build_parser
+
+    parser = build_parser()
+    top = parser.format_help()
+    assert "``" not in top and "mixedtraffic demo" in top
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+    train = " ".join(commands["train"].format_help().split())
+    assert "(default: 2)" in train and "--seed SEED seed of the learner and the training episodes (default: 0)" in train
+    assert "(default: None)" not in train and "(default: False)" not in train
+    evaluate = " ".join(commands["evaluate"].format_help().split())
+    assert "--episodes EPISODES test episodes (default: 200)" in evaluate

@@ -36,7 +36,7 @@ def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True)
     def default(value: Any) -> Any:
         return value if defaults else None
 
-    parser.add_argument("--scenario", choices=("merge", "exit"), default=default(d.scenario))
+    parser.add_argument("--scenario", choices=("merge", "exit"), default=default(d.scenario), help="the human driver's mission")
     parser.add_argument(
         "--behaviour",
         choices=("aggressive", "moderate", "conservative", "mixed"),
@@ -47,7 +47,12 @@ def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True)
     parser.add_argument(
         "--safety-threshold", type=float, default=default(d.safety_threshold), help="TTC threshold [s], 0 = no mask"
     )
-    parser.add_argument("--observation", choices=("kinematics", "velocity_map"), default=default(d.observation))
+    parser.add_argument(
+        "--observation",
+        choices=("kinematics", "velocity_map"),
+        default=default(d.observation),
+        help="what each AV sees: the kinematics vector or the VelocityMap image (paper §4)",
+    )
     parser.add_argument("--agents", type=int, default=default(d.agents), help="number of AVs")
     parser.add_argument("--humans", type=int, default=default(d.humans), help="number of HVs, mission HV included")
     parser.add_argument("--duration", type=float, default=default(d.duration), help="episode length [s]")
@@ -59,7 +64,12 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "train", help="train SafeDQN AVs with semi-sequential training (paper §6)"
     )
     _environment_options(parser)
-    parser.add_argument("--extractor", choices=("auto", "mlp", "conv3d", "conv2d"), default="auto")
+    parser.add_argument(
+        "--extractor",
+        choices=("auto", "mlp", "conv3d", "conv2d"),
+        default="auto",
+        help="network reading the observation; auto: conv3d for the VelocityMap, mlp for kinematics",
+    )
     parser.add_argument(
         "--channels",
         type=_channels,
@@ -78,7 +88,7 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="budget in episodes (default 10000)")
     budget.add_argument("--steps", type=int, help="budget in env steps")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the learner and the training episodes")
     parser.add_argument("--rotation-steps", type=int, default=1_000, help="env steps between learner rotations")
     parser.add_argument("--share-experience", action="store_true", help="store the partners' transitions too")
     parser.add_argument("--prefill-episodes", type=int, default=None, help="episodes before learning (default 50)")
@@ -188,7 +198,7 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--scripted", choices=SCRIPTED, help="evaluate a scripted policy instead")
     _environment_options(parser, defaults=False)
-    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=200, help="test episodes")
     parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
     parser.add_argument("--no-mask", action="store_true", help="do not apply the safety mask at test time")
     parser.add_argument("--out", type=Path, help="folder for summary.json and episodes.csv")
