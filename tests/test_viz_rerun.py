@@ -138,7 +138,7 @@ def test_replay_command_dry_run(
     masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = masked_recording[0]
-    assert replay_command(path)[-2:] == ["rerun", str(path)]
+    assert replay_command(path)[-4:] == ["rerun", "--bind", "127.0.0.1", str(path)]  # this machine only
     assert main(["replay", str(path), "--dry-run"]) == 0
     assert "-m rerun" in capsys.readouterr().out
     assert main(["replay", "missing.rrd", "--dry-run"]) == 2
@@ -168,3 +168,15 @@ def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_re
     record_rollout(env, model, path, seed=100_000, substeps=False)
     logged = [text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")]
     assert len(logged) == counts[0]
+
+
+def test_replay_without_a_display_says_how_to_view_the_file(
+    masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    path = masked_recording[0]
+    assert main(["replay", str(path)]) == 1  # no viewer started
+    err = capsys.readouterr().err
+    assert "no display" in err and f"rerun {path}" in err and "--web-viewer" in err and "show(" in err

@@ -32,6 +32,7 @@ serves them from a local asset server, or give the URL of a ``widget.js`` you ho
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import subprocess
 import sys
@@ -266,15 +267,26 @@ def _checked(path: str | Path) -> Path:
 def replay_command(path: str | Path) -> list[str]:
     """The command that opens a ``.rrd`` in rerun's native viewer (rerun's own CLI).
 
+    The viewer's server for logging SDKs listens on this machine only (``--bind 127.0.0.1``;
+    rerun's default is every interface).
+
     :raises FileNotFoundError: if there is no such file
     """
-    return [sys.executable, "-m", "rerun", str(_checked(path))]
+    return [sys.executable, "-m", "rerun", "--bind", "127.0.0.1", str(_checked(path))]
+
+
+def has_display() -> bool:
+    """Whether a native window can open: always on macOS and Windows, else with X11 or Wayland."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def replay_main(args: argparse.Namespace) -> int:
     """``mixedtraffic replay FILE [--dry-run]``: open a recording in rerun's native viewer.
 
-    Prints the viewer command; ``--dry-run`` stops there (no display needed).
+    Prints the viewer command; ``--dry-run`` stops there. Without a display it says how else to
+    view the file and exits with status 1 instead of starting a viewer that cannot open.
     """
     try:
         command = replay_command(args.file)
@@ -284,6 +296,16 @@ def replay_main(args: argparse.Namespace) -> int:
     print(shlex.join(command))
     if args.dry_run:
         return 0
+    if not has_display():
+        print(
+            "mixedtraffic replay: no display here (neither DISPLAY nor WAYLAND_DISPLAY is set). View the "
+            f"file in one of these ways:\n  - on a machine with a display: rerun {shlex.quote(str(args.file))}\n"
+            f"  - in a notebook: mixedtraffic.viz.rerun.show({str(args.file)!r})\n"
+            f"  - in a browser: python -m rerun --bind 127.0.0.1 --web-viewer {shlex.quote(str(args.file))}, "
+            "then open the address it prints",
+            file=sys.stderr,
+        )
+        return 1
     return subprocess.run(command, check=False).returncode
 
 
