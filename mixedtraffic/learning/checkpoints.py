@@ -12,6 +12,9 @@ A checkpoint is a folder::
 into a :class:`~mixedtraffic.learning.semi_sequential.SemiSequentialTrainer` to resume. Both
 refuse, with :class:`IncompatibleCheckpointError`, an env whose observation shape or action
 count differs from the checkpoint's, and say which differs.
+
+Security: ``model.zip`` (stable-baselines3's format) and ``replay.pkl`` hold Python pickles, so
+loading a checkpoint can run code stored in it. Load only checkpoints from a source you trust.
 """
 
 from __future__ import annotations
