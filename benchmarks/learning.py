@@ -27,6 +27,8 @@ Run::
 
     python benchmarks/learning.py throughput [--steps 400]
     python benchmarks/learning.py summary runs/q_s0 runs/q_s1 runs/q_s2 [--json runs/summary.json]
+    python benchmarks/learning.py curves social=runs/social egoistic=runs/egoistic [--window 500] [--png curves.png]
+    python benchmarks/learning.py cpu-defaults --episodes 600 --seeds 0 1 2 --train-freqs 4 1 --out runs/cpu
     python benchmarks/learning.py quality --episodes 800 --test-episodes 200 --out runs/bench \
         [--runs social_mask egoistic_mask social_nomask] [--scripted yielding blocking] \
         [--share-experience] [--reward-scale 0.1] \
@@ -308,6 +310,43 @@ def _print_cpu_defaults(results: dict[str, Any]) -> None:
         )
 
 
+def curves(args: argparse.Namespace) -> None:
+    """Print (and plot) the learning curves of training runs: per window of episodes, the share of
+    mission failures and crashes and the mean learner return, from each run's ``episodes.csv``."""
+    runs = {}
+    for folder in args.folders:
+        name, _, path = folder.rpartition("=") if "=" in folder else (Path(folder).name, "", folder)
+        runs[name] = _training_log(Path(path) / "episodes.csv")
+    window = args.window
+    print(f"per {window} training episodes: MF % / crash % / mean learner return")
+    for name, log in runs.items():
+        cells = []
+        for start in range(0, len(log["return"]), window):
+            part = slice(start, start + window)
+            cells.append(f"{log['MF %'][part].mean():.0f}/{log['crash %'][part].mean():.0f}/{log['return'][part].mean():.1f}")
+        print(f"  {name}: " + "  ".join(cells))
+    if args.png:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), sharex=True)
+        for name, log in runs.items():
+            episodes = np.arange(1, len(log["return"]) + 1)
+            for ax, key in zip(axes, ("MF %", "crash %"), strict=True):
+                smooth = np.convolve(log[key], np.ones(window) / window, mode="valid")
+                ax.plot(episodes[window - 1 :], smooth, label=name)
+        for ax, title in zip(axes, ("mission failed [% of training episodes]", "crash [% of training episodes]"), strict=True):
+            ax.set_title(f"{title}, mean of {window}")
+            ax.set_xlabel("training episode")
+            ax.grid(alpha=0.3)
+        axes[0].legend()
+        fig.tight_layout()
+        fig.savefig(args.png, dpi=120)
+        print(f"figure: {args.png}")
+
+
 def summary(args: argparse.Namespace) -> None:
     # policy label -> training seed -> test summary; a (label, seed) met twice is an error
     by_label: dict[str, dict[int, dict[str, Any]]] = {}
@@ -410,11 +449,17 @@ def main() -> None:
     d.add_argument("--also", nargs="*", default=[], help="other cpu-defaults folders to print with these runs")
     d.add_argument("--print-only", action="store_true", help="train nothing, print the runs found")
     d.add_argument("--no-progress", action="store_true")
+    c = sub.add_parser("curves")
+    c.add_argument("folders", nargs="+", help="training run folders (NAME=FOLDER to name a run)")
+    c.add_argument("--window", type=int, default=500, help="episodes per window")
+    c.add_argument("--png", help="also plot the curves to this file")
     m = sub.add_parser("summary")
     m.add_argument("folders", nargs="+", help="output folders of `quality` runs")
     m.add_argument("--json", help="also write the means and the paired gaps to this file")
     args = parser.parse_args()
-    {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults}[args.what](args)
+    {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults, "curves": curves}[
+        args.what
+    ](args)
 
 
 if __name__ == "__main__":
