@@ -1,14 +1,20 @@
 """Learning benchmark (paper §6, §8): training throughput and learning quality on the CPU.
 
-``throughput``: env steps/s of
+``throughput``: env steps/s, for the kinematics + MLP and the VelocityMap + Conv3D pipelines
+(and VelocityMaps at other resolutions with ``--resolutions``), of
 
 - the env alone through the learner view (random learner, IDLE partners, mask computed), and
 - the full pipeline: SemiSequentialTrainer (env, safety mask, frozen partners' batched forward,
-  SafeDQN acting and one gradient step per env step), without and with shared experience,
+  SafeDQN acting, a gradient step every ``train_freq`` env steps) at each ``--train-freq``,
 
-measured in the same process, one after the other. Agent-steps/s counts every AV's decision
-(N per env step). It projects the paper's 10,000-episode schedule from the measured mean
-episode length.
+measured in the same process, one after the other, with the machine's load before and after.
+Agent-steps/s counts every AV's decision (N per env step). It projects the paper's
+10,000-episode schedule from the measured mean episode length.
+
+``cpu-defaults``: trains the full method at several ``train_freq`` (or resolutions) on the same
+seeds and compares their learning curves and test results (results/cpu-defaults).
+
+``curves``: the windowed learning curves of training runs, printed and plotted.
 
 ``quality``: trains social (φ = 45° or ``--phi``, mask on) and egoistic (φ = 0°, mask on) AVs, and a social
 one without the mask, in merge with aggressive HVs on the same episode budget, then evaluates
