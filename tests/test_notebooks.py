@@ -1,5 +1,8 @@
 """Every notebook runs top to bottom at the small budgets of ``MIXEDTRAFFIC_SMOKE=1``.
 
+Each ``.ipynb`` is paired by jupytext with a percent-format ``.py`` of the same name (the file
+to diff and review); the two must hold the same cells.
+
 The notebooks are executed with nbclient (what nbmake uses) in their own folder, with their
 ``.rrd`` outputs sent to a temporary folder. A notebook must also keep its teaching contract: it
 opens with learning goals, its first code cell is tagged ``parameters``, and it ends with
@@ -34,6 +37,22 @@ def test_notebook_shape(path: Path) -> None:
     assert all(not c.get("outputs") for c in notebook.cells if c.cell_type == "code"), (
         "commit without outputs"
     )
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_and_its_percent_script_hold_the_same_cells(path: Path) -> None:
+    import jupytext
+
+    notebook = nbformat.read(path, as_version=4)
+    script = path.with_suffix(".py")
+    assert script.is_file(), f"{script.name} is missing: run `jupytext --sync {path.name}`"
+    assert notebook.metadata.get("jupytext", {}).get("formats") == "ipynb,py:percent"
+    paired = jupytext.read(script)
+
+    def cells(nb: nbformat.NotebookNode) -> list[tuple[str, str, list[str]]]:
+        return [(c.cell_type, c.source, list(c.metadata.get("tags", []))) for c in nb.cells]
+
+    assert cells(paired) == cells(notebook), f"{path.name} and {script.name} differ: run `jupytext --sync {path.name}`"
 
 
 @pytest.mark.slow
