@@ -227,15 +227,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _register_learning(commands: Any) -> None:
-    """The learning commands (``train``, ``evaluate``) live with the learner."""
-    if importlib.util.find_spec("mixedtraffic.learning") is None:
-        return  # the learner is not part of this version yet
-    if importlib.util.find_spec("mixedtraffic.learning.commands") is None:
-        return
-    learning_commands = importlib.import_module("mixedtraffic.learning.commands")
+    """The learning commands (``train``, ``evaluate``) live with the learner, the studies'
+    (``sweep``, ``report``) with the experiments; both modules import torch only when run."""
+    from mixedtraffic.experiments import commands as experiment_commands
+    from mixedtraffic.learning import commands as learning_commands
+
     learning_commands.add_train_parser(commands)
     learning_commands.add_evaluate_parser(commands)
-    experiment_commands = importlib.import_module("mixedtraffic.experiments.commands")
     experiment_commands.add_sweep_parser(commands)
     experiment_commands.add_report_parser(commands)
 

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 import mixedtraffic
+from mixedtraffic.cli import main
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
 from mixedtraffic.learning.commands import (
     add_evaluate_parser,
     add_train_parser,
-    main,
     training_config,
 )
 from mixedtraffic.learning.config import TrainingConfig
@@ -216,11 +216,11 @@ def test_evaluate_accepts_a_shipped_checkpoint_name(capsys: pytest.CaptureFixtur
     assert main(["evaluate", "merge-social", "--smoke", "--no-progress"]) == 0
     assert "MF" in capsys.readouterr().out
     with pytest.raises(FileNotFoundError, match="merge-socail"):
-        main(["evaluate", "merge-socail", "--smoke", "--no-progress"])
+        main(["--debug", "evaluate", "merge-socail", "--smoke", "--no-progress"])
 
 
 def test_train_says_when_it_starts_the_papers_budget(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    from mixedtraffic.learning import commands, training
+    from mixedtraffic.learning import training
 
     class Stop(Exception):
         pass
@@ -230,15 +230,14 @@ def test_train_says_when_it_starts_the_papers_budget(monkeypatch: pytest.MonkeyP
 
     monkeypatch.setattr(training, "run_training", stop)
     with pytest.raises(Stop):
-        commands.main(["train", "--out", "x", "--no-progress"])
+        main(["--debug", "train", "--out", "x", "--no-progress"])
     assert capsys.readouterr().out == "training 10,000 episodes (the paper's budget; --episodes N for fewer) into x\n"
 
 
 def test_cli_reports_an_input_error_in_one_line_and_debug_shows_the_traceback(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    from mixedtraffic.cli import main as cli_main
-
+    cli_main = main
     assert cli_main(["evaluate", "merge-socail", "--smoke", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("mixedtraffic evaluate: error: checkpoint='merge-socail'") and err.count("\n") == 1

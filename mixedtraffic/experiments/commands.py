@@ -17,8 +17,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import sys
-from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
 from types import ModuleType
@@ -27,7 +25,7 @@ from typing import Any
 from mixedtraffic.experiments.runs import Budget
 from mixedtraffic.experiments.sweep import run_jobs
 
-__all__ = ["STUDIES", "add_report_parser", "add_sweep_parser", "main", "study_budget", "write_report"]
+__all__ = ["STUDIES", "add_report_parser", "add_sweep_parser", "study_budget", "write_report"]
 
 STUDIES = ("sensitivity", "adaptation", "transfer", "comparison")
 BUDGET_NAMES = ("smoke", "course", "paper")
@@ -151,18 +149,3 @@ def add_report_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("folder", type=Path, help="a folder written by `mixedtraffic sweep`")
     parser.set_defaults(func=lambda args: print(f"report written to {write_report(args.folder)}") or 0)
     return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m mixedtraffic.experiments.commands {sweep,report} ...``."""
-    parser = argparse.ArgumentParser(prog="mixedtraffic")
-    subparsers = parser.add_subparsers(dest="command", required=True)
-    add_sweep_parser(subparsers)
-    add_report_parser(subparsers)
-    args = parser.parse_args(argv)
-    result: int = args.func(args)
-    return result
-
-
-if __name__ == "__main__":
-    sys.exit(main())

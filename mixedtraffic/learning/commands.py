@@ -1,8 +1,7 @@
 """The ``mixedtraffic train`` and ``mixedtraffic evaluate`` commands (paper §6 and §8).
 
 ``mixedtraffic/cli.py`` registers them with ``add_train_parser(subparsers)`` and
-``add_evaluate_parser(subparsers)``; each sets ``func(args) -> int`` on its sub-parser. The module
-also runs on its own: ``python -m mixedtraffic.learning.commands train --smoke --out runs/smoke``.
+``add_evaluate_parser(subparsers)``; each sets ``func(args) -> int`` on its sub-parser.
 
 Examples::
 
@@ -16,15 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 from mixedtraffic.learning.config import SMOKE, TrainingConfig
 
-__all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "main"]
+__all__ = ["add_evaluate_parser", "add_train_parser", "json_object"]
 
 SCRIPTED = ("keep-headway", "yielding", "blocking")
 
@@ -295,18 +292,3 @@ def _write_report(report: Any, out: Path, config: TrainingConfig, args: argparse
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m mixedtraffic.learning.commands {train,evaluate} ...``."""
-    parser = argparse.ArgumentParser(prog="mixedtraffic")
-    subparsers = parser.add_subparsers(dest="command", required=True)
-    add_train_parser(subparsers)
-    add_evaluate_parser(subparsers)
-    args = parser.parse_args(argv)
-    result: int = args.func(args)
-    return result
-
-
-if __name__ == "__main__":
-    sys.exit(main())
