@@ -141,7 +141,7 @@ def observation_from_config(config: dict[str, Any] | ObservationModel) -> Observ
         )
     params = dict(config)
     kind = params.pop("type", None)
-    if kind not in _REGISTRY:
+    if not isinstance(kind, str) or kind not in _REGISTRY:
         raise ValueError(f"observation type={kind!r} is unknown; choose one of {sorted(_REGISTRY)}")
     cls = _REGISTRY[kind]
     allowed = set(getattr(cls, "__dataclass_fields__", {}))
