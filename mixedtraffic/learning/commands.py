@@ -257,9 +257,13 @@ def _checkpoint_folder(path: Path) -> Path:
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
-    """Run ``mixedtraffic evaluate``."""
+    """Run ``mixedtraffic evaluate`` (with one torch thread, as training: a batch of 4 AVs gains
+    nothing from more, and extra threads fight the simulator and other runs for the cores)."""
+    import torch as th
+
     from mixedtraffic.metrics import evaluate
 
+    th.set_num_threads(1)
     config, policy = _evaluation_config(args)
     episodes = 3 if args.smoke else args.episodes
     env_config = config.env_config()
