@@ -286,7 +286,11 @@ class MixedTrafficEnv(AbstractEnv):
                 f"{list(NEIGHBOUR_SEARCHES)}"
             )
         boolean("fast")
-        observation_from_config(config["observation"])
+        try:
+            observation_from_config(config["observation"])
+        except ValueError as error:
+            message = str(error)
+            raise ValueError(message if message.startswith("observation") else f"observation.{message}") from None
         reward = config["reward"]
         if reward is not None and not callable(reward):
             raise ValueError(f"reward={reward!r} must be a callable reward(ctx, agent) or None")
@@ -347,7 +351,10 @@ class MixedTrafficEnv(AbstractEnv):
         unknown = sorted(set(spec) - allowed)
         if unknown:
             raise ValueError(f"safety got unknown keys {unknown}; allowed: {sorted(allowed)}")
-        return SafetyMask(**spec, target_speeds=speeds)
+        try:
+            return SafetyMask(**spec, target_speeds=speeds)
+        except ValueError as error:
+            raise ValueError(f"safety.{error}") from None
 
     # ------------------------------------------------------------------ spaces
 

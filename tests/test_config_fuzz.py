@@ -4,11 +4,14 @@ Each example draws values, good and bad, for a handful of keys (numbers of every
 infinities, strings, lists, None, numpy scalars), builds the env, resets it and plays a few
 random steps. The outcome must be either an episode whose observations and rewards are finite,
 or a ValueError or TypeError raised while the env is built or reset whose message names the
-offending key (or the config itself).
+offending key (or the config itself). The examples are derandomized, so the suite is the same on
+every machine; ``FUZZ_EXAMPLES=5000 python -m pytest tests/test_config_fuzz.py`` draws more
+(5,000 examples passed when the test was written).
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -58,7 +61,12 @@ CONFIGS = st.fixed_dictionaries(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=int(os.environ.get("FUZZ_EXAMPLES", "150")),
+    derandomize=True,  # the same examples on every machine; FUZZ_EXAMPLES=5000 explores further
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 @given(config=CONFIGS, scenario=st.sampled_from(["merge", "exit"]), seed=st.integers(0, 2**16))
 def test_every_config_gives_an_episode_or_one_clear_error(config: dict[str, Any], scenario: str, seed: int) -> None:
     try:
