@@ -94,3 +94,10 @@ def test_compare_policies_runs_the_same_seeds_for_each_pair() -> None:
         assert 0 <= low <= share <= high <= 100
     distance = mean_table(rows)
     assert all(cell[0] > 0 for row in distance.values() for cell in row.values())
+
+
+def test_each_run_says_whether_the_mask_was_on_and_what_phi_does() -> None:
+    on = widgets.settings_html(widgets.PanelSettings(policy="yielding", threshold=1.5), {"interventions": 3})
+    assert "mask on (TTC ≥ 1.5 s): 3 interventions" in on and "does not change what yielding does" in on
+    off = widgets.settings_html(widgets.PanelSettings(policy="blocking", threshold=0.0, phi_degrees=30), {})
+    assert "mask off" in off and "φ = 30° scores the reward" in off

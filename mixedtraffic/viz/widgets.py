@@ -228,6 +228,24 @@ def run_panel(settings: PanelSettings, animate: bool = True, every: int = 8) -> 
     return PanelResult(settings, rollout, rollout.metrics(), figure, html)
 
 
+def settings_html(settings: PanelSettings, metrics: dict[str, Any]) -> str:
+    """One line above a run's results: the policy, whether the mask was on, and what φ does.
+
+    The AVs' actions come from the chosen policy; φ only sets the SVO reward the run is scored
+    with (the decomposition below), unless the policy was trained at that φ.
+    """
+    mask = (
+        f"mask on (TTC ≥ {settings.threshold:g} s): {metrics.get('interventions', 0)} interventions"
+        if settings.threshold > 0
+        else "mask off: unsafe actions are executed"
+    )
+    phi = (
+        f"φ = {settings.phi_degrees:g}° scores the reward below; it does not change what "
+        f"{escape(settings.policy)!s} does"
+    )
+    return f"<p><b>{escape(settings.policy)}</b> · {escape(mask)} · {phi}</p>"
+
+
 def metrics_html(metrics: dict[str, Any]) -> str:
     """An episode's metrics as a small HTML table."""
     cells = "".join(
@@ -315,6 +333,9 @@ class RolloutPanel:
         from IPython.display import HTML, display
 
         self.run_button.disabled = True
+        self.output.clear_output(wait=True)
+        with self.output:  # visible while the rollout runs
+            display(HTML("<p>running one seeded episode…</p>"))
         try:
             result = run_panel(self.settings(), animate=self.animate)
         finally:
@@ -322,6 +343,7 @@ class RolloutPanel:
         self.last_result = result
         self.output.clear_output(wait=True)
         with self.output:
+            display(HTML(settings_html(result.settings, result.metrics)))
             display(HTML(metrics_html(result.metrics)))
             if result.animation:
                 display(HTML(result.animation))
