@@ -311,3 +311,24 @@ def test_help_is_plain_text_and_shows_the_defaults() -> None:
     assert "(default: None)" not in train and "(default: False)" not in train
     evaluate = " ".join(commands["evaluate"].format_help().split())
     assert "--episodes EPISODES test episodes (default: 200)" in evaluate
+
+
+def test_checkpoints_fall_on_episode_boundaries(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from mixedtraffic.learning import training
+
+    saved: list[tuple[int, int]] = []
+    original = training.save_checkpoint
+
+    def spy(folder: Any, trainer: Any, config: Any, **kwargs: Any) -> Any:
+        if Path(folder).name == "checkpoint":
+            saved.append((trainer.model.completed_episodes, trainer.model.num_timesteps))
+        return original(folder, trainer, config, **kwargs)
+
+    monkeypatch.setattr(training, "save_checkpoint", spy)
+    run_training(TrainingConfig(episodes=5, **SMALL, dqn=DQN), tmp_path, progress=False)  # every 2 episodes
+    with (tmp_path / "episodes.csv").open() as handle:
+        ends = {int(r["episode"]): int(r["timesteps"]) for r in csv.DictReader(handle)}
+    periodic = saved[:-1]  # the last one is the end of the run
+    assert [episodes for episodes, _ in periodic] == [2, 4]
+    for episodes, timesteps in periodic:
+        assert timesteps == ends[episodes]  # taken as the episode ended, not one step into the next

@@ -34,6 +34,7 @@ Target_update 300, γ = 0.95, ε 1.0 → 0.05 linear.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -193,6 +194,7 @@ class SafeDQN(DQN):
         self.completed_episodes = 0
         self._rng = np.random.default_rng(kwargs.get("seed"))
         self._pending_unsafe: list[tuple[int, int]] = []
+        self.episode_end_hook: Callable[[], None] | None = None  # called once an episode is stored
         if _init_setup_model:
             self._setup_model()
 
@@ -399,7 +401,10 @@ class SafeDQN(DQN):
                     )
                     if step.unsafe_action is not None:
                         self._store_unsafe(replay_buffer, step.observation, step.unsafe_action)
-        self._count_episodes(int(np.sum(dones)))
+        finished = int(np.sum(dones))
+        self._count_episodes(finished)
+        if finished and self.episode_end_hook is not None:
+            self.episode_end_hook()  # the episode's last transition is stored: a clean boundary
 
     def _store_unsafe(self, buffer: BalancedReplayBuffer, observation: np.ndarray, action: int) -> None:
         """Store ``(s, a_unsafe, r_unsafe, done=True)`` (paper §7)."""
@@ -421,5 +426,5 @@ class SafeDQN(DQN):
             super()._update_current_progress_remaining(num_timesteps, total_timesteps)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_pending_unsafe"]
+        return [*super()._excluded_save_params(), "_pending_unsafe", "episode_end_hook"]
 

@@ -59,6 +59,7 @@ class TrainingMonitor(BaseCallback):
         self.log_path = out / "episodes.csv"
 
     def _on_training_start(self) -> None:
+        self.trainer.model.episode_end_hook = self._checkpoint_if_due
         new_file = not self.log_path.exists() or self.log_path.stat().st_size == 0
         self.log_file = self.log_path.open("a", newline="")
         self.log = csv.writer(self.log_file)
@@ -83,10 +84,15 @@ class TrainingMonitor(BaseCallback):
             self.bar.update(1)
         if done:
             self._end_episode(model, info)
+        return True
+
+    def _checkpoint_if_due(self) -> None:
+        """Called by SafeDQN once an episode's last transition is stored: checkpoints fall on
+        episode boundaries (the card's timesteps are the last episode's end)."""
+        model = self.trainer.model
         if model.completed_episodes - self.last_saved >= self.config.checkpoint_every:
             self.last_saved = model.completed_episodes
             save_checkpoint(self.out / "checkpoint", self.trainer, self.config.to_json())
-        return True
 
     def _end_episode(self, model: SafeDQN, info: dict[str, Any]) -> None:
         crashed = bool(info["crashed"])
@@ -120,6 +126,7 @@ class TrainingMonitor(BaseCallback):
                 self.bar.update(1)
 
     def _on_training_end(self) -> None:
+        self.trainer.model.episode_end_hook = None
         self.log_file.close()
         if self.bar is not None:
             self.bar.close()
