@@ -332,3 +332,11 @@ def test_checkpoints_fall_on_episode_boundaries(tmp_path: Path, monkeypatch: pyt
     assert [episodes for episodes, _ in periodic] == [2, 4]
     for episodes, timesteps in periodic:
         assert timesteps == ends[episodes]  # taken as the episode ended, not one step into the next
+
+
+def test_evaluate_refuses_another_scenario_or_av_count_unless_forced(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "exit-social", "--scenario", "merge", "--smoke", "--no-progress"]) == 2
+    assert "--scenario merge differs from the checkpoint's scenario (exit)" in capsys.readouterr().err
+    assert main(["evaluate", "merge-social", "--agents", "3", "--smoke", "--no-progress"]) == 2
+    assert "--agents 3 differs" in capsys.readouterr().err
+    assert main(["evaluate", "exit-social", "--scenario", "merge", "--force", "--smoke", "--no-progress"]) == 0

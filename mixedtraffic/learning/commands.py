@@ -198,6 +198,11 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=200, help="test episodes")
     parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
     parser.add_argument("--no-mask", action="store_true", help="do not apply the safety mask at test time")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="test a checkpoint in another scenario or with another number of AVs than it was trained for",
+    )
     parser.add_argument("--out", type=Path, help="folder for summary.json and episodes.csv")
     parser.add_argument("--smoke", action="store_true", help="3 short episodes, for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -229,6 +234,13 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
     }
     values = {f.name: getattr(saved, f.name) for f in fields(TrainingConfig)}
     values.update({k: v for k, v in overrides.items() if v is not None})
+    if folder is not None and not args.force:
+        for key, option in (("scenario", "--scenario"), ("agents", "--agents")):
+            if values[key] != getattr(saved, key):
+                raise ValueError(
+                    f"{option} {values[key]} differs from the checkpoint's {key} ({getattr(saved, key)}): a policy "
+                    f"is tested where it was trained unless --force is given"
+                )
     if args.smoke:
         values.update(duration=SMOKE["duration"], humans=SMOKE["humans"])
     config = TrainingConfig(**values)
