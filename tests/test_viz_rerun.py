@@ -143,6 +143,11 @@ def test_replay_command_dry_run(
     assert "-m rerun" in capsys.readouterr().out
     assert main(["replay", "missing.rrd", "--dry-run"]) == 2
     assert "not a file" in capsys.readouterr().err
+    for content in (b"", b"garbage, not a recording"):
+        fake = path.with_name("fake.rrd")
+        fake.write_bytes(content)
+        assert main(["replay", str(fake), "--dry-run"]) == 2
+        assert "is not a rerun recording" in capsys.readouterr().err
 
 
 def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(tmp_path: Path) -> None:

@@ -257,10 +257,18 @@ def show(path: str | Path, width: int | str = "auto", height: int | str = 600) -
     return viewer
 
 
+_RRD_MAGIC = (b"RRF2",)  # the first bytes of a rerun recording (rerun-sdk 0.41)
+
+
 def _checked(path: str | Path) -> Path:
+    """``path`` if it is a rerun recording, else a FileNotFoundError or ValueError naming it."""
     file = Path(path)
     if not file.is_file():
         raise FileNotFoundError(f"path={str(path)!r} is not a file; record one with record_rollout")
+    with file.open("rb") as handle:
+        magic = handle.read(4)
+    if magic not in _RRD_MAGIC:
+        raise ValueError(f"path={str(path)!r} is not a rerun recording (.rrd): it does not start with RRF2")
     return file
 
 
@@ -290,7 +298,7 @@ def replay_main(args: argparse.Namespace) -> int:
     """
     try:
         command = replay_command(args.file)
-    except FileNotFoundError as error:
+    except (FileNotFoundError, ValueError) as error:
         print(f"mixedtraffic replay: {error}", file=sys.stderr)
         return 2
     print(shlex.join(command))
