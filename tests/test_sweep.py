@@ -64,3 +64,37 @@ def test_ray_backend_runs_the_same_jobs_into_the_same_layout(
     assert report.results["r2"] == {"x": 1, "square": 1}
     assert (tmp_path / "jobs" / "r1" / "result.json").exists()
     assert list(report.failures) == ["broken"] and "cannot work" in report.failures["broken"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses Linux's parent-death signal")
+def test_pool_workers_die_with_a_killed_sweep(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import os, sys, time\n"
+        "from concurrent.futures import ProcessPoolExecutor\n"
+        "from mixedtraffic.experiments.sweep import _die_with_parent\n"
+        "pool = ProcessPoolExecutor(1, initializer=_die_with_parent, initargs=(os.getpid(),))\n"
+        "print(pool.submit(os.getpid).result(), flush=True)\n"
+        "pool.submit(time.sleep, 120)\n"
+        "time.sleep(120)\n"
+    )
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout is not None
+    worker = int(parent.stdout.readline())
+    os.kill(parent.pid, signal.SIGKILL)  # as a kill of the sweep would
+    parent.wait()
+    for _ in range(100):  # the worker gets SIGTERM from the kernel
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            break
+        if Path(f"/proc/{worker}/stat").read_text().split()[2] == "Z":
+            break  # exited, only waiting to be reaped
+        time.sleep(0.1)
+    else:
+        os.kill(worker, signal.SIGKILL)
+        pytest.fail("the pool worker outlived its killed parent")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -153,13 +154,29 @@ def run_jobs(
     return report
 
 
+def _die_with_parent(parent: int) -> None:
+    """Pool worker start-up: on Linux, the kernel sends the worker SIGTERM when the sweep's
+    process (``parent``) dies, killed or not, so no orphan goes on training and writing results."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM)
+    if os.getppid() != parent:  # the parent died before prctl: do not outlive it
+        os._exit(1)
+
+
 def _run_local(
     jobs: list[Job], out: Path, workers: int | None, retries: int, report: SweepReport, bar: Any
 ) -> None:
     if not jobs:
         return
     attempts = dict.fromkeys((job.name for job in jobs), 0)
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers or os.cpu_count() or 1, initializer=_die_with_parent, initargs=(os.getpid(),)
+    ) as pool:
         running: dict[Future[Any], Job] = {pool.submit(execute_job, j, str(out)): j for j in jobs}
         while running:
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
