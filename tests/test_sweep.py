@@ -29,6 +29,15 @@ def test_local_sweep_writes_results_and_resumes(tmp_path: Path) -> None:
     assert sorted(again.skipped) == ["a", "b", "c"] and again.results["d"]["square"] == 9
 
 
+def test_a_corrupt_result_is_run_again_not_fatal(tmp_path: Path) -> None:
+    run_jobs(jobs("a", "b"), tmp_path, workers=1, progress=False)
+    (tmp_path / "jobs" / "b" / "result.json").write_text('{"result": {"x": 1')  # cut short
+    with pytest.warns(UserWarning, match="unreadable"):
+        again = run_jobs(jobs("a", "b"), tmp_path, workers=1, progress=False)
+    assert again.skipped == ["a"] and again.results["b"] == {"x": 1, "square": 1}
+    assert (tmp_path / "jobs" / "b" / "result.json.corrupt").exists()
+
+
 def test_a_failing_job_is_retried_then_reported_without_losing_the_others(tmp_path: Path) -> None:
     sweep = [
         *jobs("good"),

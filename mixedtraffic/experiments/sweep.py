@@ -24,6 +24,7 @@ import os
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
@@ -102,11 +103,20 @@ def _record_failure(job: Job, out: Path, error: BaseException) -> str:
 
 
 def load_result(out: str | Path, name: str) -> Any | None:
-    """The stored result of job ``name``, or None if it has not finished."""
+    """The stored result of job ``name``, or None if it has not finished.
+
+    A result file that cannot be read (damaged on disk, or written by hand) counts as not
+    finished: it is renamed to ``result.json.corrupt`` with a warning, and the job runs again.
+    """
     path = Path(out) / "jobs" / name / "result.json"
     if not path.exists():
         return None
-    return json.loads(path.read_text())["result"]
+    try:
+        return json.loads(path.read_text())["result"]
+    except (ValueError, KeyError, TypeError) as error:
+        path.replace(path.with_name("result.json.corrupt"))
+        warnings.warn(f"{str(path)!r} is unreadable ({error}); job {name!r} runs again", stacklevel=2)
+        return None
 
 
 def run_jobs(
