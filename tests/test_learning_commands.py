@@ -340,3 +340,24 @@ def test_evaluate_refuses_another_scenario_or_av_count_unless_forced(capsys: pyt
     assert main(["evaluate", "merge-social", "--agents", "3", "--smoke", "--no-progress"]) == 2
     assert "--agents 3 differs" in capsys.readouterr().err
     assert main(["evaluate", "exit-social", "--scenario", "merge", "--force", "--smoke", "--no-progress"]) == 0
+
+
+def test_damaged_checkpoint_files_are_named_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import shutil
+
+    from mixedtraffic import checkpoints
+
+    folder = tmp_path / "damaged"
+    shutil.copytree(checkpoints.pretrained_path("merge-social"), folder)
+    card = folder / "checkpoint.json"
+    original = card.read_text()
+    for damaged, message in (("{not json", "is not a readable checkpoint card"), ('{"progress": {}}', "lacks ['config'")):
+        card.write_text(damaged)
+        assert main(["evaluate", str(folder), "--smoke", "--no-progress"]) == 2
+        err = capsys.readouterr().err
+        assert str(card) in err and message in err and err.count("\n") == 1
+    card.write_text(original)
+    (folder / "model.zip").write_bytes(b"\0" * 64)
+    assert main(["evaluate", str(folder), "--smoke", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert str(folder / "model.zip") in err and "is not a readable SB3 model" in err

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -67,8 +68,15 @@ def read_card(path: str | os.PathLike[str]) -> dict[str, Any]:
     card_path = _folder(path) / CARD
     if not card_path.is_file():
         raise FileNotFoundError(f"checkpoint {str(card_path.parent)!r} has no {CARD}")
-    card: dict[str, Any] = json.loads(card_path.read_text())
-    return card
+    try:
+        card = json.loads(card_path.read_text())
+    except (ValueError, UnicodeDecodeError) as error:
+        raise ValueError(f"{str(card_path)!r} is not a readable checkpoint card: {error}") from None
+    missing = [key for key in ("config", "observation_shape", "action_count") if not isinstance(card, dict) or key not in card]
+    if missing:
+        raise ValueError(f"{str(card_path)!r} is not a checkpoint card: it lacks {missing}")
+    result: dict[str, Any] = card
+    return result
 
 
 def check_compatible(
@@ -178,8 +186,16 @@ def load_policy(
             observation_space = observation_space[0]
             action_space = action_space[0]  # type: ignore[index]
         check_compatible(card, observation_space, action_space, str(folder))
-    model = SafeDQN.load(folder / MODEL, device="cpu")
+    model = _load_model(folder / MODEL)
     return model, card
+
+
+def _load_model(path: Path, **kwargs: Any) -> SafeDQN:
+    """``SafeDQN.load``, with a damaged file named in the error."""
+    try:
+        return SafeDQN.load(path, device="cpu", **kwargs)
+    except (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile) as error:
+        raise ValueError(f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {error}") from None
 
 
 def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -187,7 +203,7 @@ def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]
     folder = _folder(path)
     card = read_card(folder)
     check_compatible(card, trainer.view.observation_space, trainer.view.action_space, str(folder))
-    model = SafeDQN.load(folder / MODEL, env=trainer.view, device="cpu")
+    model = _load_model(folder / MODEL, env=trainer.view)
     if (folder / REPLAY).is_file():
         model.load_replay_buffer(folder / REPLAY)
     trainer.model = model
