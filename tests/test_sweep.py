@@ -107,3 +107,13 @@ def test_pool_workers_die_with_a_killed_sweep(tmp_path: Path) -> None:
     else:
         os.kill(worker, signal.SIGKILL)
         pytest.fail("the pool worker outlived its killed parent")
+
+
+def test_report_of_a_damaged_study_card_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from mixedtraffic.cli import main
+    from mixedtraffic.experiments.commands import STUDY_CARD
+
+    (tmp_path / STUDY_CARD).write_text("{broken")
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path / STUDY_CARD) in err and "is not a readable study card" in err

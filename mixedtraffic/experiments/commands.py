@@ -90,8 +90,11 @@ def write_report(out: str | Path) -> Path:
     card_path = out / STUDY_CARD
     if not card_path.exists():
         raise FileNotFoundError(f"{str(out)!r} is not a study folder: no {STUDY_CARD} (run `mixedtraffic sweep` first)")
-    card = json.loads(card_path.read_text())
-    study = card["study"]
+    try:
+        card = json.loads(card_path.read_text())
+        study = card["study"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}") from None
     budget = _budget_from_card(study, card)
     section = study_module(study).aggregate(out, budget)
     finished = len(list(out.glob("jobs/*/result.json")))
