@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 import mixedtraffic
+from mixedtraffic.experiments.commands import positive_int
 from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.safety import SafetyMask, apply_safety
 from mixedtraffic.scene import Scene
@@ -165,13 +166,6 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 DESCRIPTION = (
     "Cooperative autonomous vehicles among human drivers: learn, evaluate and replay them. "
     "Start with `mixedtraffic demo`; `mixedtraffic COMMAND --help` describes each command."
@@ -208,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="aggressive",
         help="how the human drivers drive",
     )
-    demo_parser.add_argument("--episodes", type=_positive_int, default=40, help="test episodes per policy")
+    demo_parser.add_argument("--episodes", type=positive_int, default=40, help="test episodes per policy")
     demo_parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
     demo_parser.add_argument("--threshold", type=float, default=1.5, help="TTC threshold [s]; 0 = off")
     demo_parser.add_argument("--out", default="demo-output", help="folder for the .rrd recordings and the table")

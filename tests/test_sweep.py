@@ -117,3 +117,12 @@ def test_report_of_a_damaged_study_card_names_the_file(tmp_path: Path, capsys: p
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert str(tmp_path / STUDY_CARD) in err and "is not a readable study card" in err
+
+
+def test_sweep_budgets_must_be_positive(capsys: pytest.CaptureFixture[str]) -> None:
+    from mixedtraffic.cli import main
+
+    for option in ("--train-episodes", "--test-episodes", "--workers"):
+        with pytest.raises(SystemExit):
+            main(["sweep", "comparison", "--out", "x", option, "0"])
+        assert "must be >= 1, got 0" in capsys.readouterr().err

@@ -116,6 +116,17 @@ def write_report(out: str | Path) -> Path:
     return path
 
 
+def positive_int(text: str) -> int:
+    """An argparse ``type``: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``sweep`` to an argparse sub-parser collection; sets ``func``."""
     parser: argparse.ArgumentParser = subparsers.add_parser("sweep", help="run a study of paper §9 as a job sweep")
@@ -124,9 +135,11 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, required=True, help="study folder (resumed if it exists)")
     parser.add_argument("--backend", choices=("local", "ray"), default="local")
     parser.add_argument("--address", default=None, help="Ray cluster address (e.g. auto); default: a local instance")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: CPU count)")
-    parser.add_argument("--train-episodes", type=int, default=None, help="override the budget's episodes per training")
-    parser.add_argument("--test-episodes", type=int, default=None, help="override the budget's test episodes")
+    parser.add_argument("--workers", type=positive_int, default=None, help="local processes (default: CPU count)")
+    parser.add_argument(
+        "--train-episodes", type=positive_int, default=None, help="override the budget's episodes per training"
+    )
+    parser.add_argument("--test-episodes", type=positive_int, default=None, help="override the budget's test episodes")
     parser.add_argument("--no-progress", action="store_true")
     parser.set_defaults(func=sweep_command)
     return parser
