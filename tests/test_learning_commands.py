@@ -361,3 +361,50 @@ def test_damaged_checkpoint_files_are_named_in_one_line(tmp_path: Path, capsys: 
     assert main(["evaluate", str(folder), "--smoke", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert str(folder / "model.zip") in err and "is not a readable SB3 model" in err
+
+
+KILLED_RUN = """
+import sys
+from pathlib import Path
+from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning import training
+
+out = Path(sys.argv[1])
+config = TrainingConfig(episodes=10, agents=2, humans=5, duration=4.0, checkpoint_every=2, rotation_steps=3,
+                        dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8})
+original = training.TrainingMonitor._end_episode
+
+def announce(self, model, info):
+    original(self, model, info)
+    print("episode", flush=True)
+
+training.TrainingMonitor._end_episode = announce
+training.run_training(config, out, resume=True, progress=False)
+print("done", flush=True)
+"""
+
+
+@pytest.mark.parametrize("episodes_before_kill", [1, 3, 6])
+def test_a_run_killed_at_any_moment_resumes_with_every_episode_logged_once(tmp_path: Path, episodes_before_kill: int) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(KILLED_RUN)
+    out = tmp_path / "run"
+    process = subprocess.Popen([sys.executable, str(script), str(out)], stdout=subprocess.PIPE, text=True)
+    assert process.stdout is not None
+    for _ in range(episodes_before_kill):
+        assert process.stdout.readline() == "episode\n"
+    time.sleep(0.05 * episodes_before_kill)  # somewhere in the next episode, or in a save
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    finished = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, check=True)
+    assert finished.stdout.endswith("done\n")
+    with (out / "episodes.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [int(r["episode"]) for r in rows] == list(range(1, 11))  # the header, then no loss, no repeat
+    card = json.loads((out / "final" / "checkpoint.json").read_text())
+    assert card["progress"]["episodes"] == 10
