@@ -411,6 +411,7 @@ class MixedTrafficEnv(AbstractEnv):
             exit_length=float(config["exit_length"]),
         )
         self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
+        self.scenario.check_capacity(config)  # the worst draw of any seed, before this seed's
         self.road = self.scenario.make_road(self)
         behaviours = sample_behaviours(
             resolve_behaviour(config["behaviour"]), config["humans_count"], self.np_random

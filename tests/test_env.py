@@ -373,3 +373,20 @@ def test_a_config_that_is_not_a_dict_is_refused(config: Any) -> None:
         mixedtraffic.MixedTrafficEnv("merge", config=config)
     with pytest.raises(TypeError, match="must be a dict of config keys or None"):
         gym.make("mixedtraffic/merge-v0", config=config)
+
+
+@pytest.mark.parametrize("scenario", ["merge", "exit"])
+def test_a_config_that_fits_the_road_fits_it_for_every_seed(scenario: str) -> None:
+    """Near the road's capacity the construction refuses the config, or every seed resets."""
+    refused = accepted = 0
+    for humans in range(40, 60, 2):
+        try:
+            env = mixedtraffic.MixedTrafficEnv(scenario, config={"humans_count": humans, "lanes_count": 2})
+        except ValueError as error:
+            assert "too many vehicles" in str(error) and "humans_count" in str(error)
+            refused += 1
+            continue
+        accepted += 1
+        for seed in range(30):
+            env.reset(seed=seed)  # never "too many vehicles" for an unlucky seed
+    assert refused and accepted  # the range straddles the capacity

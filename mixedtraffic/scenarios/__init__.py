@@ -170,6 +170,10 @@ class SpawnPlan:
         )
 
 
+SQUEEZE = 0.9  # a spawn gap is never below SQUEEZE · spawn_spacing
+MISSION_JITTER = 10.0  # [m] the mission HV starts within ± this of its mean abscissa
+
+
 def platoon_gaps(
     rng: np.random.Generator,
     behaviours: Sequence[DriverBehaviour | None],
@@ -200,7 +204,7 @@ def platoon_gaps(
     if leader:
         gaps[0] = 0.0
     if gaps.sum() > available:  # dense traffic: squeeze the gaps, never below 0.9 spacing
-        squeezable = gaps - 0.9 * spacing
+        squeezable = gaps - SQUEEZE * spacing
         if leader:
             squeezable[0] = 0.0
         excess = gaps.sum() - available
@@ -209,6 +213,43 @@ def platoon_gaps(
         gaps -= squeezable * (excess / squeezable.sum())
     result: np.ndarray = gaps
     return result
+
+
+def _lane_shares(avs: int, humans: int, lanes: int) -> tuple[int, list[int]]:
+    """:func:`plan_platoons`' split of the HVs: how many join the AVs in the rightmost lane, and
+    how many go to each other lane (left to right)."""
+    total = avs + humans
+    right_humans = min(humans, max(avs + 1, -(-total // lanes) - avs))
+    others = humans - right_humans
+    side_lanes = lanes - 1  # with one lane, every HV is in it (others == 0)
+    return right_humans, [others // side_lanes + (k < others % side_lanes) for k in range(side_lanes)]
+
+
+def _platoon_room(centre: float, x_min: float) -> float:
+    """The room a platoon centred on ``centre`` may take [m]: both halves, minus the jitter."""
+    return 2 * (centre - x_min) - 20.0
+
+
+def _too_many(lane: int, count: int, available: float, spacing: float) -> ValueError:
+    capacity = int(available // (SQUEEZE * spacing)) + 1
+    return ValueError(
+        f"too many vehicles for the road: lane {lane} would hold {count} vehicles but "
+        f"at most {capacity} fit at spawn_spacing={spacing} m; lower humans_count or "
+        "controlled_vehicles, raise lanes_count, or lower spawn_spacing"
+    )
+
+
+def check_platoon_capacity(avs: int, humans: int, lanes: int, centre: float, spacing: float, x_min: float) -> None:
+    """Raise :func:`plan_platoons`' error if its platoons cannot fit around ``centre`` whatever the draws.
+
+    Squeezed, a platoon of c vehicles needs (c − 1) · ``SQUEEZE`` · ``spacing`` of room; the draws
+    only decide how much more it takes when there is room to spare.
+    """
+    right_humans, side_counts = _lane_shares(avs, humans, lanes)
+    available = _platoon_room(centre, x_min)
+    for lane, count in enumerate([*side_counts, avs + right_humans]):
+        if count > 0 and (count - 1) * SQUEEZE * spacing > available:
+            raise _too_many(lane, count, available, spacing)
 
 
 def plan_platoons(
@@ -233,13 +274,8 @@ def plan_platoons(
     :param x_min: no vehicle may start behind this abscissa [m]
     :raises ValueError: if the platoons do not fit on the road
     """
-    total = avs + len(humans)
-    right_humans = min(len(humans), max(avs + 1, -(-total // lanes) - avs))
-    others = len(humans) - right_humans
-    side_lanes = lanes - 1  # with one lane, every HV is in it (others == 0)
-    kinds: list[list[bool]] = [
-        [False] * (others // side_lanes + (k < others % side_lanes)) for k in range(side_lanes)
-    ]
+    right_humans, side_counts = _lane_shares(avs, len(humans), lanes)
+    kinds: list[list[bool]] = [[False] * count for count in side_counts]
     # right lane, front to back: the AV block HV, AV, HV, ..., AV, HV in the middle, and the
     # remaining HVs shared between its front and its back
     block_humans = min(right_humans, avs + 1)
@@ -261,15 +297,10 @@ def plan_platoons(
             continue
         lane_behaviours = [None if av else next(behaviours) for av in lane_kinds]
         lane_speeds = speed + rng.uniform(-1.0, 1.0, size=count)
-        available = 2 * (centre - x_min) - 20.0  # [m] both halves, minus the jitter
+        available = _platoon_room(centre, x_min)
         gaps = platoon_gaps(rng, lane_behaviours, lane_speeds, spacing, available, leader=True)
         if gaps is None:
-            capacity = int(available // (0.9 * spacing)) + 1
-            raise ValueError(
-                f"too many vehicles for the road: lane {lane} would hold {count} vehicles but "
-                f"at most {capacity} fit at spawn_spacing={spacing} m; lower humans_count or "
-                "controlled_vehicles, raise lanes_count, or lower spawn_spacing"
-            )
+            raise _too_many(lane, count, available, spacing)
         offsets = np.cumsum(gaps)
         front = centre + offsets[-1] / 2 + rng.uniform(-10.0, 10.0)
         positions = front - offsets
@@ -338,7 +369,7 @@ def plan_avs_ahead(
         available = rear - x_min - 5.0  # [m] room behind the last AV
         gaps = platoon_gaps(rng, lane_behaviours, np.full(count, float(speed)), spacing, available)
         if gaps is None:
-            capacity = max(0, int(available // (0.9 * spacing)))
+            capacity = max(0, int(available // (SQUEEZE * spacing)))
             raise ValueError(
                 f"too many vehicles for the road: lane {lane} would hold {count} HVs behind the "
                 f"AVs but at most {capacity} fit at spawn_spacing={spacing} m; lower "
@@ -361,6 +392,10 @@ class Scenario(Protocol):
     """What :class:`~mixedtraffic.env.MixedTrafficEnv` needs from a scenario."""
 
     name: str
+
+    def check_capacity(self, config: dict[str, Any]) -> None:
+        """Raise a ValueError naming the keys to change if some seed's traffic would not fit."""
+        ...
 
     def make_road(self, env: MixedTrafficEnv) -> Road:
         """Build the road network, with ``road.restricted_lanes`` set."""
@@ -417,7 +452,29 @@ class HighwayScenario:
 
     def mission_start_x(self, env: MixedTrafficEnv) -> float:
         """The mission HV's jittered starting abscissa [m]: ``mission_start + U(-10, 10)``."""
-        return float(self.mission_start + env.np_random.uniform(-10.0, 10.0))
+        return float(self.mission_start + env.np_random.uniform(-MISSION_JITTER, MISSION_JITTER))
+
+    def platoon_humans(self, humans_count: int) -> int:
+        """How many of the ``humans_count`` HVs the platoons place (here: all of them; the
+        mission HV then takes one of their slots)."""
+        return humans_count
+
+    def check_capacity(self, config: dict[str, Any]) -> None:
+        """Raise the spawn error at once if some seed's draws would not fit the road.
+
+        With ``spawn="interleaved"`` the platoons are centred on the mission HV's jittered start;
+        the check takes the worst start, so a config that passes fits for every seed.
+        """
+        if config["spawn"] != "interleaved":
+            return
+        check_platoon_capacity(
+            config["controlled_vehicles"],
+            self.platoon_humans(config["humans_count"]),
+            self.lanes_count,
+            self.mission_start - MISSION_JITTER,
+            config["spawn_spacing"],
+            0.0,
+        )
 
     def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
         """Abscissa of the leading AV with ``spawn="avs_ahead"`` [m].

@@ -146,6 +146,10 @@ class MergeScenario(HighwayScenario):
             return ("b", "c", lane_id)
         return ("c", "d", lane_id)
 
+    def platoon_humans(self, humans_count: int) -> int:
+        """The platoons place every HV but the mission HV, which starts on the ramp."""
+        return humans_count - 1
+
     def make_vehicles(
         self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
