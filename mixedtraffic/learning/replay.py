@@ -267,9 +267,7 @@ class BalancedReplayBuffer(ReplayBuffer):
             )
         if self.channels_last:  # (2B, ..., C) -> (2B, C, ...), a view
             both = both.movedim(-1, 1)
-            main = main._replace(observations=both[:batch_size], next_observations=both[batch_size:])
-        elif main.observations.dtype != th.float32:
-            main = main._replace(observations=both[:batch_size], next_observations=both[batch_size:])
+        main = main._replace(observations=both[:batch_size], next_observations=both[batch_size:])
         return main, both
 
 
