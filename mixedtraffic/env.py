@@ -41,6 +41,7 @@ from mixedtraffic.road import NEIGHBOUR_SEARCHES
 from mixedtraffic.safety import SafetyAssessment, SafetyMask
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
+from mixedtraffic.validation import is_finite_number
 
 __all__ = ["ACTIONS", "AV_ACTIONS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
 
@@ -209,12 +210,7 @@ class MixedTrafficEnv(AbstractEnv):
 
         def bounded(key: str, low: float, high: float, allowed: str) -> None:
             value = config[key]
-            if (
-                isinstance(value, bool | np.bool_)
-                or not isinstance(value, int | float | np.integer | np.floating)
-                or not np.isfinite(value)
-                or not low <= value <= high
-            ):
+            if not is_finite_number(value) or not low <= value <= high:
                 raise ValueError(f"{key}={value!r} {allowed}")
 
         def positive(key: str, high: float, unit: str) -> None:

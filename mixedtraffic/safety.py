@@ -69,6 +69,7 @@ from mixedtraffic.actions import (
 )
 from mixedtraffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.scene import AV, Scene
+from mixedtraffic.validation import is_finite_number
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -141,11 +142,6 @@ MAX_HORIZON = 60.0  # [s] the longest prediction horizon
 MAX_PLANNING_STEPS = 1_000  # horizon / step at most: the (N, 5, n, K) plan grows with K
 
 
-def _is_number(value: Any) -> bool:
-    """Whether ``value`` is a real number (Python or numpy), not a bool or a string."""
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
-
-
 @dataclass(frozen=True)
 class SafetyMask:
     """TTC safety prioritizer (paper §7, Algorithm 2) for all AVs and meta-actions at once.
@@ -192,7 +188,7 @@ class SafetyMask:
         for key in ("threshold", "horizon", "step", "speed_time_constant", "lateral_time_constant"):
             value = getattr(self, key)
             allowed = ">= 0" if key == "threshold" else "> 0"
-            if not _is_number(value) or not (np.isfinite(value) and value >= 0 and (key == "threshold" or value > 0)):
+            if not is_finite_number(value) or not (value >= 0 and (key == "threshold" or value > 0)):
                 raise ValueError(f"{key}={value!r} must be a finite number {allowed} [s]")
         if self.step > self.horizon:
             raise ValueError(f"step={self.step!r} must not exceed horizon={self.horizon!r} [s]")
@@ -212,13 +208,11 @@ class SafetyMask:
             raise ValueError(
                 f"others={self.others!r} must be one of {', '.join(repr(o) for o in OTHERS)}"
             )
-        if not _is_number(self.follower_delay) or not (np.isfinite(self.follower_delay) and self.follower_delay >= 0):
+        if not is_finite_number(self.follower_delay) or not self.follower_delay >= 0:
             raise ValueError(
                 f"follower_delay={self.follower_delay!r} must be a finite number >= 0 [s]"
             )
-        if not _is_number(self.follower_braking) or not (
-            np.isfinite(self.follower_braking) and self.follower_braking > 0
-        ):
+        if not is_finite_number(self.follower_braking) or not self.follower_braking > 0:
             raise ValueError(
                 f"follower_braking={self.follower_braking!r} must be a finite number > 0 [m/s²]"
             )

@@ -42,6 +42,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
+from mixedtraffic.validation import is_finite_number
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -86,12 +87,7 @@ MAX_HISTORY = 64  # frames
 
 
 def _positive(name: str, value: Any, allow_zero: bool = False) -> None:
-    ok = (
-        isinstance(value, int | float | np.integer | np.floating)
-        and not isinstance(value, bool | np.bool_)
-        and math.isfinite(value)
-    )
-    if not ok or value < 0 or (value == 0 and not allow_zero):
+    if not is_finite_number(value) or value < 0 or (value == 0 and not allow_zero):
         allowed = "a number >= 0" if allow_zero else "a positive number"
         raise ValueError(f"{name}={value!r} must be {allowed}")
 
