@@ -41,7 +41,7 @@ from mixedtraffic.road import NEIGHBOUR_SEARCHES
 from mixedtraffic.safety import SafetyAssessment, SafetyMask
 from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scenario_from_name
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
-from mixedtraffic.validation import is_finite_number
+from mixedtraffic.validation import increasing_speeds, is_finite_number
 
 __all__ = ["ACTIONS", "AV_ACTIONS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
 
@@ -252,24 +252,7 @@ class MixedTrafficEnv(AbstractEnv):
         bounded("av_spacing", 12, np.inf, "must be a number >= 12 [m] (centre to centre)")
         self._ramp_lengths(config)
         bounded("exit_length", 10, 500, "must be a number in [10, 500] [m]")
-        message = (
-            f"av_target_speeds={config['av_target_speeds']!r} must list at least two increasing "
-            f"speeds in [0, {MAX_SPEED:g}] [m/s]"
-        )
-        try:
-            speeds = np.asarray(config["av_target_speeds"], dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(message) from None
-        if (
-            isinstance(config["av_target_speeds"], str | bytes)
-            or speeds.ndim != 1
-            or speeds.size < 2
-            or not np.all(np.isfinite(speeds))
-            or np.any(np.diff(speeds) <= 0)
-            or speeds[0] < 0
-            or speeds[-1] > MAX_SPEED
-        ):
-            raise ValueError(message)
+        increasing_speeds("av_target_speeds", config["av_target_speeds"], 0.0, MAX_SPEED)
         if config["terminate_on"] not in TERMINATE_ON:
             raise ValueError(
                 f"terminate_on={config['terminate_on']!r} is unknown; choose one of {list(TERMINATE_ON)}"

@@ -69,7 +69,7 @@ from mixedtraffic.actions import (
 )
 from mixedtraffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.scene import AV, Scene
-from mixedtraffic.validation import is_finite_number
+from mixedtraffic.validation import increasing_speeds, is_finite_number
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -197,13 +197,7 @@ class SafetyMask:
                 f"horizon={self.horizon!r} and step={self.step!r} must give at most {MAX_PLANNING_STEPS} "
                 f"planning steps over at most {MAX_HORIZON:g} s (memory and time grow with both)"
             )
-        message = f"target_speeds={self.target_speeds!r} must be at least two increasing speeds [m/s]"
-        try:
-            speeds = np.asarray(self.target_speeds, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(message) from None
-        if speeds.ndim != 1 or speeds.size < 2 or not np.all(np.isfinite(speeds)) or np.any(np.diff(speeds) <= 0):
-            raise ValueError(message)
+        increasing_speeds("target_speeds", self.target_speeds)
         if not isinstance(self.others, str) or self.others not in OTHERS:
             raise ValueError(
                 f"others={self.others!r} must be one of {', '.join(repr(o) for o in OTHERS)}"
