@@ -84,9 +84,12 @@ class TrainingConfig:
             raise ValueError(
                 f"give exactly one budget: episodes={self.episodes!r}, steps={self.steps!r}"
             )
-        for name in ("episodes", "steps", "checkpoint_every", "rotation_steps"):
+        for name in ("episodes", "steps", "checkpoint_every", "rotation_steps", "train_freq"):
             value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            optional = name in ("episodes", "steps")  # the budget not given is None
+            if (value is not None or not optional) and (
+                isinstance(value, bool) or not isinstance(value, int) or value < 1
+            ):
                 raise ValueError(f"{name}={value!r} must be a positive integer")
         if not 0 <= self.phi_degrees <= 90:
             raise ValueError(f"phi_degrees={self.phi_degrees!r} must lie in [0, 90] [°]")
@@ -96,8 +99,6 @@ class TrainingConfig:
             raise ValueError(
                 f"observation={self.observation!r} is unknown; choose 'kinematics' or 'velocity_map'"
             )
-        if isinstance(self.train_freq, bool) or not isinstance(self.train_freq, int) or self.train_freq < 1:
-            raise ValueError(f"train_freq={self.train_freq!r} must be an integer >= 1 [env steps]")
         if not isinstance(self.extractor_params, dict):
             raise ValueError(f"extractor_params={self.extractor_params!r} must be a dict")
         allowed = set(inspect.signature(social_sum).parameters)
