@@ -256,12 +256,12 @@ class SafeDQN(DQN):
         """Gradient steps on Huber(Q(s, a; w), y) with y from :meth:`td_target`."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
-        assert self.replay_buffer is not None
+        buffer = self.replay_buffer
+        if not isinstance(buffer, BalancedReplayBuffer):
+            raise TypeError(f"SafeDQN needs a BalancedReplayBuffer; got {type(buffer).__name__}")
         losses = []
         for _ in range(gradient_steps):
-            if not isinstance(self.replay_buffer, BalancedReplayBuffer):
-                raise TypeError(f"SafeDQN needs a BalancedReplayBuffer; got {type(self.replay_buffer).__name__}")
-            batch, stacked = self.replay_buffer.sample_stacked(batch_size, env=self._vec_normalize_env)
+            batch, stacked = buffer.sample_stacked(batch_size, env=self._vec_normalize_env)
             if self.double_q:  # one forward pass of w over s and s' (stacked: s, then s')
                 both = self.q_net(stacked)
                 q_values, next_online = both[:batch_size], both[batch_size:].detach()
