@@ -19,6 +19,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Protocol, runtime_checkable
 
 import gymnasium as gym
@@ -106,15 +107,11 @@ class PredictPolicy:
     deterministic: bool = True
 
     def act(self, state: PolicyInput) -> Sequence[int]:
-        masked = self._takes_masks()
-        actions = []
-        for i, observation in enumerate(state.observations):
-            kwargs: dict[str, Any] = {"deterministic": self.deterministic}
-            if masked:
-                kwargs["action_masks"] = state.action_masks[i]
-            action, _ = self.model.predict(observation, **kwargs)
-            actions.append(int(np.asarray(action).reshape(-1)[0]))
-        return tuple(actions)
+        masks = state.action_masks if self._takes_masks else None
+        return tuple(
+            self._action(observation, None if masks is None else masks[i])
+            for i, observation in enumerate(state.observations)
+        )
 
     def propose(self, state: PolicyInput) -> Sequence[int] | None:
         """The greedy actions without the mask, or None when the mask never reaches the model.
@@ -123,14 +120,21 @@ class PredictPolicy:
         model take another action than this one (as :class:`~mixedtraffic.metrics.QNetworkPolicy`
         counts them).
         """
-        if not self._takes_masks() or not self.deterministic or state.action_masks.all():
+        if not self._takes_masks or not self.deterministic or state.action_masks.all():
             return None
-        return tuple(
-            int(np.asarray(self.model.predict(observation, deterministic=True)[0]).reshape(-1)[0])
-            for observation in state.observations
-        )
+        return tuple(self._action(observation) for observation in state.observations)
 
+    def _action(self, observation: np.ndarray, mask: np.ndarray | None = None) -> int:
+        """One AV's action from ``predict``, with its mask row if given."""
+        kwargs: dict[str, Any] = {"deterministic": self.deterministic}
+        if mask is not None:
+            kwargs["action_masks"] = mask
+        action, _ = self.model.predict(observation, **kwargs)
+        return int(np.asarray(action).reshape(-1)[0])
+
+    @cached_property
     def _takes_masks(self) -> bool:
+        """Whether ``predict`` accepts ``action_masks`` (read once from its signature)."""
         return "action_masks" in inspect.signature(self.model.predict).parameters
 
 
