@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 import mixedtraffic
-from mixedtraffic.experiments.commands import positive_int
+from mixedtraffic.learning.commands import positive_int
 from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.safety import SafetyMask, apply_safety
 from mixedtraffic.scene import Scene

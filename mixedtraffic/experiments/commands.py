@@ -24,6 +24,7 @@ from typing import Any
 
 from mixedtraffic.experiments.runs import Budget
 from mixedtraffic.experiments.sweep import run_jobs
+from mixedtraffic.learning.commands import positive_int
 
 __all__ = ["STUDIES", "add_report_parser", "add_sweep_parser", "study_budget", "write_report"]
 
@@ -114,17 +115,6 @@ def write_report(out: str | Path) -> Path:
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path
-
-
-def positive_int(text: str) -> int:
-    """An argparse ``type``: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
 
 
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:

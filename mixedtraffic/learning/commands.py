@@ -21,7 +21,7 @@ from typing import Any
 
 from mixedtraffic.learning.config import SMOKE, TrainingConfig
 
-__all__ = ["add_evaluate_parser", "add_train_parser", "json_object"]
+__all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "positive_int"]
 
 SCRIPTED = ("keep-headway", "yielding", "blocking")
 
@@ -113,6 +113,17 @@ def json_object(text: str) -> dict[str, Any]:
         raise argparse.ArgumentTypeError(f"{text!r} is not JSON: {error}") from None
     if not isinstance(value, dict):
         raise argparse.ArgumentTypeError(f"{text!r} must be a JSON object")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse ``type``: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
 
 
