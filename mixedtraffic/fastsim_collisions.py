@@ -25,13 +25,12 @@ own ``polygon``).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from highway_env.vehicle.objects import RoadObject
 
-from mixedtraffic.fastsim_kernels import MARGIN, collision_pairs, polygon_tests
+from mixedtraffic.fastsim_kernels import MARGIN, collision_pairs, polygon_tests, separating_axes
 
 __all__ = ["MARGIN", "collision_pairs", "polygons_intersecting"]
 
@@ -53,7 +52,8 @@ def polygons_intersecting(
     ``motion``: the positions (m, 2) [m], ``np.cos(heading)``, ``np.sin(heading)``, speeds [m/s]
     and sizes (3, m) of ``everyone``, if the caller has them; then, when every object of the
     pairs has ``RoadObject.polygon``, the compiled :func:`~mixedtraffic.fastsim_kernels.polygon_tests`
-    builds the rectangles from them. Otherwise each object's own ``polygon()``, on Python floats.
+    builds the rectangles from them. Otherwise each object's own ``polygon()`` goes through the
+    same compiled separating-axis test (:func:`~mixedtraffic.fastsim_kernels.separating_axes`).
     """
     first_list, second_list = first.tolist(), second.tolist()
     if motion is not None and all(
@@ -65,59 +65,16 @@ def polygons_intersecting(
             (a, b, translation[k] if b else None)
             for k, (a, b) in enumerate(zip(now.tolist(), soon.tolist(), strict=True))
         ]
-    corners: dict[int, tuple[list[float], list[float]]] = {}
+    corners: dict[int, np.ndarray] = {}
     displacement: dict[int, tuple[float, float]] = {}
     for k in set(first_list) | set(second_list):
         o = everyone[k]
-        polygon = o.polygon()[:4]
-        corners[k] = (polygon[:, 0].tolist(), polygon[:, 1].tolist())
+        corners[k] = np.ascontiguousarray(o.polygon()[:4].T, dtype=float)  # (2, 4)
         dx, dy = (o.velocity * dt).tolist()
         displacement[k] = (dx, dy)
-    return [
-        _separating_axes(corners[i], corners[j], displacement[i], displacement[j])
-        for i, j in zip(first_list, second_list, strict=True)
-    ]
-
-
-def _separating_axes(
-    a: tuple[list[float], list[float]],
-    b: tuple[list[float], list[float]],
-    displacement_a: tuple[float, float],
-    displacement_b: tuple[float, float],
-) -> tuple[bool, bool, np.ndarray | None]:
-    """highway_env.utils.are_polygons_intersecting, on the 4 corners of each rectangle."""
-    ax, ay = a
-    bx, by = b
-    rvx, rvy = displacement_a[0] - displacement_b[0], displacement_a[1] - displacement_b[1]
-    intersecting = will_intersect = True
-    min_distance = math.inf
-    axis = (0.0, 0.0)
-    for px, py in (a, b):
-        for k in range(4):
-            following = (k + 1) % 4
-            nx, ny = -py[following] + py[k], px[following] - px[k]
-            norm = math.sqrt(nx * nx + ny * ny)  # np.linalg.norm
-            nx, ny = nx / norm, ny / norm
-            projected_a = [ax[q] * nx + ay[q] * ny for q in range(4)]
-            projected_b = [bx[q] * nx + by[q] * ny for q in range(4)]
-            min_a, max_a, min_b, max_b = min(projected_a), max(projected_a), min(projected_b), max(projected_b)
-            if (min_b - max_a if min_a < min_b else min_a - max_b) > 0:
-                intersecting = False
-            velocity_projection = nx * rvx + ny * rvy
-            if velocity_projection < 0:
-                min_a += velocity_projection
-            else:
-                max_a += velocity_projection
-            distance = min_b - max_a if min_a < min_b else min_a - max_b
-            if distance > 0:
-                will_intersect = False
-            if not intersecting and not will_intersect:
-                return False, False, None
-            if abs(distance) < min_distance:
-                min_distance = abs(distance)
-                dx = (((ax[0] + ax[1]) + ax[2]) + ax[3]) / 4 - (((bx[0] + bx[1]) + bx[2]) + bx[3]) / 4
-                dy = (((ay[0] + ay[1]) + ay[2]) + ay[3]) / 4 - (((by[0] + by[1]) + by[2]) + by[3]) / 4
-                axis = (nx, ny) if dx * nx + dy * ny > 0 else (-nx, -ny)
-    if not will_intersect:
-        return intersecting, False, None
-    return intersecting, True, np.array([min_distance * axis[0], min_distance * axis[1]])
+    results = []
+    for i, j in zip(first_list, second_list, strict=True):
+        rvx, rvy = displacement[i][0] - displacement[j][0], displacement[i][1] - displacement[j][1]
+        intersecting, will_intersect, tx, ty = separating_axes(corners[i], corners[j], rvx, rvy)
+        results.append((bool(intersecting), bool(will_intersect), np.array([tx, ty]) if will_intersect else None))
+    return results

@@ -54,6 +54,7 @@ __all__ = [
     "mobil",
     "polygon_tests",
     "project",
+    "separating_axes",
 ]
 
 LANE_COLUMNS = (
@@ -603,44 +604,54 @@ def polygon_tests(
         a, b = _corners(points, cos, sin, size, i), _corners(points, cos, sin, size, j)
         rvx = speed[i] * cos[i] * dt - speed[j] * cos[j] * dt  # velocity * dt, as a difference
         rvy = speed[i] * sin[i] * dt - speed[j] * sin[j] * dt
-        min_distance, axis_x, axis_y = np.inf, 0.0, 0.0
-        done = False
-        for polygon in (a, b):
-            for q in range(4):
-                following = (q + 1) % 4
-                nx, ny = -polygon[1, following] + polygon[1, q], polygon[0, following] - polygon[0, q]
-                norm = math.sqrt(nx * nx + ny * ny)
-                nx, ny = nx / norm, ny / norm
-                min_a = max_a = a[0, 0] * nx + a[1, 0] * ny
-                min_b = max_b = b[0, 0] * nx + b[1, 0] * ny
-                for corner in range(1, 4):
-                    projected = a[0, corner] * nx + a[1, corner] * ny
-                    min_a, max_a = min(min_a, projected), max(max_a, projected)
-                    projected = b[0, corner] * nx + b[1, corner] * ny
-                    min_b, max_b = min(min_b, projected), max(max_b, projected)
-                if (min_b - max_a if min_a < min_b else min_a - max_b) > 0:
-                    intersecting[p] = False
-                velocity_projection = nx * rvx + ny * rvy
-                if velocity_projection < 0:
-                    min_a += velocity_projection
-                else:
-                    max_a += velocity_projection
-                distance = min_b - max_a if min_a < min_b else min_a - max_b
-                if distance > 0:
-                    will_intersect[p] = False
-                if not intersecting[p] and not will_intersect[p]:
-                    done = True
-                    break
-                if abs(distance) < min_distance:
-                    min_distance = abs(distance)
-                    dx = (((a[0, 0] + a[0, 1]) + a[0, 2]) + a[0, 3]) / 4 - (((b[0, 0] + b[0, 1]) + b[0, 2]) + b[0, 3]) / 4
-                    dy = (((a[1, 0] + a[1, 1]) + a[1, 2]) + a[1, 3]) / 4 - (((b[1, 0] + b[1, 1]) + b[1, 2]) + b[1, 3]) / 4
-                    axis_x, axis_y = (nx, ny) if dx * nx + dy * ny > 0 else (-nx, -ny)
-            if done:
-                break
-        if will_intersect[p]:
-            translation[p, 0], translation[p, 1] = min_distance * axis_x, min_distance * axis_y
+        intersecting[p], will_intersect[p], translation[p, 0], translation[p, 1] = separating_axes(a, b, rvx, rvy)
     return intersecting, will_intersect, translation
+
+
+@_jit
+def separating_axes(a: np.ndarray, b: np.ndarray, rvx: float, rvy: float) -> tuple[bool, bool, float, float]:
+    """``highway_env.utils.are_polygons_intersecting`` on two rectangles, in highway-env's order.
+
+    :param a: the first rectangle's 4 corners (2, 4) [m], ``b`` the second's
+    :param rvx: x of the first's displacement minus the second's over the frame [m]; ``rvy``: y
+    :return: whether they intersect, whether they will, and the translation (x, y) [m] that
+        separates them (0, 0 unless they will)
+    """
+    intersecting = will_intersect = True
+    min_distance, axis_x, axis_y = np.inf, 0.0, 0.0
+    for polygon in (a, b):
+        for q in range(4):
+            following = (q + 1) % 4
+            nx, ny = -polygon[1, following] + polygon[1, q], polygon[0, following] - polygon[0, q]
+            norm = math.sqrt(nx * nx + ny * ny)
+            nx, ny = nx / norm, ny / norm
+            min_a = max_a = a[0, 0] * nx + a[1, 0] * ny
+            min_b = max_b = b[0, 0] * nx + b[1, 0] * ny
+            for corner in range(1, 4):
+                projected = a[0, corner] * nx + a[1, corner] * ny
+                min_a, max_a = min(min_a, projected), max(max_a, projected)
+                projected = b[0, corner] * nx + b[1, corner] * ny
+                min_b, max_b = min(min_b, projected), max(max_b, projected)
+            if (min_b - max_a if min_a < min_b else min_a - max_b) > 0:
+                intersecting = False
+            velocity_projection = nx * rvx + ny * rvy
+            if velocity_projection < 0:
+                min_a += velocity_projection
+            else:
+                max_a += velocity_projection
+            distance = min_b - max_a if min_a < min_b else min_a - max_b
+            if distance > 0:
+                will_intersect = False
+            if not intersecting and not will_intersect:
+                return False, False, 0.0, 0.0
+            if abs(distance) < min_distance:
+                min_distance = abs(distance)
+                dx = (((a[0, 0] + a[0, 1]) + a[0, 2]) + a[0, 3]) / 4 - (((b[0, 0] + b[0, 1]) + b[0, 2]) + b[0, 3]) / 4
+                dy = (((a[1, 0] + a[1, 1]) + a[1, 2]) + a[1, 3]) / 4 - (((b[1, 0] + b[1, 1]) + b[1, 2]) + b[1, 3]) / 4
+                axis_x, axis_y = (nx, ny) if dx * nx + dy * ny > 0 else (-nx, -ny)
+    if not will_intersect:
+        return intersecting, False, 0.0, 0.0
+    return intersecting, True, min_distance * axis_x, min_distance * axis_y
 
 
 @_jit
