@@ -19,8 +19,8 @@ Two stages decide which pairs get highway-env's exact polygon test:
 Both stages are the compiled :func:`~mixedtraffic.fastsim_kernels.collision_pairs` (re-exported
 here), which FastRoad runs in the same kernel call as the step.
 Only the pairs left get :func:`polygons_intersecting`, highway-env's separating-axis test on the
-8 edge normals, with the same float operations (compiled; on Python floats for objects with their
-own ``polygon``).
+8 edge normals, with the same float operations, compiled (objects with their own ``polygon``
+give their corners to the same compiled test).
 """
 
 from __future__ import annotations
