@@ -29,7 +29,15 @@ seed's C %, MF % and DT per policy, their mean over seeds with a 95% t interval,
 per-seed differences of the learning-quality criterion: social_mask − egoistic_mask (MF, C) and
 social_mask − the same policy tested without the mask (C).
 
+``seeds``: reads the test summaries that ``mixedtraffic evaluate --out <run>/test-<behaviour>``
+(``-nomask`` with ``--no-mask``) wrote into training run folders, several training seeds per
+arm, and prints per behaviour each seed's C %, MF %, DT with 95 % intervals, their mean over
+seeds with a 95 % t interval and the paired per-seed gaps social − egoistic (results/full-method).
+
 Run::
+
+    python benchmarks/learning.py seeds social=runs/merge-social-vm-s0 egoistic=runs/merge-egoistic-vm-s0 \
+        social=runs/merge-social-vm-s1 egoistic=runs/merge-egoistic-vm-s1 [--json seeds.json]
 
     python benchmarks/learning.py throughput [--steps 400]
     python benchmarks/learning.py summary runs/q_s0 runs/q_s1 runs/q_s2 [--json runs/summary.json]
@@ -403,6 +411,66 @@ def summary(args: argparse.Namespace) -> None:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
 
+def _test_summaries(folder: Path) -> dict[tuple[str, bool], dict[str, Any]]:
+    """(behaviour, mask) -> the summary.json of ``mixedtraffic evaluate --out <folder>/test-<behaviour>[-nomask]``."""
+    found = {}
+    for path in sorted(folder.glob("test-*/summary.json")):
+        summary = json.loads(path.read_text())
+        found[(summary["situation"]["behaviour"], bool(summary["mask"]))] = summary
+    return found
+
+
+def seeds(args: argparse.Namespace) -> None:
+    # arm -> training seed -> (behaviour, mask) -> test summary
+    arms: dict[str, dict[int, dict[tuple[str, bool], dict[str, Any]]]] = {}
+    for spec in args.runs:
+        arm, _, folder = spec.partition("=")
+        if not folder:
+            raise SystemExit(f"seeds: {spec!r} must be ARM=FOLDER (e.g. social=runs/merge-social-vm-s0)")
+        tests = _test_summaries(Path(folder))
+        if not tests:
+            raise SystemExit(f"seeds: {folder} has no test-*/summary.json (run `mixedtraffic evaluate --out` first)")
+        seed = int(json.loads((Path(folder) / "config.json").read_text())["seed"])
+        if seed in arms.setdefault(arm, {}):
+            raise SystemExit(f"seeds: arm {arm!r} has training seed {seed} twice")
+        arms[arm][seed] = tests
+    behaviours = [b for b in ("aggressive", "moderate", "conservative")
+                  if any((b, m) in t for runs in arms.values() for t in runs.values() for m in (True, False))]
+    report: dict[str, Any] = {}
+    for behaviour in behaviours:
+        print(f"\n{behaviour} HVs: per training seed, 95 % Wilson intervals (DT: t interval)")
+        print(f"{'arm':22s} {'seed':>4s} {'n':>4s}  {'C %':18s} {'MF %':18s} {'DT m':20s}")
+        for arm, runs in arms.items():
+            for mask in (True, False):
+                label = arm if mask else f"{arm}, mask off"
+                cells = {seed: tests[(behaviour, mask)] for seed, tests in sorted(runs.items()) if (behaviour, mask) in tests}
+                for seed, t in cells.items():
+                    print(f"{label:22s} {seed:4d} {t['episodes']:4d}  "
+                          f"{t['C']:5.1f} [{t['C_low']:4.1f}, {t['C_high']:4.1f}]  "
+                          f"{t['MF']:5.1f} [{t['MF_low']:4.1f}, {t['MF_high']:5.1f}] "
+                          f"{t['DT']:6.1f} [{t['DT_low']:5.1f}, {t['DT_high']:5.1f}]")
+                if cells:
+                    report.setdefault(behaviour, {})[label] = {
+                        "seeds": list(cells),
+                        **{key: _triple(mean_interval(t[key] for t in cells.values())) for key in ("C", "MF", "DT")},
+                    }
+        print(f"mean over training seeds, 95 % t interval ({behaviour} HVs)")
+        for label, row in report.get(behaviour, {}).items():
+            c, mf, dt = row["C"], row["MF"], row["DT"]
+            print(f"  {label:22s} n={len(row['seeds'])}  C {c[0]:.1f} [{c[1]:.1f}, {c[2]:.1f}]  "
+                  f"MF {mf[0]:.1f} [{mf[1]:.1f}, {mf[2]:.1f}]  DT {dt[0]:.1f} [{dt[1]:.1f}, {dt[2]:.1f}]")
+        if args.social in arms and args.egoistic in arms:
+            a, b = arms[args.social], arms[args.egoistic]
+            paired = sorted(s for s in set(a) & set(b) if (behaviour, True) in a[s] and (behaviour, True) in b[s])
+            for key in ("MF", "C", "DT") if paired else ():
+                gap = mean_interval(a[s][(behaviour, True)][key] - b[s][(behaviour, True)][key] for s in paired)
+                report[behaviour][f"{args.social} - {args.egoistic} {key}"] = {"seeds": paired, key: _triple(gap)}
+                print(f"  {args.social} − {args.egoistic}, {key}, paired over {len(paired)} seeds: "
+                      f"{gap.value:+.1f} [{gap.low:+.1f}, {gap.high:+.1f}]")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2))
+
+
 def _triple(estimate: Estimate) -> tuple[float, float, float]:
     return estimate.value, estimate.low, estimate.high
 
@@ -462,8 +530,14 @@ def main() -> None:
     m = sub.add_parser("summary")
     m.add_argument("folders", nargs="+", help="output folders of `quality` runs")
     m.add_argument("--json", help="also write the means and the paired gaps to this file")
+    e = sub.add_parser("seeds")
+    e.add_argument("runs", nargs="+", help="ARM=FOLDER: training run folders with `evaluate --out FOLDER/test-*` results")
+    e.add_argument("--social", default="social", help="arm whose paired gaps are taken ...")
+    e.add_argument("--egoistic", default="egoistic", help="... against this arm")
+    e.add_argument("--json", help="also write the means and the paired gaps to this file")
     args = parser.parse_args()
-    {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults, "curves": curves}[
+    {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults, "curves": curves,
+     "seeds": seeds}[
         args.what
     ](args)
 

@@ -33,6 +33,7 @@ import numpy as np
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
 from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.observations import env_config_for
 from mixedtraffic.safety import apply_safety, select_action
 from mixedtraffic.scene import KIND_NAMES, Scene
 
@@ -427,7 +428,8 @@ def evaluate(
 
     :param policy: see :func:`as_policy`
     :param env_id: gymnasium id
-    :param config: env config overrides
+    :param config: env config overrides (a learned policy's own observation is added, see
+        :func:`~mixedtraffic.observations.env_config_for`)
     :param episodes: number of test episodes
     :param seed: seed of the first episode (then ``seed + 1``, ...)
     :param safe: apply the env's safety mask (default: see :func:`as_policy`)
@@ -436,7 +438,7 @@ def evaluate(
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
     adapted = as_policy(policy, safe)
-    env = gym.make(env_id, config=dict(config or {}))
+    env = gym.make(env_id, config=env_config_for(policy, config))
     multi_agent: MixedTrafficEnv = env.unwrapped  # type: ignore[assignment]
     indices: Iterable[int] = range(episodes)
     if progress:

@@ -36,7 +36,9 @@ __all__ = [
     "KinematicsObservation",
     "ObservationModel",
     "VelocityMap",
+    "env_config_for",
     "observation_from_config",
+    "policy_observation",
     "register_observation",
 ]
 
@@ -152,3 +154,38 @@ def observation_from_config(config: dict[str, Any] | ObservationModel) -> Observ
         )
     model: ObservationModel = cls(**params)
     return model
+
+
+def policy_observation(policy: Any) -> dict[str, Any] | None:
+    """The ``observation`` config a learned policy reads, or None (scripted policies read the scene).
+
+    A :class:`~mixedtraffic.learning.SafeDQN` carries it as ``observation_config``; an adapter
+    around a model (``.model``) answers for its model.
+    """
+    for candidate in (policy, getattr(policy, "model", None)):
+        config = getattr(candidate, "observation_config", None)
+        if isinstance(config, dict):
+            return dict(config)
+    return None
+
+
+def env_config_for(policy: Any, config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``config`` with the observation ``policy`` reads, so that the env feeds it what it learned on.
+
+    :param policy: any policy; only a learned one (see :func:`policy_observation`) changes the config
+    :param config: env config overrides; its own ``observation`` is kept if it is of the same type
+    :raises ValueError: if ``config`` asks for another observation type than the policy reads
+    """
+    result = dict(config or {})
+    needed = policy_observation(policy)
+    if needed is None:
+        return result
+    given = result.get("observation")
+    if given is None:
+        result["observation"] = needed
+    elif not isinstance(given, dict) or given.get("type") != needed.get("type"):
+        raise ValueError(
+            f"config observation={given!r}, but the policy reads observation type {needed.get('type')!r}; "
+            "leave observation out (the policy's is used) or give one of that type"
+        )
+    return result

@@ -18,7 +18,9 @@
 #
 # Aggressive human drivers keep short gaps and never yield, so the merging driver finds no room
 # unless the AVs make some. Here the AVs are the shipped learned policies, **social** (φ = 45°)
-# and **egoistic** (φ = 0°), both trained by `mixedtraffic train` over mixed human drivers, beside
+# and **egoistic** (φ = 0°), both trained by `mixedtraffic train` over mixed human drivers with
+# the paper's full method (VelocityMap + Conv3D, double DQN behind the safety mask, 10,000
+# episodes; `mixedtraffic/checkpoints/README.md`), beside
 # scripted references: **gap-opening** AVs (the one behind the merging car drops back, the ones
 # ahead clear the way), **yielding** AVs (slow down near the merging car) and **blocking** AVs
 # (close the gaps).
@@ -32,8 +34,8 @@
 import os
 
 SMOKE = os.environ.get("MIXEDTRAFFIC_SMOKE") == "1"  # the test suite sets it: tiny budgets
-EPISODES = 1 if SMOKE else 8  # episodes per (behaviour, policy) pair
-SEED = 0
+EPISODES = 1 if SMOKE else 10  # episodes per (behaviour, policy) pair
+SEED = 100_000  # the first test seed (the demo's; training episodes use other seeds)
 THRESHOLD = 1.5  # [s] safety mask for all AVs (0 = off)
 
 # %%
@@ -61,13 +63,17 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 
 # %% [markdown]
 # Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the
-# AVs do. Gap-opening AVs make room and the merge succeeds; blocking AVs make it fail; the mask
-# keeps crashes rare for all of them. The learned pair had a small training budget (300
-# episodes) on an earlier version of the environment (`mixedtraffic/checkpoints/README.md`):
-# on the demo's 40 aggressive merges (`mixedtraffic demo`, seeds 100000–100039, mask on) the
-# social AVs failed 75 % [60, 86] of the merges and the egoistic ones 97.5 % [87, 99.6], gap-opening
-# AVs 17.5 % [9, 32] and blocking ones 100 %, with no crash in any of the 160 episodes. The social
-# AVs cooperate a little; the scripted reference shows how much room is left. Look at the whiskers before calling any difference real.
+# AVs do. At the default parameters (10 episodes per bar, seeds 100000–100009, mask on) the
+# egoistic AVs fail every aggressive merge, 100 % [72, 100], the social ones 40 % [17, 69]: the
+# whiskers do not overlap, the social AVs make room. With moderate HVs the order is the same but
+# not yet shown (social 20 % [6, 51], egoistic 50 % [24, 76]); with conservative HVs, who yield
+# by themselves, the two are alike (20 % against 30 %). Gap-opening AVs (the scripted reference)
+# fail 0–10 %, blocking ones 100 % with moderate and aggressive HVs, and no bar has a crash: the
+# mask keeps them at zero here. On 300 test episodes per cell (`mixedtraffic/checkpoints/README.md`)
+# the same checkpoints fail 21.7 % [17.4, 26.7] (social) against 98.7 % [96.6, 99.5] (egoistic)
+# of the aggressive merges, 18.0 against 67.3 % with moderate HVs and 17.0 against 22.7 % with
+# conservative ones.
+#
 # The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
 # shown". Raise `EPISODES` in the parameters cell to narrow them.
 
@@ -75,7 +81,9 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 # ## Graded aggressiveness
 #
 # The learned pair along the graded scale, from conservative (0) to aggressive (1) on both
-# axes at once.
+# axes at once. At the default parameters only the aggressive end separates them (social 40 %,
+# egoistic 100 %); at 0 and 0.5 both fail 0–30 % and ten episodes do not tell them apart (at
+# 0.5 the egoistic AVs failed none, the social ones 2 of 10).
 
 # %%
 graded_rows = compare_policies({"social": social, "egoistic": egoistic}, behaviours=(0.0, 0.5, 1.0),

@@ -16,6 +16,8 @@ from mixedtraffic.cli import build_parser, main
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError
 from mixedtraffic.learning.commands import training_config
 from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.observations import env_config_for
+from mixedtraffic.policies import GapOpening
 
 REQUIRED = ("merge-social", "merge-egoistic", "exit-social", "exit-egoistic")
 
@@ -49,17 +51,42 @@ def test_recorded_command_made_the_checkpoint(name: str) -> None:
 def test_checkpoints_are_small() -> None:
     files = [p for p in checkpoints.FOLDER.rglob("*") if p.is_file()]
     assert not [p.name for p in files if p.name in ("replay.pkl", "frozen.pt")], "no resume state"
-    assert sum(p.stat().st_size for p in files) < 5e6  # [bytes]
+    for name in checkpoints.list_pretrained():  # a few MB each at most
+        assert sum(p.stat().st_size for p in files if p.parent.name == name) < 5e6  # [bytes]
 
 
-def test_a_shipped_policy_drives_the_default_env() -> None:
-    env = gym.make("mixedtraffic/merge-v0", config={"humans_count": 6, "duration": 3})
+def test_a_shipped_policy_drives_the_env_of_its_observation() -> None:
+    model = checkpoints.pretrained("merge-social")
+    assert model.observation_config == {"type": "velocity_map"}  # the paper's full method
+    config = env_config_for(model, {"humans_count": 6, "duration": 3})
+    env = gym.make("mixedtraffic/merge-v0", config=config)
     observations, _ = env.reset(seed=1)
-    model = checkpoints.pretrained("merge-social", env)
+    checkpoints.pretrained("merge-social", env)  # fits
     actions, _ = model.predict(np.stack(observations), deterministic=True)
     assert actions.shape == (4,)
     assert set(actions.tolist()) <= set(range(5))
     env.close()
+    with pytest.raises(ValueError, match="reads observation type 'velocity_map'"):
+        env_config_for(model, {"observation": {"type": "kinematics"}})
+    assert env_config_for(GapOpening(), {"duration": 3}) == {"duration": 3}  # scripted: unchanged
+
+
+def test_evaluators_and_rollouts_feed_a_learned_policy_its_own_observation() -> None:
+    from mixedtraffic.metrics import evaluate
+    from mixedtraffic.viz.compare import compare_policies
+    from mixedtraffic.viz.rollout import run_rollout
+
+    model = checkpoints.pretrained("merge-egoistic")
+    small = {"humans_count": 6, "duration": 2}
+    report = evaluate(model, "mixedtraffic/merge-v0", small, episodes=1, seed=3)
+    assert report.records[0].steps > 0
+    rows = compare_policies({"egoistic": model, "gap-opening": GapOpening()}, behaviours=("aggressive",),
+                            episodes=1, seed=3, config=small)  # fmt: skip
+    assert [row["policy"] for row in rows] == ["egoistic", "gap-opening"]
+    kinematics = gym.make("mixedtraffic/merge-v0", config=small)
+    with pytest.raises(ValueError, match="reads observation type 'velocity_map' but the env gives 'kinematics'"):
+        run_rollout(kinematics, model, seed=3)
+    kinematics.close()
 
 
 def test_a_mismatched_env_is_refused_by_name() -> None:

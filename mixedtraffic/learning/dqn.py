@@ -34,6 +34,7 @@ Target_update 300, γ = 0.95, ε 1.0 → 0.05 linear.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -76,6 +77,18 @@ def _storage_dtype(replay_dtype: str, space: Any) -> str | None:
 _FUSED_ADAM = tuple(int(p) for p in th.__version__.split(".")[:2]) >= (2, 4)  # fused Adam on CPU
 
 
+def observation_config_of(env: Any) -> dict[str, Any] | None:
+    """The env's ``observation`` config, found through views and wrappers (their ``env``), or None."""
+    for _ in range(16):
+        config = getattr(env, "config", None)
+        if isinstance(config, dict) and isinstance(config.get("observation"), dict):
+            return copy.deepcopy(config["observation"])
+        env = getattr(env, "env", None)
+        if env is None:
+            break
+    return None
+
+
 class SafeDQN(DQN):
     """Double DQN with safety-masked exploration and unsafe-transition replay.
 
@@ -110,6 +123,10 @@ class SafeDQN(DQN):
     :param extractor_kwargs: keyword arguments of that extractor (e.g. ``{"channels": (16, 32)}``)
     :param net_arch: hidden layers of the Q head on top of the features
     :param kwargs: any other argument of SB3's DQN (seed, device, verbose, ...)
+
+    ``observation_config`` is the env's ``observation`` config the network reads (taken from
+    ``env``, saved with the model): the evaluators and panels build their envs with it, so that a
+    VelocityMap network is never given kinematics rows.
     """
 
     def __init__(
@@ -195,6 +212,7 @@ class SafeDQN(DQN):
         self._rng = np.random.default_rng(kwargs.get("seed"))
         self._pending_unsafe: list[tuple[int, int]] = []
         self.episode_end_hook: Callable[[], None] | None = None  # called once an episode is stored
+        self.observation_config: dict[str, Any] | None = observation_config_of(env)
         if _init_setup_model:
             self._setup_model()
 

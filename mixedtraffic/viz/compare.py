@@ -19,6 +19,7 @@ import gymnasium as gym
 
 import mixedtraffic
 from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.observations import env_config_for
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.plots import Interval, mean_interval, wilson_interval
 from mixedtraffic.viz.rollout import run_rollout
@@ -43,7 +44,8 @@ def compare_policies(
     :param seed: first seed
     :param scenario: "merge" or "exit"
     :param threshold: safety mask TTC threshold [s]; 0 = no mask
-    :param config: other env config keys
+    :param config: other env config keys (a learned policy gets the observation it reads, see
+        :func:`~mixedtraffic.observations.env_config_for`)
     :return: rows with ``behaviour``, ``policy``, ``threshold`` and :meth:`Rollout.metrics` keys (``mission``,
         ``crash``, ``av_crash``, ``distance_m``, ``av_return``, ``interventions``, ...)
     """
@@ -59,11 +61,14 @@ def compare_policies(
     )
     rows = []
     for behaviour in behaviours:
-        env = gym.make(
-            mixedtraffic.SCENARIO_IDS[scenario],
-            config={**(config or {}), "behaviour": behaviour, "safety": None},
-        )
+        base = {**(config or {}), "behaviour": behaviour, "safety": None}
+        envs: dict[str, gym.Env[Any, Any]] = {}  # one env per observation the policies read
         for name, policy in policies.items():
+            policy_config = env_config_for(policy, base)
+            key = repr(policy_config.get("observation"))
+            if key not in envs:
+                envs[key] = gym.make(mixedtraffic.SCENARIO_IDS[scenario], config=policy_config)
+            env = envs[key]
             for episode in range(episodes):
                 rollout = run_rollout(env, policy, seed + episode, mask=mask, substeps=False)
                 rows.append(
@@ -74,7 +79,8 @@ def compare_policies(
                         **rollout.metrics(),
                     }
                 )
-        env.close()
+        for env in envs.values():
+            env.close()
     return rows
 
 

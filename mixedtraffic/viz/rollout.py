@@ -26,7 +26,14 @@ import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.actions import ACTIONS_COUNT
-from mixedtraffic.safety import Intervention, SafetyAssessment, SafetyMask, apply_safety
+from mixedtraffic.observations import policy_observation
+from mixedtraffic.safety import (
+    Intervention,
+    SafetyAssessment,
+    SafetyMask,
+    apply_safety,
+    select_action,
+)
 from mixedtraffic.scene import RoadLayout, Scene
 
 __all__ = [
@@ -38,6 +45,7 @@ __all__ = [
     "RolloutPolicy",
     "ScenePolicy",
     "StepRecord",
+    "check_observation",
     "as_policy",
     "run_rollout",
     "vehicle_class",
@@ -64,11 +72,14 @@ class PolicyInput:
     :param scene: the traffic as arrays
     :param observations: one observation per AV (what a learned policy reads)
     :param action_masks: (N, 5) True where an action is safe (all True without a mask)
+    :param safety_scores: (N, 5) the mask's scores [s] (None without a mask): with no safe
+        action, the test rule takes the action of highest score
     """
 
     scene: Scene
     observations: tuple[np.ndarray, ...]
     action_masks: np.ndarray
+    safety_scores: np.ndarray | None = None
 
 
 @runtime_checkable
@@ -96,8 +107,9 @@ class _SceneAdapter:
 class PredictPolicy:
     """A learned model with stable-baselines3's ``predict(obs, deterministic=...)``, per AV.
 
-    Each AV's observation goes through the same shared network (paper §6). When ``predict``
-    accepts ``action_masks`` (sb3-contrib's convention), the AV's safety mask row is passed.
+    Each AV's observation goes through the same shared network (paper §6): an SB3 model gets
+    all AVs' observations in one batched call, any other model one call per AV. When ``predict``
+    accepts ``action_masks`` (sb3-contrib's convention), the safety mask rows are passed.
 
     :param model: anything with ``predict(observation, deterministic=True) -> (action, state)``
     :param deterministic: greedy actions (test mode)
@@ -108,6 +120,11 @@ class PredictPolicy:
 
     def act(self, state: PolicyInput) -> Sequence[int]:
         masks = state.action_masks if self._takes_masks else None
+        if self._q_network:  # Algorithm 3's test rule on one forward pass for all AVs
+            scores = state.safety_scores if state.safety_scores is not None else state.action_masks.astype(float)
+            return tuple(int(a) for a in select_action(self._q(state), state.action_masks, scores, mode="test"))
+        if self._batched:  # one forward pass for all AVs
+            return self._actions(np.stack(state.observations), masks)
         return tuple(
             self._action(observation, None if masks is None else masks[i])
             for i, observation in enumerate(state.observations)
@@ -122,7 +139,19 @@ class PredictPolicy:
         """
         if not self._takes_masks or not self.deterministic or state.action_masks.all():
             return None
+        if self._q_network:
+            return tuple(int(a) for a in self._q(state).argmax(axis=1))
+        if self._batched:
+            return self._actions(np.stack(state.observations))
         return tuple(self._action(observation) for observation in state.observations)
+
+    def _actions(self, observations: np.ndarray, masks: np.ndarray | None = None) -> tuple[int, ...]:
+        """All AVs' actions from one batched ``predict`` call."""
+        kwargs: dict[str, Any] = {"deterministic": self.deterministic}
+        if masks is not None:
+            kwargs["action_masks"] = masks
+        actions, _ = self.model.predict(observations, **kwargs)
+        return tuple(int(a) for a in np.asarray(actions).reshape(-1))
 
     def _action(self, observation: np.ndarray, mask: np.ndarray | None = None) -> int:
         """One AV's action from ``predict``, with its mask row if given."""
@@ -131,6 +160,24 @@ class PredictPolicy:
             kwargs["action_masks"] = mask
         action, _ = self.model.predict(observation, **kwargs)
         return int(np.asarray(action).reshape(-1)[0])
+
+    def _q(self, state: PolicyInput) -> np.ndarray:
+        """Q-values (N, 5) of all AVs at ``state``, computed once per state."""
+        cached = self.__dict__.get("_last_q")
+        if cached is None or cached[0] is not state:
+            cached = (state, np.asarray(self.model.q_values(np.stack(state.observations))))
+            object.__setattr__(self, "_last_q", cached)
+        return cached[1]
+
+    @cached_property
+    def _q_network(self) -> bool:
+        """A greedy Q-network with the mask's test rule (SafeDQN: ``q_values`` and masked ``predict``)."""
+        return self.deterministic and self._takes_masks and callable(getattr(self.model, "q_values", None))
+
+    @cached_property
+    def _batched(self) -> bool:
+        """Whether ``predict`` takes a batch (an SB3 model: its policy tells batches apart)."""
+        return callable(getattr(getattr(self.model, "policy", None), "is_vectorized_observation", None))
 
     @cached_property
     def _takes_masks(self) -> bool:
@@ -153,6 +200,20 @@ def as_policy(policy: Any) -> RolloutPolicy:
         f"policy={policy!r} must be a callable policy(scene) -> actions, have act(state) "
         "or predict(observation)"
     )
+
+
+def check_observation(policy: Any, observation: Any) -> None:
+    """Refuse an env whose observation type is not the one a learned policy reads.
+
+    :raises ValueError: naming both types and the fix
+    """
+    needed = policy_observation(policy)
+    given = observation.get("type") if isinstance(observation, dict) else type(observation).__name__
+    if needed is not None and needed.get("type") != given:
+        raise ValueError(
+            f"the policy reads observation type {needed.get('type')!r} but the env gives {given!r}; "
+            "build the env with mixedtraffic.observations.env_config_for(policy, config)"
+        )
 
 
 # ---------------------------------------------------------------------- records
@@ -350,6 +411,7 @@ def run_rollout(
     """
     actor = as_policy(policy)
     unwrapped: Any = env.unwrapped
+    check_observation(policy, unwrapped.config.get("observation"))
     observations, info = env.reset(seed=seed)
     vehicles = list(unwrapped.road.vehicles)
     own_mask = mask if mask is not None else _configured_mask(unwrapped.config.get("safety"))
@@ -384,7 +446,9 @@ def run_rollout(
             masks = (
                 assessment.mask if assessment is not None else np.ones((scene.agents.size, ACTIONS_COUNT), bool)
             )
-            state = PolicyInput(scene, tuple(observations), masks)
+            state = PolicyInput(
+                scene, tuple(observations), masks, None if assessment is None else assessment.scores
+            )
             chosen = tuple(int(a) for a in actor.act(state))
             executed: tuple[int, ...] = chosen
             interventions: tuple[Intervention, ...] = ()

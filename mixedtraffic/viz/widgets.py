@@ -35,6 +35,7 @@ from matplotlib.figure import Figure
 
 import mixedtraffic
 from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.observations import env_config_for
 from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.rewards import SVOReward
 from mixedtraffic.safety import SafetyMask
@@ -187,9 +188,11 @@ class PanelSettings:
             threshold=float(self.threshold), target_speeds=tuple(float(v) for v in speeds)
         )
 
-    def make_env(self) -> gym.Env[Any, Any]:
-        """A fresh env with these settings."""
-        return gym.make(mixedtraffic.SCENARIO_IDS[self.scenario], config=self.env_config())
+    def make_env(self, policy: Any = None) -> gym.Env[Any, Any]:
+        """A fresh env with these settings (and the observation ``policy`` reads, if learned)."""
+        return gym.make(
+            mixedtraffic.SCENARIO_IDS[self.scenario], config=env_config_for(policy, self.env_config())
+        )
 
 
 @dataclass(eq=False)
@@ -217,9 +220,10 @@ def run_panel(settings: PanelSettings, animate: bool = True, every: int = 8) -> 
     :param animate: also build the animation (a few seconds)
     :param every: animation keeps one simulation frame in ``every``
     """
-    env = settings.make_env()
+    policy = POLICIES[settings.policy]()
+    env = settings.make_env(policy)
     try:
-        rollout = run_rollout(env, POLICIES[settings.policy](), settings.seed, mask=settings.mask())
+        rollout = run_rollout(env, policy, settings.seed, mask=settings.mask())
     finally:
         env.close()
     figure = reward_decomposition(rollout)
