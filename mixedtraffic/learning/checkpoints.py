@@ -13,14 +13,20 @@ into a :class:`~mixedtraffic.learning.semi_sequential.SemiSequentialTrainer` to 
 refuse, with :class:`IncompatibleCheckpointError`, an env whose observation shape or action
 count differs from the checkpoint's, and say which differs.
 
-Security: ``model.zip`` (stable-baselines3's format) and ``replay.pkl`` hold Python pickles, so
-loading a checkpoint can run code stored in it. Load only checkpoints from a source you trust.
+Security: ``model.zip`` (stable-baselines3's format) and ``replay.pkl`` hold Python pickles, and
+unpickling can run code stored in them. :func:`load_policy` (what ``mixedtraffic evaluate``, the
+demo, the notebooks and :mod:`mixedtraffic.checkpoints` use) unpickles nothing unless told
+``allow_pickle=True``: it reads the JSON card and the network's weights only. Resuming a run
+(:func:`restore_trainer`, ``mixedtraffic train --resume``) loads the whole model and the replay
+buffer, which are pickles: resume only your own runs, or checkpoints from a source you trust.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import pickle
 import shutil
 import zipfile
 from pathlib import Path
@@ -31,6 +37,7 @@ import stable_baselines3
 import torch as th
 
 import mixedtraffic
+from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
 
 if TYPE_CHECKING:
@@ -170,12 +177,23 @@ def recover_checkpoint(folder: str | os.PathLike[str]) -> bool:
 
 
 def load_policy(
-    path: str | os.PathLike[str], env: gym.Env[Any, Any] | None = None
+    path: str | os.PathLike[str],
+    env: gym.Env[Any, Any] | None = None,
+    *,
+    allow_pickle: bool = False,
 ) -> tuple[SafeDQN, dict[str, Any]]:
     """Load a checkpoint's SafeDQN (for prediction), checking it fits ``env`` if given.
 
+    By default nothing in the checkpoint is unpickled: the network is rebuilt from the JSON
+    card's run configuration and only its weights are read (``torch.load(weights_only=True)``
+    of ``policy.pth``; ``data`` is read as plain JSON and its pickled fields are ignored). Such a
+    model predicts exactly as the full one; it has no optimiser state, replay buffer or
+    schedule to train on (resuming a run, :func:`restore_trainer`, loads the whole model).
+
     :param path: a checkpoint folder or its ``model.zip``
     :param env: a single-agent env (e.g. a LearnerView) or a multi-agent one (agent 0's spaces)
+    :param allow_pickle: load with ``SafeDQN.load`` instead, which unpickles the zip's
+        serialized fields: only for a checkpoint from a source you trust
     :return: the model and the checkpoint's card
     """
     folder = _folder(path)
@@ -186,12 +204,53 @@ def load_policy(
             observation_space = observation_space[0]
             action_space = action_space[0]  # type: ignore[index]
         check_compatible(card, observation_space, action_space, str(folder))
-    model = _load_model(folder / MODEL)
+    model = _load_model(folder / MODEL) if allow_pickle else _load_weights(folder, card)
+    if model.observation_config is None:  # saved before models kept it: the card's config says
+        model.observation_config = TrainingConfig.from_json(card["config"]).env_config()["observation"]
     return model, card
 
 
+_PLAIN_FIELDS = ("num_timesteps", "completed_episodes", "exploration_rate", "interventions_count")
+
+
+def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
+    """A SafeDQN rebuilt from the card, with the weights of ``model.zip``; nothing is unpickled."""
+    from mixedtraffic.views import LearnerView
+
+    path = folder / MODEL
+    try:
+        config = TrainingConfig.from_json(card["config"])
+        env = gym.make(config.env_id, config=config.env_config())
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{str(folder / CARD)!r} has a config this library cannot build: {error}") from None
+    try:
+        view = LearnerView(env.unwrapped)  # type: ignore[arg-type]
+        check_compatible(card, view.observation_space, view.action_space, str(folder))
+        inference_only = {"buffer_size": 1, "rare_buffer_size": 1, "prefill_episodes": 0}
+        model = SafeDQN(env=view, seed=config.seed, **{**config.agent_kwargs(), **inference_only})
+    finally:
+        env.close()
+    model.env = None  # predicts only; the env it was built on is closed
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+            state = th.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+        model.policy.load_state_dict(state)
+    except (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile,
+            pickle.UnpicklingError) as error:  # fmt: skip
+        first_line = (str(error).strip().splitlines() or [""])[0]  # torch's refusals run over many lines
+        raise ValueError(f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {first_line}") from None
+    for name in _PLAIN_FIELDS:  # counters stored as plain JSON numbers
+        if isinstance(data.get(name), int | float) and not isinstance(data.get(name), bool):
+            setattr(model, name, data[name])
+    if isinstance(data.get("observation_config"), dict) and ":serialized:" not in data["observation_config"]:
+        model.observation_config = data["observation_config"]
+    model.policy.set_training_mode(False)
+    return model
+
+
 def _load_model(path: Path, **kwargs: Any) -> SafeDQN:
-    """``SafeDQN.load``, with a damaged file named in the error."""
+    """``SafeDQN.load`` (unpickles the zip's serialized fields), with a damaged file named in the error."""
     try:
         return SafeDQN.load(path, device="cpu", **kwargs)
     except (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile) as error:

@@ -214,6 +214,12 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="test a checkpoint in another scenario or with another number of AVs than it was trained for",
     )
+    parser.add_argument(
+        "--allow-pickle",
+        action="store_true",
+        help="load the whole SB3 model, unpickling its serialized fields (only for a checkpoint you trust); "
+        "by default only the JSON card and the network weights are read",
+    )
     parser.add_argument("--out", type=Path, help="folder for summary.json and episodes.csv")
     parser.add_argument("--smoke", action="store_true", help="3 short episodes, for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -262,7 +268,7 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
 
     env = gym.make(config.env_id, config=config.env_config())
     assert folder is not None  # a checkpoint, not --scripted
-    model, _ = load_policy(folder, env)  # raises if the shapes do not fit
+    model, _ = load_policy(folder, env, allow_pickle=args.allow_pickle)  # raises if the shapes do not fit
     env.close()
     return config, model
 
