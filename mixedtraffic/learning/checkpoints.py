@@ -224,7 +224,7 @@ def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
     except (TypeError, ValueError) as error:
         raise ValueError(f"{str(folder / CARD)!r} has a config this library cannot build: {error}") from None
     try:
-        view = LearnerView(env.unwrapped)  # type: ignore[arg-type]
+        view = LearnerView(env.unwrapped)
         check_compatible(card, view.observation_space, view.action_space, str(folder))
         inference_only = {"buffer_size": 1, "rare_buffer_size": 1, "prefill_episodes": 0}
         model = SafeDQN(env=view, seed=config.seed, **{**config.agent_kwargs(), **inference_only})
