@@ -22,15 +22,14 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 import mixedtraffic
 from mixedtraffic.learning.commands import positive_int
 from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
-from mixedtraffic.safety import SafetyMask, apply_safety
+from mixedtraffic.safety import SafetyMask
 from mixedtraffic.scene import Scene
 
-__all__ = ["main", "run_episode"]
+__all__ = ["build_parser", "main"]
 
 SCRIPTED: dict[str, Callable[[Scene], tuple[int, ...]]] = {
     "gap-opening": GapOpening(),
@@ -38,50 +37,6 @@ SCRIPTED: dict[str, Callable[[Scene], tuple[int, ...]]] = {
     "keep-headway": KeepHeadway(),
     "blocking": Blocking(),
 }
-
-
-def run_episode(
-    env: gym.Env[Any, Any],
-    policy: Callable[[Scene], Sequence[int]],
-    seed: int,
-    mask: SafetyMask | None = None,
-) -> dict[str, Any]:
-    """One seeded episode of a scripted policy; returns its metrics.
-
-    :param env: a mixed-traffic env
-    :param policy: ``policy(scene) -> actions``
-    :param seed: episode seed
-    :param mask: if given, unsafe actions are replaced (Algorithm 3, test rule)
-    """
-    env.reset(seed=seed)
-    unwrapped = env.unwrapped
-    start = unwrapped.scene().position[:, 0].copy()  # type: ignore[attr-defined]
-    returns = np.zeros(len(env.action_space))  # type: ignore[arg-type]
-    interventions = steps = 0
-    done = False
-    while not done:
-        scene = unwrapped.scene()  # type: ignore[attr-defined]
-        actions = tuple(int(a) for a in policy(scene))
-        if mask is not None:
-            executed, replaced = apply_safety(actions, mask.evaluate(scene))
-            actions, interventions = tuple(int(a) for a in executed), interventions + len(replaced)
-        _, _, terminated, truncated, info = env.step(actions)
-        returns += info["agents_rewards"]
-        steps += 1
-        done = terminated or truncated
-    end = unwrapped.scene()  # type: ignore[attr-defined]
-    travelled = end.position[:, 0] - start
-    return {
-        "seed": seed,
-        "mission": info["mission"]["status"],
-        "mission_time_s": info["mission"]["time"],
-        "crash": bool(info["crashed"]),
-        "av_crash": any(info["agents_crashed"]),
-        "distance_m": float(travelled.mean()),
-        "av_return": float(returns.mean()),
-        "interventions": interventions,
-        "steps": steps,
-    }
 
 
 def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:

@@ -97,6 +97,22 @@ def test_distance_per_vehicle_matches_its_speed() -> None:
         assert r.distance["all"] == pytest.approx(r.mean_speed["all"] * r.duration, rel=0.1)
 
 
+def test_a_rollout_and_evaluate_measure_the_same_distance_travelled() -> None:
+    import gymnasium as gym
+
+    from mixedtraffic.policies import GapOpening
+    from mixedtraffic.viz.rollout import run_rollout
+
+    config = {**SMALL, "behaviour": "aggressive", "safety": None}
+    report = evaluate(GapOpening(), "mixedtraffic/merge-v0", config, episodes=2, seed=5, safe=False)
+    env = gym.make("mixedtraffic/merge-v0", config=config)
+    for record in report.records:
+        for substeps in (False, True):  # DT is the path through the decision-time positions either way
+            rollout = run_rollout(env, GapOpening(), record.seed, substeps=substeps)
+            assert rollout.metrics()["distance_m"] == pytest.approx(record.distance["all"], rel=1e-9)
+    env.close()
+
+
 def test_policy_adapters() -> None:
     class Constant:
         def q_values(self, observations: np.ndarray) -> np.ndarray:

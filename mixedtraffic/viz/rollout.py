@@ -285,6 +285,8 @@ class Rollout:
     :param policy_period: seconds between decisions [s]
     :param safety_threshold: TTC threshold of the mask that scored the actions [s], or None
     :param safety_horizon: its prediction horizon [s], or None
+    :param distance: (n,) distance travelled by each vehicle [m]: the path length through its
+        positions at the decision times, as :func:`mixedtraffic.metrics.run_episode` measures DT
     """
 
     scenario: str
@@ -301,6 +303,7 @@ class Rollout:
     safety_horizon: float | None = None
     frames: list[Frame] = field(default_factory=list)
     steps: list[StepRecord] = field(default_factory=list)
+    distance: np.ndarray | None = None
 
     @property
     def agent_ids(self) -> tuple[str, ...]:
@@ -341,7 +344,7 @@ class Rollout:
 
     def metrics(self) -> dict[str, Any]:
         """Episode metrics: mission status, crash, distance travelled [m], AV return, interventions."""
-        start, end = self.frames[0].position[:, 0], self.frames[-1].position[:, 0]
+        distance = self.distance if self.distance is not None else np.zeros(len(self.ids))
         returns = (
             np.sum([r.rewards for r in self.steps], axis=0)
             if self.steps
@@ -354,7 +357,7 @@ class Rollout:
             "mission_time_s": self.mission["time"],
             "crash": bool(crashed),
             "av_crash": any(c in self.agent_ids for c in crashed),
-            "distance_m": float(np.mean(end - start)),
+            "distance_m": float(np.mean(distance)),
             "av_return": float(np.mean(returns)),
             "interventions": sum(len(r.interventions) for r in self.steps),
             "steps": len(self.steps),
@@ -433,6 +436,7 @@ def run_rollout(
     )
     step = 0
     rollout.frames.append(_frame(unwrapped, step))
+    rollout.distance = np.zeros(len(vehicles))
     if substeps:  # highway-env calls this hook between the frames of one policy step
         unwrapped._automatic_rendering = lambda: rollout.frames.append(_frame(unwrapped, step))
     crashed_before: tuple[str, ...] = ()
@@ -466,6 +470,7 @@ def run_rollout(
                 executed = tuple(int(a) for a in replaced)
                 interventions = interventions + replacements
             observations, _, terminated, truncated, info = env.step(executed)
+            rollout.distance += np.hypot(*(unwrapped.scene().position - scene.position).T)
             if "executed_action" in info:  # a SafeActions wrapper replaced them
                 executed = tuple(info["executed_action"])
                 interventions = interventions + tuple(info["safety_interventions"])
