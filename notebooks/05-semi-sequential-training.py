@@ -137,8 +137,13 @@ plots.metric_bars(table, ylabel="% of test episodes",
                   title=f"aggressive HVs, {TEST_EPISODES} test episodes per bar (95 % Wilson CI)");
 
 # %% [markdown]
+# On these 20 aggressive merges (seeds 100000–100019, mask on) the shipped social AVs fail 30 %
+# [14.5, 51.9] of the missions and the shipped egoistic ones 100 % [83.9, 100], with no crash:
+# their whiskers do not overlap, the social network learned to make room. The shipped pair is
+# the paper's full method (VelocityMap + Conv3D, 10,000 episodes, about an hour each on 2 cores);
+# yours is a kinematics network after 120 episodes, so expect its bar nearer the egoistic one.
 # With few test episodes the whiskers are wide: overlapping bars mean "not shown yet", not
-# "equal". Your run and the shipped one differ in budget (see `checkpoints/README.md`).
+# "equal" (`checkpoints/README.md` has the 300-episode tables).
 #
 # ## Try it
 #
