@@ -65,6 +65,7 @@ import torch as th
 
 import mixedtraffic  # noqa: F401
 from mixedtraffic.learning import SemiSequentialTrainer
+from mixedtraffic.learning.checkpoints import load_policy
 from mixedtraffic.learning.commands import json_object
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
@@ -202,6 +203,8 @@ def quality(args: argparse.Namespace) -> None:
         if not mask:
             env_config["safety"] = None
         start = time.perf_counter()
+        if isinstance(policy, Path):
+            policy, _ = load_policy(policy)
         report = evaluate(policy, ENV_ID, env_config, args.test_episodes, args.test_seed, safe=mask)
         results["test"][label] = {**report.summary(), "mask": mask, "minutes": (time.perf_counter() - start) / 60}
         print(f"{label:32s} {_line(report)}", flush=True)
@@ -259,7 +262,8 @@ def cpu_defaults(args: argparse.Namespace) -> None:
             test_config = config.env_config()
             test_config.update(behaviour="aggressive")
             test_config.pop("reward")  # C, MF and DT do not depend on the reward
-            report = evaluate(folder / "final", ENV_ID, test_config, args.test_episodes, args.test_seed, safe=True)
+            model, _ = load_policy(folder / "final")
+            report = evaluate(model, ENV_ID, test_config, args.test_episodes, args.test_seed, safe=True)
             results["runs"][key] = {
                 "setting": setting,
                 "seed": seed,

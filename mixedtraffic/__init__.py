@@ -6,6 +6,7 @@ Importing the package registers the gymnasium ids ``mixedtraffic/merge-v0`` and
 
 from gymnasium.envs.registration import register, registry
 
+from mixedtraffic._version import __version__
 from mixedtraffic.behaviours import (
     AGGRESSIVE,
     CONSERVATIVE,
@@ -16,12 +17,8 @@ from mixedtraffic.behaviours import (
     graded,
     preset,
 )
-from mixedtraffic.env import ACTIONS, MixedTrafficEnv, paper_setup
+from mixedtraffic.env import ACTIONS, SCENARIO_IDS, MixedTrafficEnv, paper_setup
 from mixedtraffic.scene import Scene, make_scene
-
-__version__ = "0.1.0"
-
-SCENARIO_IDS = {"merge": "mixedtraffic/merge-v0", "exit": "mixedtraffic/exit-v0"}
 
 for _scenario, _env_id in SCENARIO_IDS.items():
     if _env_id not in registry:

@@ -43,7 +43,10 @@ from mixedtraffic.scenarios import MissionDriver, MissionStatus, Scenario, scena
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
 from mixedtraffic.validation import increasing_speeds, is_finite_number
 
-__all__ = ["ACTIONS", "AV_ACTIONS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
+__all__ = ["ACTIONS", "AV_ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
+
+SCENARIO_IDS = {"merge": "mixedtraffic/merge-v0", "exit": "mixedtraffic/exit-v0"}
+"""The gymnasium id of each scenario (registered when ``mixedtraffic`` is imported)."""
 
 TERMINATE_ON = ("av_crash", "any_crash", "never")
 AV_ACTIONS = ("all", "longitudinal")

@@ -82,6 +82,9 @@ _HEADING, _LANE_CHANGE = attrgetter("heading"), attrgetter("enable_lane_change",
 class FastRoad(MixedRoad):
     """:class:`~mixedtraffic.road.MixedRoad` with the frame loop batched over arrays (see the module docstring)."""
 
+    batches_frames = True
+    """Tells the fast vehicle classes (:mod:`~mixedtraffic.fastsim_vehicles`) that this road batches their frame."""
+
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._table: LaneTable | None = None

@@ -36,11 +36,8 @@ class _PrecomputedCollisions:
     lane: Any
 
     def lane_distance_to(self, other: Any, lane: Any = None) -> float:
-        # fastsim imports this module, so FastRoad is looked up at call time
-        from mixedtraffic.fastsim import FastRoad
-
         road = self.road
-        if other and isinstance(road, FastRoad):
+        if other and getattr(road, "batches_frames", False):  # a FastRoad
             distance = road.frame_lane_distance(self, other, lane or self.lane)
             if distance is not None:
                 return distance
@@ -66,9 +63,7 @@ class FastAutonomousVehicle(_PrecomputedCollisions, AutonomousVehicle):
     _deferred = False
 
     def act(self, action: dict | str | None = None) -> None:
-        from mixedtraffic.fastsim import FastRoad  # fastsim imports this module
-
-        if action is None or not isinstance(self.road, FastRoad):
+        if action is None or not getattr(self.road, "batches_frames", False):  # not on a FastRoad
             super().act(action)
             return
         self._deferred = True

@@ -31,7 +31,6 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
-import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.safety import apply_safety, select_action
@@ -191,17 +190,17 @@ class ScenePolicy:
 def as_policy(policy: Any, safe: bool | None = None) -> EvaluationPolicy:
     """Adapt ``policy`` to :class:`EvaluationPolicy`.
 
-    :param policy: an EvaluationPolicy, a SafeDQN / SB3 DQN, a checkpoint path, or a scripted
-        ``policy(scene)``
+    :param policy: an EvaluationPolicy, a SafeDQN / SB3 DQN, or a scripted ``policy(scene)``
+        (a checkpoint folder is loaded by :func:`mixedtraffic.learning.checkpoints.load_policy`)
     :param safe: apply the env's mask (default: True for Q-networks, False for scripted ones)
     """
     if isinstance(policy, QNetworkPolicy | ScenePolicy):
         return policy
     if isinstance(policy, str | os.PathLike):
-        from mixedtraffic.learning.checkpoints import load_policy
-
-        model, _ = load_policy(policy)
-        return QNetworkPolicy(model, True if safe is None else safe)
+        raise TypeError(
+            f"policy={str(policy)!r} is a path; load the checkpoint first: "
+            "model, card = mixedtraffic.learning.checkpoints.load_policy(path)"
+        )
     if hasattr(policy, "q_net") or hasattr(policy, "q_values"):
         return QNetworkPolicy(policy, True if safe is None else safe)
     if isinstance(policy, EvaluationPolicy):
@@ -209,8 +208,7 @@ def as_policy(policy: Any, safe: bool | None = None) -> EvaluationPolicy:
     if callable(policy):
         return ScenePolicy(policy, False if safe is None else safe)
     raise TypeError(
-        f"policy={policy!r} must be a SafeDQN, a checkpoint path, a scripted policy(scene) or "
-        "an EvaluationPolicy"
+        f"policy={policy!r} must be a SafeDQN, a scripted policy(scene) or an EvaluationPolicy"
     )
 
 
@@ -438,7 +436,7 @@ def evaluate(
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
     adapted = as_policy(policy, safe)
-    env = gym.make(env_id, config=env_config_for(policy, config))
+    env = gym.make(env_id, config=env_config_for(adapted, config))
     multi_agent: MixedTrafficEnv = env.unwrapped  # type: ignore[assignment]
     indices: Iterable[int] = range(episodes)
     if progress:

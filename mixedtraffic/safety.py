@@ -50,7 +50,7 @@ safe greedy one exists; if every action is unsafe, the one with the highest scor
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Literal
 
 import numpy as np
 from highway_env.vehicle.controller import ControlledVehicle
@@ -70,11 +70,6 @@ from mixedtraffic.actions import (
 from mixedtraffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.scene import AV, Scene
 from mixedtraffic.validation import increasing_speeds, is_finite_number
-
-if TYPE_CHECKING:
-    import gymnasium as gym
-
-    from mixedtraffic.safety_wrapper import SafeActions
 
 __all__ = [
     "ACTION_NAMES",
@@ -220,16 +215,6 @@ class SafetyMask:
     def enabled(self) -> bool:
         """False when ``threshold = 0`` (no prioritizer: every action is safe)."""
         return self.threshold > 0
-
-    def wrap(self, env: gym.Env[Any, Any]) -> SafeActions:
-        """Wrap a multi-agent env so that every policy's actions pass through this mask.
-
-        :param env: an env whose unwrapped form has ``scene()`` and takes a tuple of N ints
-        :return: the env wrapped in :class:`~mixedtraffic.safety_wrapper.SafeActions`
-        """
-        from mixedtraffic.safety_wrapper import SafeActions
-
-        return SafeActions(env, self)
 
     # -- Algorithm 2 ---------------------------------------------------------------------------
 

@@ -41,7 +41,7 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
     :param mask: the safety prioritizer (its ``threshold = 0`` makes the wrapper a no-op)
     :param preference: order in which replacement actions are preferred
 
-    Typical use in a notebook: ``env = SafetyMask(threshold=1.5).wrap(env)``.
+    Typical use in a notebook: ``env = SafeActions(env, SafetyMask(threshold=1.5))``.
     """
 
     def __init__(

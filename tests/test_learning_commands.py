@@ -58,8 +58,10 @@ def test_trained_model_predicts_the_same_after_save_and_reload(tmp_path: Path) -
     assert np.array_equal(trainer.model.q_values(batch), reloaded.q_values(batch))
     assert card["progress"]["episodes"] == 4
     with_model = evaluate(trainer.model, config.env_id, config.env_config(), episodes=2, seed=7)
-    with_path = evaluate(tmp_path / "final", config.env_id, config.env_config(), episodes=2, seed=7)
-    assert with_model.to_frame() == with_path.to_frame()
+    with_reloaded = evaluate(reloaded, config.env_id, config.env_config(), episodes=2, seed=7)
+    assert with_model.to_frame() == with_reloaded.to_frame()
+    with pytest.raises(TypeError, match="is a path; load the checkpoint first"):
+        evaluate(tmp_path / "final", config.env_id, config.env_config(), episodes=1)
 
 
 def test_smoke_command_writes_a_checkpoint_card_and_evaluates_it(

@@ -321,7 +321,7 @@ class FakeTrafficEnv(gym.Env[np.ndarray, tuple[int, ...]]):
 
 def test_wrapper_replaces_unsafe_actions_and_reports_them() -> None:
     fake = FakeTrafficEnv()
-    env = SafetyMask().wrap(fake)
+    env = SafeActions(fake, SafetyMask())
     assert isinstance(env, SafeActions)
     env.reset(seed=0)
     _, _, _, _, info = env.step((FASTER, LANE_LEFT))

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import warnings
 from collections.abc import Mapping, Sequence
@@ -137,6 +138,10 @@ def test_policy(
     """
     from mixedtraffic.metrics import adaptation_error, evaluate, max_distance
 
+    if isinstance(policy, str | os.PathLike):
+        from mixedtraffic.learning.checkpoints import load_policy
+
+        policy, _ = load_policy(policy)
     config = situation_config(training, situation)
     env_config = config.env_config()
     report = evaluate(policy, config.env_id, env_config, episodes, TEST_SEED, safe=safe)

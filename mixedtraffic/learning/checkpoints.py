@@ -36,7 +36,7 @@ import gymnasium as gym
 import stable_baselines3
 import torch as th
 
-import mixedtraffic
+from mixedtraffic._version import __version__
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
 
@@ -132,7 +132,7 @@ def save_checkpoint(
         model.save_replay_buffer(staging / REPLAY)
         th.save(trainer.frozen_network.state_dict(), staging / FROZEN)
     card = {
-        "library_version": mixedtraffic.__version__,
+        "library_version": __version__,
         "stable_baselines3_version": stable_baselines3.__version__,
         "config": config,
         "observation_shape": list(model.observation_space.shape or ()),

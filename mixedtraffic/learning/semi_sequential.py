@@ -28,7 +28,6 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from torch import nn
 
-import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.learning.dqn import SafeDQN
 from mixedtraffic.learning.training_view import TrainingView

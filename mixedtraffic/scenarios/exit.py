@@ -35,7 +35,7 @@ from highway_env.road.lane import CircularLane, LineType, StraightLane
 from highway_env.road.road import LaneIndex, Road, RoadNetwork
 
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
-from mixedtraffic.scenarios import (
+from mixedtraffic.scenarios.base import (
     MISSION_COLOUR,
     AutonomousVehicle,
     HighwayScenario,

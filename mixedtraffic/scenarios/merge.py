@@ -41,7 +41,7 @@ from highway_env.road.road import LaneIndex, Road, RoadNetwork
 from highway_env.vehicle.objects import Obstacle
 
 from mixedtraffic.behaviours import DriverBehaviour, HumanDriver
-from mixedtraffic.scenarios import (
+from mixedtraffic.scenarios.base import (
     MISSION_COLOUR,
     AutonomousVehicle,
     HighwayScenario,

@@ -17,8 +17,7 @@ from typing import Any
 
 import gymnasium as gym
 
-import mixedtraffic
-from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.env import SCENARIO_IDS, MixedTrafficEnv
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.plots import Interval, mean_interval, wilson_interval
@@ -67,7 +66,7 @@ def compare_policies(
             policy_config = env_config_for(policy, base)
             key = repr(policy_config.get("observation"))
             if key not in envs:
-                envs[key] = gym.make(mixedtraffic.SCENARIO_IDS[scenario], config=policy_config)
+                envs[key] = gym.make(SCENARIO_IDS[scenario], config=policy_config)
             env = envs[key]
             for episode in range(episodes):
                 rollout = run_rollout(env, policy, seed + episode, mask=mask, substeps=False)

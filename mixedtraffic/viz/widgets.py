@@ -33,8 +33,7 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-import mixedtraffic
-from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.env import SCENARIO_IDS, MixedTrafficEnv
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.rewards import SVOReward
@@ -147,9 +146,9 @@ class PanelSettings:
     config: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.scenario not in mixedtraffic.SCENARIO_IDS:
+        if self.scenario not in SCENARIO_IDS:
             raise ValueError(
-                f"scenario={self.scenario!r} is unknown; choose one of {sorted(mixedtraffic.SCENARIO_IDS)}"
+                f"scenario={self.scenario!r} is unknown; choose one of {sorted(SCENARIO_IDS)}"
             )
         if self.policy not in POLICIES:
             raise ValueError(
@@ -191,7 +190,7 @@ class PanelSettings:
     def make_env(self, policy: Any = None) -> gym.Env[Any, Any]:
         """A fresh env with these settings (and the observation ``policy`` reads, if learned)."""
         return gym.make(
-            mixedtraffic.SCENARIO_IDS[self.scenario], config=env_config_for(policy, self.env_config())
+            SCENARIO_IDS[self.scenario], config=env_config_for(policy, self.env_config())
         )
 
 
@@ -292,7 +291,7 @@ class RolloutPanel:
         layout = w.Layout(width="30em")
         base = self.base
         self.inputs: dict[str, Any] = {
-            "scenario": w.Dropdown(options=sorted(mixedtraffic.SCENARIO_IDS), value=base.scenario, description="scenario"),
+            "scenario": w.Dropdown(options=sorted(SCENARIO_IDS), value=base.scenario, description="scenario"),
             "policy": w.Dropdown(options=available_policies(), value=base.policy, description="AV policy"),
             "behaviour": w.Dropdown(options=list(BEHAVIOUR_CHOICES), value=base.behaviour, description="human drivers"),
             "lateral": w.FloatSlider(value=base.lateral, min=0, max=1, step=0.1, description="lateral aggressiveness"),
