@@ -11,7 +11,7 @@
 3. ``--compare``: the predictions of the other vehicles side by side (``--others``, default all
    of ``reactive``, ``constant``, ``idm``), per scenario and HV behaviour (``--behaviours``,
    default aggressive). Each row plays the env's own mask (``config["safety"]``) through
-   :func:`mixedtraffic.metrics.run_episode` with scripted :class:`~mixedtraffic.policies.Yielding`
+   :func:`mixedtraffic.evaluation.rollout.run_rollout` with scripted :class:`~mixedtraffic.policies.Yielding`
    AVs, uniformly random AVs and, when present, :class:`~mixedtraffic.policies.GapOpening` AVs
    (same seeds in every row). Printed: the share of Yielding's SLOWER proposals the mask vetoes,
    the share of all AV decisions it replaces, crash episodes (any vehicle, AV-involved) and the
@@ -29,7 +29,7 @@ import argparse
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -210,33 +210,6 @@ class Tally:
 
 
 @dataclass
-class CountingPolicy:
-    """A scripted policy under the env's own mask, as ``metrics.ScenePolicy(policy, safe=True)``
-    plays it (``apply_safety`` on ``env.safety_assessment()``; none when the env has no mask),
-    counting the proposals the mask replaced."""
-
-    policy: Callable[[Scene], Sequence[int]]
-    tally: Tally = field(default_factory=Tally)
-
-    def reset(self, env: Any) -> None:
-        if isinstance(self.policy, RandomAVs):
-            self.policy.reset()
-
-    def act(self, env: Any, observations: Sequence[np.ndarray]) -> Any:
-        from mixedtraffic.metrics import Decision
-
-        proposal = np.asarray(self.policy(env.scene()), dtype=int)
-        assessment = env.safety_assessment()
-        executed, records = (proposal, ()) if assessment is None else apply_safety(proposal, assessment)
-        slower = proposal == SLOWER
-        self.tally.decisions += proposal.size
-        self.tally.interventions += len(records)
-        self.tally.slower_proposed += int(slower.sum())
-        self.tally.slower_vetoed += int((slower & (executed != SLOWER)).sum())
-        return Decision(tuple(int(a) for a in executed), len(records))
-
-
-@dataclass
 class Cell:
     """One (policy, mask) cell of the comparison: per-episode records and the veto tally."""
 
@@ -251,20 +224,27 @@ def play(
     policy: Callable[[Scene], Sequence[int]], config: dict[str, Any], scenario: str,
     episodes: int, seed: int,
 ) -> Cell:  # fmt: skip
-    """``episodes`` seeded episodes of ``policy`` through ``metrics.run_episode``."""
+    """``episodes`` seeded episodes of ``policy`` under the env's own mask (none when the env has
+    none), each one :func:`mixedtraffic.evaluation.rollout.run_rollout`, with the veto tally."""
     import gymnasium as gym
 
-    import mixedtraffic  # noqa: F401  (registers the ids)
-    from mixedtraffic.metrics import run_episode
+    from mixedtraffic.evaluation.metrics import episode_record
+    from mixedtraffic.evaluation.rollout import run_rollout
 
     env = gym.make(f"mixedtraffic/{scenario}-v0", config=config)
-    counting = CountingPolicy(policy)
-    records = [
-        run_episode(env.unwrapped, counting, seed + e, episode=e)  # type: ignore[arg-type]
-        for e in range(episodes)
-    ]
+    tally, records = Tally(), []
+    for e in range(episodes):
+        rollout = run_rollout(env, policy, seed + e, mask=True, substeps=False)
+        records.append(episode_record(rollout, episode=e))
+        for step in rollout.steps:
+            proposal, executed = np.asarray(step.chosen), np.asarray(step.executed)
+            slower = proposal == SLOWER
+            tally.decisions += proposal.size
+            tally.interventions += len(step.interventions)
+            tally.slower_proposed += int(slower.sum())
+            tally.slower_vetoed += int((slower & (executed != SLOWER)).sum())
     env.close()
-    return Cell(records, counting.tally)
+    return Cell(records, tally)
 
 
 def pct(x: float) -> str:

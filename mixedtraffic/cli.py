@@ -70,7 +70,7 @@ def demo(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from mixedtraffic import checkpoints
-    from mixedtraffic.metrics import evaluate
+    from mixedtraffic.evaluation.metrics import evaluate
     from mixedtraffic.viz.rerun import record_rollout
 
     out = Path(args.out)

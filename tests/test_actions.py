@@ -5,7 +5,8 @@ from __future__ import annotations
 from highway_env.envs.common.action import DiscreteMetaAction
 
 import mixedtraffic
-from mixedtraffic import actions, env, policies, rewards, safety, views
+from mixedtraffic import actions, env, rewards, safety, views
+from mixedtraffic.policies import scripted as policies
 
 
 def test_the_ids_are_highway_envs_discrete_meta_actions() -> None:

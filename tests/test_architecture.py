@@ -22,10 +22,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("_version", "actions", "validation", "scene", "behaviours", "road"),
     # the stages of the method: traffic and its exact speed-ups, observations, rewards, the mask,
     # scripted policies, the driver classifier
-    ("scenarios", "scenarios.*", "fastsim*", "velocity_map", "observations", "reward_terms", "rewards",
+    ("scenarios", "scenarios.*", "fastsim*", "velocity_map", "observations", "reward_terms", "rewards", "policies.*",
      "safety_kernel", "safety", "policies", "classify"),  # fmt: skip
     ("env", "safety_wrapper"),  # the env and what wraps it
-    ("views", "metrics"),  # single-agent and PettingZoo views; evaluation (takes a policy)
+    ("views", "metrics", "evaluation", "evaluation.*"),  # single-agent and PettingZoo views; evaluation
     ("learning", "learning.*"),  # SafeDQN, replay, semi-sequential training, checkpoints
     ("viz", "viz.*", "experiments", "experiments.*", "checkpoints"),  # what reads rollouts and runs
     ("", "cli", "*.commands"),  # the package's front door and the command line

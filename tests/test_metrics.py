@@ -3,20 +3,15 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import pytest
 
 from mixedtraffic.metrics import (
-    Decision,
     EpisodeRecord,
     EvaluationReport,
-    QNetworkPolicy,
-    ScenePolicy,
     across_seeds,
     adaptation_error,
-    as_policy,
     efficiency_gain,
     evaluate,
     max_distance,
@@ -24,7 +19,14 @@ from mixedtraffic.metrics import (
     safety_gain,
     wilson_interval,
 )
-from mixedtraffic.policies import Blocking, KeepHeadway
+from mixedtraffic.policies import (
+    Blocking,
+    KeepHeadway,
+    PolicyInput,
+    PredictPolicy,
+    as_policy,
+    is_learned,
+)
 
 SMALL = {"controlled_vehicles": 2, "humans_count": 6, "duration": 6}
 
@@ -114,6 +116,10 @@ def test_a_rollout_and_evaluate_measure_the_same_distance_travelled() -> None:
 
 
 def test_policy_adapters() -> None:
+    import gymnasium as gym
+
+    from mixedtraffic.evaluation.rollout import run_rollout
+
     class Constant:
         def q_values(self, observations: np.ndarray) -> np.ndarray:
             q = np.zeros((len(observations), 5))
@@ -121,32 +127,31 @@ def test_policy_adapters() -> None:
             return q
 
     adapted = as_policy(Constant())
-    assert isinstance(adapted, QNetworkPolicy) and adapted.safe
-    assert isinstance(as_policy(Blocking()), ScenePolicy) and not as_policy(Blocking()).safe
-    assert as_policy(Blocking(), safe=True).safe
+    assert isinstance(adapted, PredictPolicy) and adapted.honours_mask and is_learned(Constant())
+    assert not is_learned(Blocking()) and not getattr(as_policy(Blocking()), "honours_mask", False)
     unmasked = evaluate(Constant(), "mixedtraffic/merge-v0", SMALL, episodes=2, seed=0, safe=False)
     assert unmasked.interventions == 0
-
-    import gymnasium as gym
-
-    env = gym.make("mixedtraffic/merge-v0", config=SMALL).unwrapped
-    observations, _ = env.reset(seed=0)
-    for _ in range(4):  # the mask replaces exactly the unsafe FASTER choices
-        mask = env.action_masks()
-        decision = adapted.act(env, observations)
-        for agent, action in enumerate(decision.actions):
-            assert mask[agent, action] or not mask[agent].any()
-        assert decision.interventions == sum(a != 3 for a in decision.actions)
-        observations, *_ = env.step(decision.actions)
+    masked = evaluate(Constant(), "mixedtraffic/merge-v0", SMALL, episodes=2, seed=0)  # learned: masked
+    env = gym.make("mixedtraffic/merge-v0", config=SMALL)
+    rollouts = [run_rollout(env, Constant(), seed, mask=True, substeps=False) for seed in (0, 1)]
+    assert masked.interventions == np.mean([sum(len(s.interventions) for s in r.steps) for r in rollouts])
+    for step in rollouts[0].steps:  # the mask replaces exactly the unsafe FASTER choices
+        assert step.safety_scores is not None
+        safe = step.safety_scores >= rollouts[0].safety_threshold
+        for agent, action in enumerate(step.executed):
+            assert safe[agent, action] or not safe[agent].any()
+        assert len(step.interventions) == sum(a != 3 for a in step.executed)
+        assert step.chosen == step.executed  # a Q-network picks among the safe actions itself
 
     class Own:
-        def reset(self, env: Any) -> None:
-            pass
-
-        def act(self, env: Any, observations: Any) -> Decision:
-            return Decision((1,) * len(observations))
+        def act(self, state: PolicyInput) -> tuple[int, ...]:
+            return (1,) * len(state.observations)
 
     own = Own()
     assert as_policy(own) is own
+    assert run_rollout(env, own, 0, substeps=False).steps[0].executed == (1, 1)
+    env.close()
+    with pytest.raises(TypeError, match="is a path"):
+        as_policy("runs/final")
     with pytest.raises(TypeError, match="policy="):
         as_policy(42)

@@ -380,22 +380,15 @@ def discounted_returns(
     import gymnasium as gym
 
     import mixedtraffic  # noqa: F401  (registers the envs)
-    from mixedtraffic.env import MixedTrafficEnv
-    from mixedtraffic.metrics import as_policy
+    from mixedtraffic.evaluation.rollout import run_rollout
 
-    env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "aggressive"}).unwrapped
-    assert isinstance(env, MixedTrafficEnv)
-    adapted = as_policy(policy, True)
-    observations, _ = env.reset(seed=seed)
+    env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "aggressive"})
+    rollout = run_rollout(env, policy, seed, mask=True, substeps=False)
     ego = social = 0.0
-    done, t = False, 0
-    while not done:
-        decision = adapted.act(env, observations)
-        observations, _, terminated, truncated, info = env.step(decision.actions)
-        terms = info["reward_terms"]
-        ego += GAMMA**t * float(np.mean([parts["ego"] for parts in terms]))
-        social += GAMMA**t * float(np.mean([parts["social"] for parts in terms]))
-        done, t = terminated or truncated, t + 1
+    for t, step in enumerate(rollout.steps):
+        ego += GAMMA**t * float(np.mean([parts["ego"] for parts in step.reward_terms]))
+        social += GAMMA**t * float(np.mean([parts["social"] for parts in step.reward_terms]))
+    info = {"mission": rollout.mission}
     env.close()
     return ego, social, str(info["mission"]["status"])
 

@@ -114,11 +114,15 @@ def test_predict_policy_gets_each_observation_and_mask() -> None:
     policy = as_policy(Model())
     assert isinstance(policy, PredictPolicy)
     env = gym.make(mixedtraffic.SCENARIO_IDS["merge"], config=SMALL)
-    rollout = run_rollout(env, Model(), seed=0, substeps=False)
+    rollout = run_rollout(env, Model(), seed=0, mask=True, substeps=False)  # the env's own mask
     assert all(r.chosen == (4, 4, 4) for r in rollout.steps)
     masked = [c for c in calls if c[1] is not None]  # the others are the unmasked proposals
     assert len(masked) == 3 * len(rollout.steps)
     assert len(calls) - len(masked) == 3 * sum(not (r.safety_scores >= 1.5).all() for r in rollout.steps)
+    assert any(not c[1].all() for c in masked)
+    calls.clear()
+    unmasked = run_rollout(env, Model(), seed=0, substeps=False)  # no mask applied: all actions allowed
+    assert len(calls) == 3 * len(unmasked.steps) and all(c[1].all() for c in calls)
     observations, info = env.reset(seed=0)
     state = PolicyInput(env.unwrapped.scene(), tuple(observations), np.ones((3, 5), bool))  # type: ignore[attr-defined]
     assert tuple(as_policy(Yielding()).act(state)) == Yielding()(state.scene)
@@ -161,7 +165,7 @@ def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_re
     env = gym.make("mixedtraffic/merge-v0", config=config)
     counts = []
     for k, record in enumerate(report.records):
-        rollout = run_rollout(env, model, 100_000 + k, substeps=False)
+        rollout = run_rollout(env, model, 100_000 + k, mask=True, substeps=False)
         counts.append(sum(len(step.interventions) for step in rollout.steps))
         assert counts[-1] == record.interventions  # what evaluate counts, the rollout records
         for step in rollout.steps:
@@ -170,7 +174,7 @@ def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_re
                 assert step.executed[intervention.agent] == intervention.replacement
     assert sum(counts) > 0
     path = tmp_path / "learned.rrd"
-    record_rollout(env, model, path, seed=100_000, substeps=False)
+    record_rollout(env, model, path, seed=100_000, mask=True, substeps=False)
     logged = [text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")]
     assert len(logged) == counts[0]
 

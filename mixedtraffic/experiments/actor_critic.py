@@ -19,27 +19,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.metrics import Decision
-
-__all__ = ["ActorCriticPolicy", "train_a2c_and_test"]
-
-
-class ActorCriticPolicy:
-    """An SB3 actor-critic driving every AV at test time (most probable action, no mask).
-
-    :param model: an SB3 A2C or PPO model
-    """
-
-    def __init__(self, model: Any) -> None:
-        self.model = model
-
-    def reset(self, env: MixedTrafficEnv) -> None:
-        """Stateless."""
-
-    def act(self, env: MixedTrafficEnv, observations: Sequence[np.ndarray]) -> Decision:
-        actions, _ = self.model.predict(np.stack(observations), deterministic=True)
-        return Decision(tuple(int(a) for a in np.atleast_1d(actions)))
+__all__ = ["train_a2c_and_test"]
 
 
 class EpisodeLog(BaseCallback):
@@ -119,7 +99,7 @@ def train_a2c_and_test(
         model.learn(total_timesteps=10**9, callback=EpisodeLog(folder / "episodes.csv", episodes))
         model.save(saved)
         view.close()
-    policy = ActorCriticPolicy(model)
-    tests = {s["name"]: test_policy(policy, training, s, test_episodes, safe=False) for s in situations}
+    # the most probable action of each AV, batched, no mask (as_policy wraps the SB3 model)
+    tests = {s["name"]: test_policy(model, training, s, test_episodes, safe=False) for s in situations}
     (folder / "tests.json").write_text(json.dumps(tests, indent=2))
     return {"training": training, "tests": tests, "curve": learning_curve(folder), "source_episodes": 0}

@@ -4,7 +4,7 @@ A study (:mod:`~mixedtraffic.experiments.sensitivity`, ``adaptation``, ``transfe
 ``comparison``) is a list of :class:`~mixedtraffic.experiments.sweep.Job` whose function is
 :func:`train_and_test`: train one policy with :func:`~mixedtraffic.learning.training.run_training`
 into ``<job folder>/train``, then test its final checkpoint in each of a list of *situations*
-(a scenario, an HV behaviour, ...) with :func:`~mixedtraffic.metrics.evaluate`, and return the
+(a scenario, an HV behaviour, ...) with :func:`~mixedtraffic.evaluation.metrics.evaluate`, and return the
 paper §8 aggregates of every situation::
 
     C (%), MF (%), DT (m) with 95% CIs,  A_error (%) = 2/3 C + 1/3 · 100 (1 - DT / DT_max)
@@ -130,13 +130,13 @@ def test_policy(
 ) -> dict[str, Any]:
     """Test ``policy`` in one situation; the §8 aggregates (value, low, high) and A_error.
 
-    :param policy: a checkpoint path or anything :func:`mixedtraffic.metrics.as_policy` takes
+    :param policy: a checkpoint path or anything :func:`mixedtraffic.policies.as_policy` takes
     :param training: the policy's TrainingConfig (as JSON): the situation's defaults
     :param situation: ``{"name": ..., **overrides}`` (scenario, behaviour, ...)
     :param episodes: test episodes
     :param safe: apply the env's mask (None: the policy type's default)
     """
-    from mixedtraffic.metrics import adaptation_error, evaluate, max_distance
+    from mixedtraffic.evaluation.metrics import adaptation_error, evaluate, max_distance
 
     if isinstance(policy, str | os.PathLike):
         from mixedtraffic.learning.checkpoints import load_policy

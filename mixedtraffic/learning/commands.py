@@ -290,7 +290,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     nothing from more, and extra threads fight the simulator and other runs for the cores)."""
     import torch as th
 
-    from mixedtraffic.metrics import evaluate
+    from mixedtraffic.evaluation.metrics import evaluate
 
     th.set_num_threads(1)
     config, policy = _evaluation_config(args)

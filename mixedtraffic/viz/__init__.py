@@ -1,8 +1,8 @@
 """Seeing the method at work: recorded rollouts, rerun replays, widgets and plots.
 
-- :mod:`mixedtraffic.viz.rollout`: :func:`run_rollout` records one seeded episode (every frame,
-  actions, mask interventions, reward terms); :func:`as_policy` accepts scripted and learned
-  policies.
+- :func:`run_rollout` (from :mod:`mixedtraffic.evaluation.rollout`, the one rollout loop)
+  records one seeded episode (every frame, actions, mask interventions, reward terms);
+  :func:`as_policy` (:mod:`mixedtraffic.policies`) accepts scripted and learned policies.
 - :mod:`mixedtraffic.viz.rerun`: ``record_rollout(env, policy, path, seed)`` writes a ``.rrd``;
   ``show(path)`` replays it in a notebook.
 - :mod:`mixedtraffic.viz.plots`: matplotlib figures (road snapshots and animations, reward
@@ -13,13 +13,7 @@
 The submodules are imported on demand, so that ``import mixedtraffic`` stays light.
 """
 
-from mixedtraffic.viz.rollout import (
-    PolicyInput,
-    PredictPolicy,
-    Rollout,
-    RolloutPolicy,
-    as_policy,
-    run_rollout,
-)
+from mixedtraffic.evaluation.rollout import Rollout, run_rollout
+from mixedtraffic.policies.protocol import Policy, PolicyInput, PredictPolicy, as_policy
 
-__all__ = ["PolicyInput", "PredictPolicy", "Rollout", "RolloutPolicy", "as_policy", "run_rollout"]
+__all__ = ["Policy", "PolicyInput", "PredictPolicy", "Rollout", "as_policy", "run_rollout"]

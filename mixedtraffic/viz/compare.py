@@ -6,7 +6,7 @@ pairs differ only by what is compared, and returns one row of episode metrics pe
 Wilson intervals that :func:`~mixedtraffic.viz.plots.metric_bars` draws, and
 :func:`mean_table` does the same for a mean (distance travelled [m]).
 
-The paper's metrics with confidence intervals over many episodes are :mod:`mixedtraffic.metrics`;
+The paper's metrics with confidence intervals over many episodes are :mod:`mixedtraffic.evaluation.metrics`;
 this module is the few-episode version a notebook cell can afford.
 """
 
@@ -18,10 +18,10 @@ from typing import Any
 import gymnasium as gym
 
 from mixedtraffic.env import SCENARIO_IDS, MixedTrafficEnv
+from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.plots import Interval, mean_interval, wilson_interval
-from mixedtraffic.viz.rollout import run_rollout
 
 __all__ = ["compare_policies", "mean_table", "share_table"]
 
@@ -37,7 +37,7 @@ def compare_policies(
 ) -> list[dict[str, Any]]:
     """Episode metrics of every policy under every behaviour, on seeds ``seed .. seed+episodes-1``.
 
-    :param policies: ``{name: policy}`` (anything :func:`~mixedtraffic.viz.rollout.as_policy` takes)
+    :param policies: ``{name: policy}`` (anything :func:`~mixedtraffic.policies.as_policy` takes)
     :param behaviours: env ``behaviour`` values (a preset, "mixed", a graded level, ...)
     :param episodes: episodes per pair
     :param seed: first seed

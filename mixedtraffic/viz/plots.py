@@ -25,8 +25,8 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from mixedtraffic import metrics
-from mixedtraffic.viz.rollout import Rollout
+from mixedtraffic.evaluation import metrics
+from mixedtraffic.evaluation.rollout import Rollout
 
 __all__ = [
     "adaptation_matrix",
@@ -53,7 +53,7 @@ Interval = tuple[float, float, float]
 
 def wilson_interval(successes: int, trials: int) -> Interval:
     """Share of ``successes`` in ``trials`` with its 95 % Wilson score interval, all in [0, 1]
-    (:func:`mixedtraffic.metrics.wilson_interval`, as fractions)."""
+    (:func:`mixedtraffic.evaluation.metrics.wilson_interval`, as fractions)."""
     if trials <= 0:
         raise ValueError(f"trials={trials!r} must be positive")
     estimate = metrics.wilson_interval(successes, trials)
@@ -61,7 +61,7 @@ def wilson_interval(successes: int, trials: int) -> Interval:
 
 
 def mean_interval(values: Sequence[float] | np.ndarray) -> Interval:
-    """Mean of ``values`` with its 95 % interval (:func:`mixedtraffic.metrics.mean_interval`:
+    """Mean of ``values`` with its 95 % interval (:func:`mixedtraffic.evaluation.metrics.mean_interval`:
     Student t for small samples; zero width for one value)."""
     data = np.asarray(values, dtype=float)
     if data.size == 0:

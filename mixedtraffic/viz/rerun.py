@@ -1,6 +1,6 @@
 """A rollout as a rerun recording (``.rrd``): scrub through an episode, frame by frame.
 
-:func:`record_rollout` plays one seeded episode (:func:`~mixedtraffic.viz.rollout.run_rollout`)
+:func:`record_rollout` plays one seeded episode (:func:`~mixedtraffic.evaluation.rollout.run_rollout`)
 and writes a ``.rrd`` file holding:
 
 - ``world/road``: the lane edges as static line strips, and static obstacles;
@@ -46,8 +46,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from mixedtraffic.evaluation.rollout import Rollout, run_rollout
 from mixedtraffic.safety import ACTION_NAMES, SafetyMask
-from mixedtraffic.viz.rollout import Rollout, run_rollout
 
 __all__ = [
     "APPLICATION_ID",
@@ -111,7 +111,7 @@ def log_rollout(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float = 0
     """Log a recorded rollout into an open recording stream.
 
     :param rec: the stream (its sink, file or viewer, is the caller's)
-    :param rollout: a :class:`~mixedtraffic.viz.rollout.Rollout`
+    :param rollout: a :class:`~mixedtraffic.evaluation.rollout.Rollout`
     :param arrow_time: velocity arrows show the distance covered in this time [s]
     """
     rec.log(
@@ -208,18 +208,19 @@ def record_rollout(
     policy: Any,
     path: str | Path,
     seed: int,
-    mask: SafetyMask | None = None,
+    mask: SafetyMask | bool | None = None,
     substeps: bool = True,
     recording_id: str | None = None,
 ) -> Rollout:
     """Play one seeded episode and write it to a ``.rrd`` file with the default blueprint.
 
     :param env: a mixed-traffic env
-    :param policy: a scripted ``policy(scene)``, a RolloutPolicy or an SB3-style model
-        (see :func:`~mixedtraffic.viz.rollout.as_policy`)
+    :param policy: a scripted ``policy(scene)``, a Policy or an SB3-style model
+        (see :func:`~mixedtraffic.policies.as_policy`)
     :param path: the ``.rrd`` file to write (folders are created)
     :param seed: episode seed
-    :param mask: if given, unsafe actions are replaced and the interventions logged
+    :param mask: the safety mask to apply (a SafetyMask, or True for the env's own), its
+        interventions logged; None: no mask is applied (see :func:`~mixedtraffic.evaluation.rollout.run_rollout`)
     :param substeps: log every simulation frame (smooth scrubbing), not only decisions
     :param recording_id: rerun recording id (default: a fresh UUID)
     :return: the recorded rollout

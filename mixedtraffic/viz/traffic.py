@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mixedtraffic.evaluation.rollout import Rollout
 from mixedtraffic.scene import Scene
-from mixedtraffic.viz.rollout import Rollout
 
 __all__ = ["RandomPolicy", "lane_changes", "time_gaps"]
 

@@ -17,7 +17,7 @@ are the shipped checkpoints of :mod:`mixedtraffic.checkpoints` as "social (merge
 "egoistic (merge)", "social (exit)" and "egoistic (exit)" (:data:`LEARNED_POLICIES`;
 :data:`DEFAULT_LEARNED` is the one a panel about learned AVs starts with). Another learned policy
 joins with ``register_policy("mine", lambda: load_my_checkpoint())``, where the factory returns
-anything :func:`~mixedtraffic.viz.rollout.as_policy` accepts (an SB3 model with ``predict``
+anything :func:`~mixedtraffic.policies.as_policy` accepts (an SB3 model with ``predict``
 included).
 """
 
@@ -34,12 +34,12 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from mixedtraffic.env import SCENARIO_IDS, MixedTrafficEnv
+from mixedtraffic.evaluation.rollout import Rollout, run_rollout
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
 from mixedtraffic.rewards import SVOReward
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.plots import animate_rollout, animation_html, reward_decomposition
-from mixedtraffic.viz.rollout import Rollout, run_rollout
 
 __all__ = [
     "BEHAVIOUR_CHOICES",
@@ -81,7 +81,7 @@ def register_policy(name: str, factory: Callable[[], Any]) -> None:
     """Offer a policy in the panels' chooser.
 
     :param name: label in the dropdown
-    :param factory: called at each run, returns a policy :func:`~mixedtraffic.viz.rollout.as_policy`
+    :param factory: called at each run, returns a policy :func:`~mixedtraffic.policies.as_policy`
         accepts (scripted ``policy(scene)``, ``act(state)`` or an SB3-style ``predict`` model)
     """
     if not callable(factory):

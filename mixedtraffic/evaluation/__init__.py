@@ -1,0 +1,46 @@
+"""Evaluation, paper §8: the one rollout loop, episode records, statistics and metrics.
+
+- :mod:`~mixedtraffic.evaluation.rollout`: :func:`run_rollout` plays one seeded episode of a
+  policy, applies the safety mask where asked (the only place it is applied) and records it.
+- :mod:`~mixedtraffic.evaluation.metrics`: :func:`evaluate` runs seeded test episodes and
+  reports C, MF and DT with 95 % intervals; PG, A_error and the aggregates over training seeds.
+
+Evaluation takes a policy (:mod:`mixedtraffic.policies`) and never imports :mod:`mixedtraffic.learning`.
+"""
+
+from mixedtraffic.evaluation.metrics import (
+    EpisodeRecord,
+    Estimate,
+    EvaluationReport,
+    across_seeds,
+    adaptation_error,
+    efficiency_gain,
+    episode_record,
+    evaluate,
+    max_distance,
+    mean_interval,
+    run_episode,
+    safety_gain,
+    wilson_interval,
+)
+from mixedtraffic.evaluation.rollout import Frame, Rollout, StepRecord, run_rollout
+
+__all__ = [
+    "EpisodeRecord",
+    "Estimate",
+    "EvaluationReport",
+    "Frame",
+    "Rollout",
+    "StepRecord",
+    "across_seeds",
+    "adaptation_error",
+    "efficiency_gain",
+    "episode_record",
+    "evaluate",
+    "max_distance",
+    "mean_interval",
+    "run_episode",
+    "run_rollout",
+    "safety_gain",
+    "wilson_interval",
+]

@@ -1,0 +1,365 @@
+"""The one rollout loop: play a seeded episode with a policy, and record it.
+
+:func:`run_rollout` is what every consumer runs: :func:`~mixedtraffic.evaluation.metrics.evaluate`
+(one :class:`~mixedtraffic.evaluation.metrics.EpisodeRecord` per rollout), the rerun recorder,
+the widgets, the demo and the CLI. It keeps, besides the env's own ``info``:
+
+- the decision frames, or every simulation frame (15 per policy step by default) so that an
+  animation or a rerun timeline moves smoothly between the 1 Hz decisions;
+- per policy step: the actions chosen and executed, the safety mask's TTC scores per action at
+  decision time, its interventions (original → replacement), the per-agent rewards and their
+  decomposition (``info["reward_terms"]``), crashes and the mission status;
+- each vehicle's distance travelled (DT): the path length through its positions at the decision
+  times.
+
+**The mask is applied here, and only here** (Algorithm 3, test rule): with ``mask`` given (a
+:class:`~mixedtraffic.safety.SafetyMask`, or ``True`` for the env's own ``safety`` config) the
+policy reads the mask rows and scores in its :class:`~mixedtraffic.policies.PolicyInput`; a
+learned policy that honours them picks among the safe actions itself, and the actions of any other
+policy are replaced where unsafe. Without it the env's own mask, if configured, only scores.
+
+The policy is anything :func:`mixedtraffic.policies.as_policy` accepts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from mixedtraffic.actions import ACTIONS_COUNT
+from mixedtraffic.observations import policy_observation
+from mixedtraffic.policies.protocol import PolicyInput, as_policy
+from mixedtraffic.safety import Intervention, SafetyAssessment, SafetyMask, apply_safety
+from mixedtraffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
+from mixedtraffic.scene import RoadLayout
+
+__all__ = [
+    "CLASS_COLOURS",
+    "Frame",
+    "Rollout",
+    "StepRecord",
+    "check_observation",
+    "run_rollout",
+    "vehicle_class",
+]
+
+CLASS_COLOURS: dict[str, tuple[int, int, int]] = {
+    "av": AV_COLOUR,
+    "mission": MISSION_COLOUR,
+    **BEHAVIOUR_COLOURS,
+    "other": (150, 150, 150),
+}
+"""Display colour per vehicle class: the env's own colours (graded and custom HVs in grey)."""
+
+
+def check_observation(policy: Any, observation: Any) -> None:
+    """Refuse an env whose observation type is not the one a learned policy reads.
+
+    :raises ValueError: naming both types and the fix
+    """
+    needed = policy_observation(policy)
+    given = observation.get("type") if isinstance(observation, dict) else type(observation).__name__
+    if needed is not None and needed.get("type") != given:
+        raise ValueError(
+            f"the policy reads observation type {needed.get('type')!r} but the env gives {given!r}; "
+            "build the env with mixedtraffic.observations.env_config_for(policy, config)"
+        )
+
+
+# ---------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """All vehicles at one simulation frame.
+
+    :param time: simulation time [s]
+    :param step: index of the policy decision being executed (0-based)
+    :param position: (n, 2) positions [m]
+    :param velocity: (n, 2) velocities [m/s]
+    :param crashed: (n,) crashed so far
+    :param speed: (n,) speeds along the heading [m/s]
+    """
+
+    time: float
+    step: int
+    position: np.ndarray
+    velocity: np.ndarray
+    crashed: np.ndarray
+    speed: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class StepRecord:
+    """One policy step: the decision at ``time`` and what came of it one step later.
+
+    :param step: decision index (0-based)
+    :param time: decision time [s]
+    :param speeds: (N,) AV speeds at decision time [m/s]
+    :param chosen: the policy's actions
+    :param executed: the actions executed (differ where the mask intervened)
+    :param interventions: the mask's replacements
+    :param safety_scores: (N, 5) TTC per action at decision time [s] (inf = no conflict), or None
+    :param rewards: (N,) rewards earned in the step
+    :param reward_terms: per AV, the decomposition of its reward
+    :param mission: ``info["mission"]`` after the step
+    :param crashed: ids of every vehicle crashed so far, in crash order
+    :param new_crashes: ids that crashed during this step
+    """
+
+    step: int
+    time: float
+    speeds: np.ndarray
+    chosen: tuple[int, ...]
+    executed: tuple[int, ...]
+    interventions: tuple[Intervention, ...]
+    safety_scores: np.ndarray | None
+    rewards: tuple[float, ...]
+    reward_terms: tuple[dict[str, float], ...]
+    mission: dict[str, Any]
+    crashed: tuple[str, ...]
+    new_crashes: tuple[str, ...]
+
+
+@dataclass(eq=False)
+class Rollout:
+    """A recorded episode. Vehicle arrays are indexed by slot, as in :class:`Scene`.
+
+    :param scenario: "merge" or "exit"
+    :param seed: the episode seed
+    :param ids: vehicle ids per slot
+    :param classes: vehicle class per slot ("av", "mission" or the HV's behaviour name)
+    :param length: (n,) vehicle lengths [m]
+    :param width: (n,) vehicle widths [m]
+    :param agents: (N,) slots of the AVs
+    :param road: lane geometry
+    :param obstacles: (k, 4) static obstacles as x, y, length, width [m]
+    :param policy_period: seconds between decisions [s]
+    :param safety_threshold: TTC threshold of the mask that scored the actions [s], or None
+    :param safety_horizon: its prediction horizon [s], or None
+    :param distance: (n,) distance travelled by each vehicle [m]: the path length through its
+        positions at the decision times (DT)
+    """
+
+    scenario: str
+    seed: int
+    ids: tuple[str, ...]
+    classes: tuple[str, ...]
+    length: np.ndarray
+    width: np.ndarray
+    agents: np.ndarray
+    road: RoadLayout | None
+    obstacles: np.ndarray
+    policy_period: float
+    safety_threshold: float | None = None
+    safety_horizon: float | None = None
+    frames: list[Frame] = field(default_factory=list)
+    steps: list[StepRecord] = field(default_factory=list)
+    distance: np.ndarray | None = None
+
+    @property
+    def agent_ids(self) -> tuple[str, ...]:
+        """Ids of the AVs, in agent order."""
+        return tuple(self.ids[int(slot)] for slot in self.agents)
+
+    @property
+    def colours(self) -> np.ndarray:
+        """(n, 3) uint8 display colour per vehicle (:data:`CLASS_COLOURS`)."""
+        return np.array(
+            [CLASS_COLOURS.get(c, CLASS_COLOURS["other"]) for c in self.classes], np.uint8
+        )
+
+    @property
+    def mission(self) -> dict[str, Any]:
+        """The final mission record (status, step, time)."""
+        return (
+            self.steps[-1].mission
+            if self.steps
+            else {"status": "pending", "step": None, "time": None}
+        )
+
+    def term_series(self, agent: int) -> dict[str, np.ndarray]:
+        """Every reward term of one AV over the episode, one (steps,) array per term."""
+        names: list[str] = []
+        for record in self.steps:
+            if record.reward_terms:
+                names += [n for n in record.reward_terms[agent] if n not in names]
+        return {
+            name: np.array(
+                [
+                    r.reward_terms[agent].get(name, np.nan) if r.reward_terms else np.nan
+                    for r in self.steps
+                ]
+            )
+            for name in names
+        }
+
+    def metrics(self) -> dict[str, Any]:
+        """Episode metrics: mission status, crash, distance travelled [m], AV return, interventions."""
+        distance = self.distance if self.distance is not None else np.zeros(len(self.ids))
+        returns = (
+            np.sum([r.rewards for r in self.steps], axis=0)
+            if self.steps
+            else np.zeros(len(self.agents))
+        )
+        crashed = self.steps[-1].crashed if self.steps else ()
+        return {
+            "seed": self.seed,
+            "mission": self.mission["status"],
+            "mission_time_s": self.mission["time"],
+            "crash": bool(crashed),
+            "av_crash": any(c in self.agent_ids for c in crashed),
+            "distance_m": float(np.mean(distance)),
+            "av_return": float(np.mean(returns)),
+            "interventions": sum(len(r.interventions) for r in self.steps),
+            "steps": len(self.steps),
+        }
+
+
+# ---------------------------------------------------------------------- running
+
+
+def vehicle_class(vehicle: Any, env: Any) -> str:
+    """Class label of a highway-env vehicle: "av", "mission" or its behaviour's name."""
+    if any(vehicle is av for av in getattr(env, "agents_vehicles", ())):
+        return "av"
+    if vehicle is getattr(env, "mission_vehicle", None):
+        return "mission"
+    name = getattr(getattr(vehicle, "behaviour", None), "name", "other")
+    return name if name in CLASS_COLOURS else "other"
+
+
+def _frame(env: Any, step: int) -> Frame:
+    vehicles = env.road.vehicles
+    return Frame(
+        time=env.steps / env.config["simulation_frequency"],
+        step=step,
+        position=np.array([v.position for v in vehicles], dtype=float),
+        velocity=np.array([v.velocity for v in vehicles], dtype=float),
+        crashed=np.array([v.crashed for v in vehicles], dtype=bool),
+        speed=np.array([v.speed for v in vehicles], dtype=float),
+    )
+
+
+def _configured_mask(spec: Any) -> SafetyMask | None:
+    """The env's own mask from its ``safety`` config (a SafetyMask, a dict of its parameters, None)."""
+    if spec is None or isinstance(spec, SafetyMask):
+        return spec
+    return SafetyMask(**spec)
+
+
+def run_rollout(
+    env: gym.Env[Any, Any],
+    policy: Any,
+    seed: int,
+    mask: SafetyMask | bool | None = None,
+    substeps: bool = True,
+) -> Rollout:
+    """Play one seeded episode and record it.
+
+    :param env: a mixed-traffic env (``gym.make("mixedtraffic/merge-v0", ...)``), maybe wrapped
+        in :class:`~mixedtraffic.safety_wrapper.SafeActions`
+    :param policy: see :func:`~mixedtraffic.policies.as_policy`
+    :param seed: episode seed
+    :param mask: the safety mask to apply (Algorithm 3, test rule), its interventions recorded:
+        a SafetyMask, or True for the env's own (config ``safety``; none if it has none). None or
+        False: no mask is applied, and the env's own mask, if any, only scores
+    :param substeps: record every simulation frame, not only the decision frames
+    :raises ValueError: if a learned policy reads another observation than the env gives
+    """
+    actor = as_policy(policy)
+    unwrapped: Any = env.unwrapped
+    check_observation(policy, unwrapped.config.get("observation"))
+    reset = getattr(actor, "reset", None)
+    if callable(reset):
+        reset()
+    observations, info = env.reset(seed=seed)
+    vehicles = list(unwrapped.road.vehicles)
+    env_mask = _configured_mask(unwrapped.config.get("safety"))
+    applied = isinstance(mask, SafetyMask) or (mask is True and env_mask is not None)
+    shown = mask if isinstance(mask, SafetyMask) else env_mask
+    honours_mask = bool(getattr(actor, "honours_mask", False))
+    propose = getattr(actor, "propose", None)
+    rollout = Rollout(
+        scenario=str(unwrapped.config["scenario"]),
+        seed=seed,
+        ids=tuple(str(v.vid) for v in vehicles),
+        classes=tuple(vehicle_class(v, unwrapped) for v in vehicles),
+        length=np.array([v.LENGTH for v in vehicles], dtype=float),
+        width=np.array([v.WIDTH for v in vehicles], dtype=float),
+        agents=np.array([vehicles.index(v) for v in unwrapped.agents_vehicles], dtype=int),
+        road=unwrapped.scene().road,
+        obstacles=np.array(
+            [[*o.position, o.LENGTH, o.WIDTH] for o in unwrapped.road.objects], dtype=float
+        ).reshape(-1, 4),
+        policy_period=1.0 / unwrapped.config["policy_frequency"],
+        safety_threshold=None if shown is None else float(shown.threshold),
+        safety_horizon=None if shown is None else float(shown.horizon),
+    )
+    step = 0
+    rollout.frames.append(_frame(unwrapped, step))
+    rollout.distance = np.zeros(len(vehicles))
+    if substeps:  # highway-env calls this hook between the frames of one policy step
+        unwrapped._automatic_rendering = lambda: rollout.frames.append(_frame(unwrapped, step))
+    crashed_before: tuple[str, ...] = ()
+    try:
+        done = False
+        while not done:
+            scene = unwrapped.scene()
+            assessment: SafetyAssessment | None = (
+                mask.evaluate(scene) if isinstance(mask, SafetyMask) else unwrapped.safety_assessment()
+            )
+            if applied and assessment is not None:
+                state = PolicyInput(scene, tuple(observations), assessment.mask, assessment.scores)
+            else:
+                state = PolicyInput(scene, tuple(observations), np.ones((scene.agents.size, ACTIONS_COUNT), bool))
+            chosen = tuple(int(a) for a in actor.act(state))
+            executed: tuple[int, ...] = chosen
+            interventions: tuple[Intervention, ...] = ()
+            if applied and assessment is not None:
+                if honours_mask:  # the policy chose among the safe actions: record what it gave up
+                    proposed = propose(state) if callable(propose) else None
+                    scores = assessment.scores
+                    interventions = tuple(
+                        Intervention(i, int(p), float(scores[i, p]), int(c), float(scores[i, c]))
+                        for i, (p, c) in enumerate(zip(proposed or chosen, chosen, strict=True))
+                        if p != c
+                    )
+                else:  # replace the unsafe ones
+                    replaced, interventions = apply_safety(chosen, assessment)
+                    executed = tuple(int(a) for a in replaced)
+            observations, _, terminated, truncated, info = env.step(executed)
+            after = unwrapped.scene()
+            if after.ids != scene.ids:
+                raise RuntimeError("vehicles appeared or left during an episode; cannot track distances")
+            rollout.distance += np.hypot(*(after.position - scene.position).T)
+            if "executed_action" in info:  # a SafeActions wrapper replaced them
+                executed = tuple(info["executed_action"])
+                interventions = interventions + tuple(info["safety_interventions"])
+            crashed = tuple(info["crashed"])
+            rollout.steps.append(
+                StepRecord(
+                    step=step,
+                    time=float(scene.time),
+                    speeds=scene.speed[scene.agents].copy(),
+                    chosen=chosen,
+                    executed=executed,
+                    interventions=interventions,
+                    safety_scores=None if assessment is None else assessment.scores.copy(),
+                    rewards=tuple(float(r) for r in info["agents_rewards"]),
+                    reward_terms=tuple(dict(t) for t in info["reward_terms"]),
+                    mission=dict(info["mission"]),
+                    crashed=crashed,
+                    new_crashes=tuple(c for c in crashed if c not in crashed_before),
+                )
+            )
+            crashed_before = crashed
+            step += 1
+            rollout.frames.append(_frame(unwrapped, step))
+            done = bool(terminated or truncated)
+    finally:
+        unwrapped.__dict__.pop("_automatic_rendering", None)
+    return rollout
