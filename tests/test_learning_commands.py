@@ -410,3 +410,43 @@ def test_a_run_killed_at_any_moment_resumes_with_every_episode_logged_once(tmp_p
     assert [int(r["episode"]) for r in rows] == list(range(1, 11))  # the header, then no loss, no repeat
     card = json.loads((out / "final" / "checkpoint.json").read_text())
     assert card["progress"]["episodes"] == 10
+
+
+class _Killed(BaseException):
+    """Stands for a SIGKILL right after a checkpoint was saved (nothing after it runs)."""
+
+
+def test_a_resumed_run_goes_on_exactly_as_the_uninterrupted_one(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import torch as th
+
+    from mixedtraffic.learning import training
+
+    config = TrainingConfig(episodes=8, agents=2, humans=5, duration=5.0, checkpoint_every=3, rotation_steps=7,
+                            seed=3, dqn={"prefill_episodes": 1, "buffer_size": 300, "batch_size": 8})  # fmt: skip
+    whole = training.run_training(config, tmp_path / "whole", progress=False)
+    original = training.save_checkpoint
+    saves: list[int] = []
+
+    def save_then_die(folder: Path, trainer: Any, *args: Any, **kwargs: Any) -> Path:
+        path = original(folder, trainer, *args, **kwargs)
+        saves.append(trainer.model.completed_episodes)
+        if Path(folder).name == "checkpoint" and trainer.model.completed_episodes < config.episodes:
+            raise _Killed
+        return path
+
+    monkeypatch.setattr(training, "save_checkpoint", save_then_die)
+    with pytest.raises(_Killed):
+        training.run_training(config, tmp_path / "killed", progress=False)
+    monkeypatch.setattr(training, "save_checkpoint", original)
+    killed_at = saves[0]
+    assert 3 <= killed_at < config.episodes
+    resumed = training.run_training(config, tmp_path / "killed", resume=True, progress=False)
+
+    def log(folder: Path) -> list[dict[str, str]]:
+        with (folder / "episodes.csv").open() as handle:
+            return list(csv.DictReader(handle))
+
+    assert log(tmp_path / "killed") == log(tmp_path / "whole")  # the same episodes, returns and ε
+    assert resumed.model.num_timesteps == whole.model.num_timesteps
+    for a, b in zip(resumed.model.q_net.parameters(), whole.model.q_net.parameters(), strict=True):
+        assert th.allclose(a, b, rtol=0, atol=1e-6), "the resumed network learned as the uninterrupted one"

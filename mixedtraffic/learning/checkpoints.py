@@ -7,6 +7,9 @@ A checkpoint is a folder::
                       shape and action count, and the progress (episodes, steps, learner)
     replay.pkl        the replay buffer (main and rare), to resume training   [optional]
     frozen.pt         the partners' frozen network w⁻, to resume training     [optional]
+    random_state.json the random streams to resume on: the env generator's state before the
+                      next episode's reset, numpy's and torch's global generators (replay
+                      sampling), as plain JSON                                  [optional]
 
 :func:`load_policy` reads a checkpoint for evaluation; :func:`restore_trainer` puts one back
 into a :class:`~mixedtraffic.learning.semi_sequential.SemiSequentialTrainer` to resume. Both
@@ -33,6 +36,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
+import numpy as np
 import stable_baselines3
 import torch as th
 
@@ -55,6 +59,7 @@ __all__ = [
 ]
 
 CARD, MODEL, REPLAY, FROZEN = "checkpoint.json", "model.zip", "replay.pkl", "frozen.pt"
+RANDOM = "random_state.json"
 
 
 class IncompatibleCheckpointError(ValueError):
@@ -131,6 +136,7 @@ def save_checkpoint(
     if resumable:
         model.save_replay_buffer(staging / REPLAY)
         th.save(trainer.frozen_network.state_dict(), staging / FROZEN)
+        (staging / RANDOM).write_text(json.dumps(_random_state(trainer)))
     card = {
         "library_version": __version__,
         "stable_baselines3_version": stable_baselines3.__version__,
@@ -156,6 +162,24 @@ def save_checkpoint(
     staging.rename(folder)
     shutil.rmtree(old, ignore_errors=True)
     return folder
+
+
+def _random_state(trainer: SemiSequentialTrainer) -> dict[str, Any]:
+    """The random streams a resumed run needs to go on as the uninterrupted one, as JSON."""
+    name, keys, position, has_gauss, cached = np.random.get_state(legacy=True)  # noqa: NPY002  (SB3 samples with it)
+    return {
+        "env_before_next_reset": trainer.view.random_state_at_reset,
+        "numpy": [name, [int(k) for k in keys], int(position), int(has_gauss), float(cached)],
+        "torch": [int(b) for b in th.get_rng_state().tolist()],
+    }
+
+
+def _restore_random_state(trainer: SemiSequentialTrainer, state: dict[str, Any]) -> None:
+    if state.get("env_before_next_reset") is not None:
+        trainer.view.resume_random_state(state["env_before_next_reset"])
+    name, keys, position, has_gauss, cached = state["numpy"]
+    np.random.set_state((name, np.asarray(keys, dtype=np.uint32), position, has_gauss, cached))  # noqa: NPY002
+    th.set_rng_state(th.tensor(state["torch"], dtype=th.uint8))
 
 
 def recover_checkpoint(folder: str | os.PathLike[str]) -> bool:
@@ -268,6 +292,11 @@ def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]
     trainer.model = model
     if (folder / FROZEN).is_file():
         trainer.frozen_network.load_state_dict(th.load(folder / FROZEN))
+    if (folder / RANDOM).is_file():  # after the load, which reseeds the global generators
+        try:
+            _restore_random_state(trainer, json.loads((folder / RANDOM).read_text()))
+        except (ValueError, KeyError, TypeError) as error:
+            raise ValueError(f"{str(folder / RANDOM)!r} is not a readable random state: {error}") from None
     progress = card["progress"]
     trainer.view.learner = int(progress["learner"])
     if progress.get("next_learner") is not None:

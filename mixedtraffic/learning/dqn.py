@@ -211,7 +211,8 @@ class SafeDQN(DQN):
         self.completed_episodes = 0
         self._rng = np.random.default_rng(kwargs.get("seed"))
         self._pending_unsafe: list[tuple[int, int]] = []
-        self.episode_end_hook: Callable[[], None] | None = None  # called once an episode is stored
+        self.episode_end_hook: Callable[[], None] | None = None  # called at episode boundaries
+        self._at_episode_boundary = False
         self.observation_config: dict[str, Any] | None = observation_config_of(env)
         if _init_setup_model:
             self._setup_model()
@@ -421,8 +422,21 @@ class SafeDQN(DQN):
                         self._store_unsafe(replay_buffer, step.observation, step.unsafe_action)
         finished = int(np.sum(dones))
         self._count_episodes(finished)
-        if finished and self.episode_end_hook is not None:
-            self.episode_end_hook()  # the episode's last transition is stored: a clean boundary
+        self._at_episode_boundary = finished > 0  # the last step stored ended an episode
+
+    def collect_rollouts(self, *args: Any, **kwargs: Any) -> Any:
+        """SB3's collection, after calling :attr:`episode_end_hook` when the last collection ended
+        on an episode's last step.
+
+        That is the one clean boundary: the finished episode is stored and counted, SB3's step
+        bookkeeping (target updates, ε) and the gradient steps that followed the collection are
+        done, and nothing of the next collection has run (the env is reset, not stepped). A
+        checkpoint taken there resumes exactly as the uninterrupted run goes on.
+        """
+        if self._at_episode_boundary and self.episode_end_hook is not None:
+            self._at_episode_boundary = False
+            self.episode_end_hook()
+        return super().collect_rollouts(*args, **kwargs)
 
     def _store_unsafe(self, buffer: BalancedReplayBuffer, observation: np.ndarray, action: int) -> None:
         """Store ``(s, a_unsafe, r_unsafe, done=True)`` (paper §7)."""

@@ -87,8 +87,11 @@ class TrainingMonitor(BaseCallback):
         return True
 
     def _checkpoint_if_due(self) -> None:
-        """Called by SafeDQN once an episode's last transition is stored: checkpoints fall on
-        episode boundaries (the card's timesteps are the last episode's end)."""
+        """Called by SafeDQN at a clean episode boundary (:meth:`SafeDQN.collect_rollouts`: an
+        episode ended on the last step of a collection, and its gradient steps are done): the
+        first such boundary at least ``checkpoint_every`` episodes after the last checkpoint. The
+        card's timesteps are the last episode's end, and a resumed run goes on exactly as the
+        uninterrupted one."""
         model = self.trainer.model
         if model.completed_episodes - self.last_saved >= self.config.checkpoint_every:
             self.last_saved = model.completed_episodes

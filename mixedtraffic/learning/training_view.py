@@ -17,6 +17,7 @@ partners driven by ``partner_policy``) that adds, without changing the env:
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any, SupportsFloat
 
@@ -72,6 +73,8 @@ class TrainingView(LearnerView):
         super().__init__(env, learner=learner, partner_policy=partner_policy)
         self.record_partners = record_partners
         self.next_learner: int | None = None
+        self.random_state_at_reset: dict[str, Any] | None = None
+        self._resume_random_state: dict[str, Any] | None = None
         self._crashed: tuple[bool, ...] = ()
         self._done: tuple[bool, ...] = ()
         self._mission_status = "pending"
@@ -89,11 +92,23 @@ class TrainingView(LearnerView):
             return np.full(self.action_space.n, np.inf)  # type: ignore[attr-defined]
         return np.asarray(assessment.scores[self.learner])
 
+    def resume_random_state(self, state: dict[str, Any]) -> None:
+        """Make the next reset draw its episode from ``state`` (the env generator's state that a
+        checkpoint saved from :attr:`random_state_at_reset`), whatever seed it is given: a resumed
+        run then meets the traffic the uninterrupted run met."""
+        self._resume_random_state = copy.deepcopy(state)
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if self.next_learner is not None:
             self.learner, self.next_learner = self.next_learner, None
+        generator = getattr(self.multi_agent, "_np_random", None)
+        if self._resume_random_state is not None and generator is not None:
+            generator.bit_generator.state = self._resume_random_state
+            self._resume_random_state, seed = None, None
+        # what this reset draws from: a checkpoint taken before the next reset saves it
+        self.random_state_at_reset = None if generator is None else copy.deepcopy(generator.bit_generator.state)
         observation, info = super().reset(seed=seed, options=options)
         self._crashed = (False,) * self.agents_count
         self._done = (False,) * self.agents_count
