@@ -21,3 +21,11 @@ def flaky(x: int, out: str) -> dict[str, int]:
 
 def broken(x: int, out: str) -> dict[str, int]:
     raise ValueError(f"job {x} cannot work")
+
+
+def slow_square(x: int, out: str) -> dict[str, int]:
+    """``square``, a little later: a sweep of these can be killed half-way."""
+    import time
+
+    time.sleep(0.3)
+    return square(x, out)

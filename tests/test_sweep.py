@@ -109,6 +109,36 @@ def test_pool_workers_die_with_a_killed_sweep(tmp_path: Path) -> None:
         pytest.fail("the pool worker outlived its killed parent")
 
 
+def test_a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import time
+
+    names = [f"job{k}" for k in range(8)]
+    whole = run_jobs(jobs(*names, fn="_sweep_jobs:slow_square"), tmp_path / "whole", workers=2, progress=False)
+    script = tmp_path / "sweep.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from mixedtraffic.experiments import Job, run_jobs\n"
+        f"jobs = [Job(name=n, fn='_sweep_jobs:slow_square', kwargs={{'x': i}}) for i, n in enumerate({names!r})]\n"
+        "run_jobs(jobs, sys.argv[1], workers=2, progress=False)\n"
+    )
+    out = tmp_path / "killed"
+    sweep = subprocess.Popen([sys.executable, str(script), str(out)])
+    for _ in range(600):  # kill it once some results are in, while others run
+        if len(list(out.glob("jobs/*/result.json"))) >= 2:
+            break
+        time.sleep(0.05)
+    os.kill(sweep.pid, signal.SIGKILL)
+    sweep.wait()
+    done_before = {p.parent.name for p in out.glob("jobs/*/result.json")}
+    assert 2 <= len(done_before) < len(names), "killed half-way"
+    resumed = run_jobs(jobs(*names, fn="_sweep_jobs:slow_square"), out, workers=2, progress=False)
+    assert set(resumed.skipped) == done_before  # what was finished is kept, the rest runs
+    assert resumed.ok and resumed.results == whole.results
+
+
 def test_report_of_a_damaged_study_card_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from mixedtraffic.cli import main
     from mixedtraffic.experiments.commands import STUDY_CARD
