@@ -375,13 +375,18 @@ def test_a_config_that_is_not_a_dict_is_refused(config: Any) -> None:
         gym.make("mixedtraffic/merge-v0", config=config)
 
 
-@pytest.mark.parametrize("scenario", ["merge", "exit"])
-def test_a_config_that_fits_the_road_fits_it_for_every_seed(scenario: str) -> None:
+@pytest.mark.parametrize(
+    ("scenario", "spawn", "humans_range"),
+    [("merge", "interleaved", range(40, 60, 2)), ("exit", "interleaved", range(40, 60, 2)),
+     ("merge", "avs_ahead", range(18, 34, 2)), ("exit", "avs_ahead", range(14, 30, 2))],
+)  # fmt: skip
+def test_a_config_that_fits_the_road_fits_it_for_every_seed(scenario: str, spawn: str, humans_range: range) -> None:
     """Near the road's capacity the construction refuses the config, or every seed resets."""
     refused = accepted = 0
-    for humans in range(40, 60, 2):
+    for humans in humans_range:
         try:
-            env = mixedtraffic.MixedTrafficEnv(scenario, config={"humans_count": humans, "lanes_count": 2})
+            config = {"humans_count": humans, "lanes_count": 2, "spawn": spawn}
+            env = mixedtraffic.MixedTrafficEnv(scenario, config=config)
         except ValueError as error:
             assert "too many vehicles" in str(error) and "humans_count" in str(error)
             refused += 1

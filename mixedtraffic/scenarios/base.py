@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
@@ -314,6 +315,39 @@ def plan_platoons(
     )
 
 
+AVS_AHEAD_MARGIN = 5.0  # [m] kept free behind the last HV of an ``avs_ahead`` platoon
+
+
+def check_avs_ahead_capacity(
+    avs: int, humans: int, lanes: int, front: float, av_spacing: float, spacing: float, x_min: float
+) -> list[int]:
+    """HVs per lane of :func:`plan_avs_ahead` (rightmost lane last); raise if they cannot fit.
+
+    Squeezed, a lane's c HVs behind the last AV need c · ``SQUEEZE`` · ``spacing`` of room, whatever
+    the draws; the draws only decide how much more they take when there is room to spare.
+
+    :raises ValueError: naming the keys to change
+    """
+    rear = front - (avs - 1) * av_spacing  # the last AV
+    if rear < x_min:
+        raise ValueError(
+            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would start "
+            f"at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
+        )
+    counts = [humans // lanes + (k < humans % lanes) for k in range(lanes)]
+    counts = counts[::-1]  # the rightmost lane gets the extra HVs
+    available = rear - x_min - AVS_AHEAD_MARGIN
+    for lane, count in enumerate(counts):
+        if count > 0 and count * SQUEEZE * spacing > available:
+            capacity = max(0, int(available // (SQUEEZE * spacing)))
+            raise ValueError(
+                f"too many vehicles for the road: lane {lane} would hold {count} HVs behind the "
+                f"AVs but at most {capacity} fit at spawn_spacing={spacing} m; lower "
+                "humans_count, raise lanes_count, or lower spawn_spacing or av_spacing"
+            )
+    return counts
+
+
 def plan_avs_ahead(
     rng: np.random.Generator,
     *,
@@ -346,13 +380,7 @@ def plan_avs_ahead(
     """
     right = lanes - 1
     rear = front - (avs - 1) * av_spacing  # the last AV
-    if rear < x_min:
-        raise ValueError(
-            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would start "
-            f"at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
-        )
-    counts = [len(humans) // lanes + (k < len(humans) % lanes) for k in range(lanes)]
-    counts = counts[::-1]  # the rightmost lane gets the extra HVs
+    counts = check_avs_ahead_capacity(avs, len(humans), lanes, front, av_spacing, spacing, x_min)
     behaviours = iter(humans)
     lane_ids: list[int] = [right] * avs
     xs: list[float] = [front - i * av_spacing for i in range(avs)]
@@ -362,14 +390,13 @@ def plan_avs_ahead(
         if count == 0:
             continue
         lane_behaviours = [next(behaviours) for _ in range(count)]
-        available = rear - x_min - 5.0  # [m] room behind the last AV
+        available = rear - x_min - AVS_AHEAD_MARGIN  # [m] room behind the last AV
         gaps = platoon_gaps(rng, lane_behaviours, np.full(count, float(speed)), spacing, available)
-        if gaps is None:
-            capacity = max(0, int(available // (SQUEEZE * spacing)))
+        if gaps is None:  # only at the edge of the capacity check, by rounding
             raise ValueError(
-                f"too many vehicles for the road: lane {lane} would hold {count} HVs behind the "
-                f"AVs but at most {capacity} fit at spawn_spacing={spacing} m; lower "
-                "humans_count, raise lanes_count, or lower spawn_spacing or av_spacing"
+                f"too many vehicles for the road: lane {lane} cannot hold its {count} HVs behind the AVs "
+                f"at spawn_spacing={spacing} m; lower humans_count, raise lanes_count, or lower "
+                "spawn_spacing or av_spacing"
             )
         lane_ids += [lane] * count
         xs += list(rear - np.cumsum(gaps))
@@ -459,8 +486,22 @@ class HighwayScenario:
         """Raise the spawn error at once if some seed's draws would not fit the road.
 
         With ``spawn="interleaved"`` the platoons are centred on the mission HV's jittered start;
-        the check takes the worst start, so a config that passes fits for every seed.
+        with ``spawn="avs_ahead"`` the AV block is led from it (and, in merge, from the mission
+        HV's jittered speed). The check takes the worst start and speed, so a config that passes
+        fits for every seed.
         """
+        if config["spawn"] == "avs_ahead":
+            view = SimpleNamespace(config=config)
+            fronts = [
+                self.avs_ahead_front(view, x, v)  # type: ignore[arg-type]
+                for x in (self.mission_start - MISSION_JITTER, self.mission_start + MISSION_JITTER)
+                for v in self.mission_speed_range(config)
+            ]
+            check_avs_ahead_capacity(
+                config["controlled_vehicles"], self.platoon_humans(config["humans_count"]), self.lanes_count,
+                min(fronts), config["av_spacing"], config["spawn_spacing"], 0.0,
+            )  # fmt: skip
+            return
         if config["spawn"] != "interleaved":
             return
         check_platoon_capacity(
@@ -471,6 +512,10 @@ class HighwayScenario:
             config["spawn_spacing"],
             0.0,
         )
+
+    def mission_speed_range(self, config: dict[str, Any]) -> tuple[float, ...]:
+        """The mission HV's lowest and highest initial speed [m/s] (here: ``initial_speed``)."""
+        return (float(config["initial_speed"]),)
 
     def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
         """Abscissa of the leading AV with ``spawn="avs_ahead"`` [m].

@@ -175,6 +175,10 @@ class MergeScenario(HighwayScenario):
         road.vehicles.append(mission)
         return avs, humans, mission
 
+    def mission_speed_range(self, config: dict[str, Any]) -> tuple[float, ...]:
+        """The mission HV starts on the ramp at ``MISSION_SPEED + U(-1, 1)`` [m/s]."""
+        return (self.MISSION_SPEED - 1.0, self.MISSION_SPEED + 1.0)
+
     def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
         """Leading AV's abscissa [m]: the last AV reaches node b with the mission HV (docstring)."""
         ramp_limit = min(self.RAMP_SPEED_LIMIT, self.speed_limit)
