@@ -72,10 +72,13 @@ print("mission:", info["mission"])
 # ## One recorded episode
 #
 # `run_rollout` plays a whole seeded episode and keeps every simulation frame, the actions, the
-# reward terms and the safety scores.
+# reward terms and the safety scores. `mask=True` puts the AVs behind the env's safety mask (its
+# `safety` config: a TTC threshold of 1.5 s), which replaces any action that would bring an AV
+# too close to another vehicle; `interventions` counts the replacements. Without it the mask only
+# scores the actions.
 
 # %%
-rollout = run_rollout(env, GapOpening(), seed=SEED)
+rollout = run_rollout(env, GapOpening(), seed=SEED, mask=True)
 rollout.metrics()
 
 # %%
@@ -95,6 +98,8 @@ HTML(plots.animation_html(plots.animate_rollout(rollout)))
 #
 # Pick another policy or seed and press **Run**. `gap-opening` is what good cooperation looks like;
 # `yielding` simply slows down near the merging car; `blocking` AVs tailgate and leave no gap.
+# The panel runs behind the same mask (threshold 1.5 s), so `gap-opening` at seed 0 replays the
+# episode above.
 
 # %%
 RolloutPanel(PanelSettings(policy="gap-opening", behaviour="aggressive"), controls=("policy", "seed"))
