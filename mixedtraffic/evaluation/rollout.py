@@ -277,31 +277,11 @@ def run_rollout(
     if callable(reset):
         reset()
     observations, info = env.reset(seed=seed)
-    vehicles = list(unwrapped.road.vehicles)
     env_mask = _configured_mask(unwrapped.config.get("safety"))
     applied = isinstance(mask, SafetyMask) or (mask is True and env_mask is not None)
-    shown = mask if isinstance(mask, SafetyMask) else env_mask
-    honours_mask = bool(getattr(actor, "honours_mask", False))
-    propose = getattr(actor, "propose", None)
-    rollout = Rollout(
-        scenario=str(unwrapped.config["scenario"]),
-        seed=seed,
-        ids=tuple(str(v.vid) for v in vehicles),
-        classes=tuple(vehicle_class(v, unwrapped) for v in vehicles),
-        length=np.array([v.LENGTH for v in vehicles], dtype=float),
-        width=np.array([v.WIDTH for v in vehicles], dtype=float),
-        agents=np.array([vehicles.index(v) for v in unwrapped.agents_vehicles], dtype=int),
-        road=unwrapped.scene().road,
-        obstacles=np.array(
-            [[*o.position, o.LENGTH, o.WIDTH] for o in unwrapped.road.objects], dtype=float
-        ).reshape(-1, 4),
-        policy_period=1.0 / unwrapped.config["policy_frequency"],
-        safety_threshold=None if shown is None else float(shown.threshold),
-        safety_horizon=None if shown is None else float(shown.horizon),
-    )
+    rollout = _new_rollout(unwrapped, seed, mask if isinstance(mask, SafetyMask) else env_mask)
     step = 0
     rollout.frames.append(_frame(unwrapped, step))
-    rollout.distance = np.zeros(len(vehicles))
     if substeps:  # highway-env calls this hook between the frames of one policy step
         unwrapped._automatic_rendering = lambda: rollout.frames.append(_frame(unwrapped, step))
     crashed_before: tuple[str, ...] = ()
@@ -312,29 +292,14 @@ def run_rollout(
             assessment: SafetyAssessment | None = (
                 mask.evaluate(scene) if isinstance(mask, SafetyMask) else unwrapped.safety_assessment()
             )
-            if applied and assessment is not None:
-                state = PolicyInput(scene, tuple(observations), assessment.mask, assessment.scores)
-            else:
-                state = PolicyInput(scene, tuple(observations), np.ones((scene.agents.size, ACTIONS_COUNT), bool))
-            chosen = tuple(int(a) for a in actor.act(state))
-            executed: tuple[int, ...] = chosen
-            interventions: tuple[Intervention, ...] = ()
-            if applied and assessment is not None:
-                if honours_mask:  # the policy chose among the safe actions: record what it gave up
-                    proposed = propose(state) if callable(propose) else None
-                    scores = assessment.scores
-                    interventions = tuple(
-                        Intervention(i, int(p), float(scores[i, p]), int(c), float(scores[i, c]))
-                        for i, (p, c) in enumerate(zip(proposed or chosen, chosen, strict=True))
-                        if p != c
-                    )
-                else:  # replace the unsafe ones
-                    replaced, interventions = apply_safety(chosen, assessment)
-                    executed = tuple(int(a) for a in replaced)
+            chosen, executed, interventions = _decide(
+                actor, scene, tuple(observations), assessment if applied else None
+            )
             observations, _, terminated, truncated, info = env.step(executed)
             after = unwrapped.scene()
             if after.ids != scene.ids:
                 raise RuntimeError("vehicles appeared or left during an episode; cannot track distances")
+            assert rollout.distance is not None
             rollout.distance += np.hypot(*(after.position - scene.position).T)
             if "executed_action" in info:  # a SafeActions wrapper replaced them
                 executed = tuple(info["executed_action"])
@@ -363,3 +328,54 @@ def run_rollout(
     finally:
         unwrapped.__dict__.pop("_automatic_rendering", None)
     return rollout
+
+
+def _new_rollout(unwrapped: Any, seed: int, shown: SafetyMask | None) -> Rollout:
+    """An empty record of the episode the env was just reset to (``shown``: the mask that scores)."""
+    vehicles = list(unwrapped.road.vehicles)
+    return Rollout(
+        scenario=str(unwrapped.config["scenario"]),
+        seed=seed,
+        ids=tuple(str(v.vid) for v in vehicles),
+        classes=tuple(vehicle_class(v, unwrapped) for v in vehicles),
+        length=np.array([v.LENGTH for v in vehicles], dtype=float),
+        width=np.array([v.WIDTH for v in vehicles], dtype=float),
+        agents=np.array([vehicles.index(v) for v in unwrapped.agents_vehicles], dtype=int),
+        road=unwrapped.scene().road,
+        obstacles=np.array(
+            [[*o.position, o.LENGTH, o.WIDTH] for o in unwrapped.road.objects], dtype=float
+        ).reshape(-1, 4),
+        policy_period=1.0 / unwrapped.config["policy_frequency"],
+        safety_threshold=None if shown is None else float(shown.threshold),
+        safety_horizon=None if shown is None else float(shown.horizon),
+        distance=np.zeros(len(vehicles)),
+    )
+
+
+def _decide(
+    actor: Any, scene: Any, observations: tuple[np.ndarray, ...], assessment: SafetyAssessment | None
+) -> tuple[tuple[int, ...], tuple[int, ...], tuple[Intervention, ...]]:
+    """One decision: (chosen, executed, interventions), the mask applied when ``assessment`` is given.
+
+    A policy that honours the mask reads its rows and scores and picks among the safe actions;
+    the interventions are then the actions it gave up (its ``propose``). Any other policy's
+    unsafe actions are replaced (:func:`~mixedtraffic.safety.apply_safety`).
+    """
+    if assessment is None:
+        state = PolicyInput(scene, observations, np.ones((scene.agents.size, ACTIONS_COUNT), bool))
+        chosen = tuple(int(a) for a in actor.act(state))
+        return chosen, chosen, ()
+    state = PolicyInput(scene, observations, assessment.mask, assessment.scores)
+    chosen = tuple(int(a) for a in actor.act(state))
+    if not getattr(actor, "honours_mask", False):
+        replaced, replacements = apply_safety(chosen, assessment)
+        return chosen, tuple(int(a) for a in replaced), replacements
+    propose = getattr(actor, "propose", None)
+    proposed = propose(state) if callable(propose) else None
+    scores = assessment.scores
+    gave_up = tuple(
+        Intervention(i, int(p), float(scores[i, p]), int(c), float(scores[i, c]))
+        for i, (p, c) in enumerate(zip(proposed or chosen, chosen, strict=True))
+        if p != c
+    )
+    return chosen, chosen, gave_up
