@@ -1,33 +1,6 @@
 """The evaluation metrics of paper §8, under their first name: see :mod:`mixedtraffic.evaluation.metrics`."""
 
-from mixedtraffic.evaluation.metrics import (
-    EpisodeRecord,
-    Estimate,
-    EvaluationReport,
-    across_seeds,
-    adaptation_error,
-    efficiency_gain,
-    episode_record,
-    evaluate,
-    max_distance,
-    mean_interval,
-    run_episode,
-    safety_gain,
-    wilson_interval,
-)
+from mixedtraffic.evaluation import metrics as _metrics
+from mixedtraffic.evaluation.metrics import *  # noqa: F403  (the same names)
 
-__all__ = [
-    "EpisodeRecord",
-    "Estimate",
-    "EvaluationReport",
-    "across_seeds",
-    "adaptation_error",
-    "efficiency_gain",
-    "episode_record",
-    "evaluate",
-    "max_distance",
-    "mean_interval",
-    "run_episode",
-    "safety_gain",
-    "wilson_interval",
-]
+__all__ = list(_metrics.__all__)
