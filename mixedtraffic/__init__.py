@@ -1,31 +1,55 @@
 """mixedtraffic: multi-agent RL for cooperative autonomous driving in mixed-autonomy traffic.
 
 Importing the package registers the gymnasium ids ``mixedtraffic/merge-v0`` and
-``mixedtraffic/exit-v0``.
+``mixedtraffic/exit-v0``. The names below are imported on first use, so that ``import
+mixedtraffic`` (and ``mixedtraffic --help``) stays light.
 """
 
-from gymnasium.envs.registration import register, registry
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
 from mixedtraffic._version import __version__
-from mixedtraffic.behaviours import (
-    AGGRESSIVE,
-    CONSERVATIVE,
-    MODERATE,
-    PAPER_AGGRESSIVE,
-    DriverBehaviour,
-    HumanDriver,
-    graded,
-    preset,
-)
-from mixedtraffic.env import ACTIONS, SCENARIO_IDS, MixedTrafficEnv, paper_setup
-from mixedtraffic.scene import Scene, make_scene
+from mixedtraffic.registry import SCENARIO_IDS, register_envs
 
-for _scenario, _env_id in SCENARIO_IDS.items():
-    if _env_id not in registry:
-        register(id=_env_id, entry_point="mixedtraffic.env:MixedTrafficEnv", kwargs={"scenario": _scenario})
+if TYPE_CHECKING:
+    from mixedtraffic.behaviours import (
+        AGGRESSIVE,
+        CONSERVATIVE,
+        MODERATE,
+        PAPER_AGGRESSIVE,
+        DriverBehaviour,
+        HumanDriver,
+        graded,
+        preset,
+    )
+    from mixedtraffic.env import ACTIONS, MixedTrafficEnv, paper_setup
+    from mixedtraffic.scene import Scene, make_scene
+    from mixedtraffic.views import MixedTrafficParallelEnv
+
+register_envs()
+
+_LAZY = {
+    **dict.fromkeys(
+        ("AGGRESSIVE", "CONSERVATIVE", "MODERATE", "PAPER_AGGRESSIVE", "DriverBehaviour", "HumanDriver", "graded",
+         "preset"),
+        "mixedtraffic.behaviours",
+    ),
+    **dict.fromkeys(("ACTIONS", "MixedTrafficEnv", "paper_setup"), "mixedtraffic.env"),
+    **dict.fromkeys(("Scene", "make_scene"), "mixedtraffic.scene"),
+}  # fmt: skip
 
 
-def parallel_env(scenario: str = "merge", config: dict | None = None, **kwargs):
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'mixedtraffic' has no attribute {name!r}")
+
+
+def parallel_env(scenario: str = "merge", config: dict[str, Any] | None = None, **kwargs: Any) -> MixedTrafficParallelEnv:
     """A PettingZoo ParallelEnv view of the scenario (see :mod:`mixedtraffic.views`)."""
     from mixedtraffic.views import MixedTrafficParallelEnv
 

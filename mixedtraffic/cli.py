@@ -21,22 +21,18 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-
-import mixedtraffic
+from mixedtraffic._version import __version__
 from mixedtraffic.learning.commands import positive_int
-from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
-from mixedtraffic.safety import SafetyMask
-from mixedtraffic.scene import Scene
+from mixedtraffic.registry import SCENARIO_IDS
 
 __all__ = ["build_parser", "main"]
 
-SCRIPTED: dict[str, Callable[[Scene], tuple[int, ...]]] = {
-    "gap-opening": GapOpening(),
-    "yielding": Yielding(),
-    "keep-headway": KeepHeadway(),
-    "blocking": Blocking(),
-}
+
+def scripted_references() -> dict[str, Callable[..., Sequence[int]]]:
+    """The scripted AVs the demo shows next to the learned ones, by name (imported on use)."""
+    from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
+
+    return {"gap-opening": GapOpening(), "yielding": Yielding(), "keep-headway": KeepHeadway(), "blocking": Blocking()}
 
 
 def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
@@ -69,9 +65,14 @@ def demo(args: argparse.Namespace) -> int:
     """The shipped social and egoistic AVs against aggressive HVs: metrics table and two .rrd."""
     from dataclasses import replace
 
+    import gymnasium as gym
+
     from mixedtraffic import checkpoints
     from mixedtraffic.evaluation.metrics import evaluate
+    from mixedtraffic.safety import SafetyMask
     from mixedtraffic.viz.rerun import record_rollout
+
+    scripted = scripted_references()
 
     out = Path(args.out)
     started = time.perf_counter()
@@ -101,7 +102,7 @@ def demo(args: argparse.Namespace) -> int:
         print(f"  recorded seed {args.seed}: mission {rollout.mission['status']} -> {path}")
     for name in ("gap-opening", "blocking"):  # the scripted references, on the same episodes
         report = evaluate(
-            SCRIPTED[name], config.env_id, env_config, args.episodes, args.seed, safe=args.threshold > 0,
+            scripted[name], config.env_id, env_config, args.episodes, args.seed, safe=args.threshold > 0,
             progress=not args.no_progress,
         )  # fmt: skip
         rows.append(_demo_row(f"{name} (scripted)", report))
@@ -142,14 +143,14 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mixedtraffic", description=DESCRIPTION, formatter_class=_HelpFormatter)
-    parser.add_argument("--version", action="version", version=mixedtraffic.__version__)
+    parser.add_argument("--version", action="version", version=__version__)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
     demo_parser = commands.add_parser(
         "demo", help="the main job: shipped social vs egoistic AVs, metrics and .rrd recordings"
     )
     demo_parser.add_argument(
-        "--scenario", choices=sorted(mixedtraffic.SCENARIO_IDS), default="merge", help="the human driver's mission"
+        "--scenario", choices=sorted(SCENARIO_IDS), default="merge", help="the human driver's mission"
     )
     demo_parser.add_argument(
         "--behaviour",

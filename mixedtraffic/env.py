@@ -36,6 +36,7 @@ from mixedtraffic.behaviours import (
     sample_behaviours,
 )
 from mixedtraffic.observations import ObservationModel, observation_from_config
+from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards import RewardContext, default_reward
 from mixedtraffic.road import NEIGHBOUR_SEARCHES
 from mixedtraffic.safety import SafetyAssessment, SafetyMask
@@ -44,9 +45,6 @@ from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
 from mixedtraffic.validation import increasing_speeds, is_finite_number
 
 __all__ = ["ACTIONS", "AV_ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "SPAWNS", "TERMINATE_ON", "paper_setup"]
-
-SCENARIO_IDS = {"merge": "mixedtraffic/merge-v0", "exit": "mixedtraffic/exit-v0"}
-"""The gymnasium id of each scenario (registered when ``mixedtraffic`` is imported)."""
 
 TERMINATE_ON = ("av_crash", "any_crash", "never")
 AV_ACTIONS = ("all", "longitudinal")

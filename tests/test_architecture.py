@@ -19,7 +19,7 @@ PACKAGE = Path(mixedtraffic.__file__).parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     # vocabulary and data every stage reads
-    ("_version", "actions", "validation", "scene", "behaviours", "road"),
+    ("_version", "registry", "actions", "validation", "scene", "behaviours", "road"),
     # the stages of the method: traffic and its exact speed-ups, observations, rewards, the mask,
     # scripted policies, the driver classifier
     ("scenarios", "scenarios.*", "fastsim*", "velocity_map", "observations", "reward_terms", "rewards", "policies.*",

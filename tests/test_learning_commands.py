@@ -315,6 +315,24 @@ def test_help_is_plain_text_and_shows_the_defaults() -> None:
     assert "--episodes EPISODES test episodes (default: 200)" in evaluate
 
 
+def test_help_imports_no_simulator_and_no_torch() -> None:
+    """``mixedtraffic --help`` parses before any heavy import: highway-env, torch and SB3 load on use."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, mixedtraffic.cli as cli\n"
+        "try:\n    cli.main(['train', '--help'])\nexcept SystemExit:\n    pass\n"
+        "heavy = [m for m in ('highway_env', 'torch', 'stable_baselines3', 'mixedtraffic.env') if m in sys.modules]\n"
+        "print('heavy:', heavy)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "heavy: []" in result.stdout, result.stdout[-300:]
+    import mixedtraffic
+
+    assert mixedtraffic.MixedTrafficEnv.__name__ == "MixedTrafficEnv"  # the public names load on use
+
+
 def test_checkpoints_fall_on_episode_boundaries(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from mixedtraffic.learning import training
 

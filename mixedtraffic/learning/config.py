@@ -11,7 +11,7 @@ import inspect
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from mixedtraffic.env import SCENARIO_IDS
+from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards import SVOReward, social_sum
 
 __all__ = ["SMOKE", "TrainingConfig"]

@@ -17,9 +17,10 @@ from typing import Any
 
 import gymnasium as gym
 
-from mixedtraffic.env import SCENARIO_IDS, MixedTrafficEnv
+from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations import env_config_for
+from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.plots import Interval, mean_interval, wilson_interval
 
