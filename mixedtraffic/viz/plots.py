@@ -24,9 +24,10 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 from mixedtraffic.evaluation import metrics
-from mixedtraffic.evaluation.rollout import Rollout
+from mixedtraffic.evaluation.rollout import CLASS_COLOURS, Rollout
 
 __all__ = [
     "adaptation_matrix",
@@ -117,17 +118,40 @@ def _road_axes(ax: Axes, rollout: Rollout, aspect: float) -> None:
     ax.set_ylabel("y [m]")
 
 
-def _vehicle_patches(ax: Axes, rollout: Rollout) -> list[Rectangle]:
+def _vehicle_patches(ax: Axes, rollout: Rollout, aspect: float = 1.0) -> list[Rectangle]:
+    """One rectangle per vehicle, its width drawn at the x scale (``width / aspect`` in y units), so
+    that a car looks like a car on a laterally stretched road."""
     patches = []
     for length, width, colour in zip(
         rollout.length, rollout.width, rollout.colours / 255, strict=True
     ):
         patch = Rectangle(
-            (0, 0), length, width, facecolor=colour, edgecolor="black", lw=0.5, zorder=3
+            (0, 0), length, width / aspect, facecolor=colour, edgecolor="black", lw=0.5, zorder=3
         )
         ax.add_patch(patch)
         patches.append(patch)
     return patches
+
+
+CLASS_LABELS = {"av": "AV", "mission": "mission HV", "aggressive": "aggressive HV", "paper_aggressive":
+                "aggressive HV (paper)", "moderate": "moderate HV", "conservative": "conservative HV",
+                "other": "other HV"}  # fmt: skip
+"""Legend text of each vehicle class."""
+
+
+def _rgb(colour: tuple[int, int, int]) -> tuple[float, float, float]:
+    return colour[0] / 255, colour[1] / 255, colour[2] / 255
+
+
+def _legend(ax: Axes, rollout: Rollout) -> None:
+    """A colour legend of the vehicle classes on the road, beside the axes."""
+    from matplotlib.patches import Patch
+
+    present = [c for c in CLASS_COLOURS if c in rollout.classes]
+    handles = [Patch(facecolor=_rgb(CLASS_COLOURS[c]), edgecolor="black", lw=0.5, label=CLASS_LABELS.get(c, c))
+               for c in present]  # fmt: skip
+    handles.append(Patch(facecolor="white", edgecolor="red", lw=2.0, label="crashed"))
+    ax.legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
 
 
 def _update(patches: list[Rectangle], rollout: Rollout, index: int) -> None:
@@ -136,7 +160,7 @@ def _update(patches: list[Rectangle], rollout: Rollout, index: int) -> None:
         patch.set_xy(
             (
                 frame.position[k, 0] - rollout.length[k] / 2,
-                frame.position[k, 1] - rollout.width[k] / 2,
+                frame.position[k, 1] - patch.get_height() / 2,
             )
         )
         patch.set_edgecolor("black" if not frame.crashed[k] else "red")
@@ -168,16 +192,19 @@ def plot_frame(
     :param index: frame index (-1: the last)
     :param follow: centre the window on the "mission" vehicle or on the "agents"
     :param span: window around that centre [m]
-    :param aspect: lateral exaggeration (a y metre drawn this many times an x metre)
+    :param aspect: lateral exaggeration (a y metre drawn this many times an x metre; the
+        vehicles keep their shape)
     """
-    fig, ax = _axes(ax, (10, 2.6))
+    fig, ax = _axes(ax, (11, 2.6))
     _draw_road(ax, rollout)
-    patches = _vehicle_patches(ax, rollout)
+    patches = _vehicle_patches(ax, rollout, aspect)
     index = index % len(rollout.frames)
     _update(patches, rollout, index)
     ax.set_xlim(*_window(rollout, index, follow, span))
     _road_axes(ax, rollout, aspect)
     ax.set_title(_caption(rollout, index), fontsize=9)
+    _legend(ax, rollout)
+    fig.tight_layout()
     return fig
 
 
@@ -202,10 +229,11 @@ def animate_rollout(
     :param speed_up: playback speed relative to real time
     :param dpi: resolution of the frames (the HTML grows with its square)
     """
-    fig, ax = plt.subplots(figsize=(10, 2.6), dpi=dpi)
+    fig, ax = plt.subplots(figsize=(11, 2.6), dpi=dpi)
     _draw_road(ax, rollout)
-    patches = _vehicle_patches(ax, rollout)
+    patches = _vehicle_patches(ax, rollout, aspect)
     _road_axes(ax, rollout, aspect)
+    _legend(ax, rollout)
     indices = list(range(0, len(rollout.frames), max(1, every)))
     if indices[-1] != len(rollout.frames) - 1:
         indices.append(len(rollout.frames) - 1)
@@ -230,6 +258,9 @@ def animation_html(animation: FuncAnimation) -> str:
     return str(animation.to_jshtml(default_mode="once"))
 
 
+_PLAIN = FuncFormatter(lambda value, _: f"{value:g}")  # "20", not "2×10¹", on log and symlog axes
+
+
 def reward_decomposition(rollout: Rollout, agent: int = 0) -> Figure:
     """Left: one AV's reward terms over the episode. Right: each term summed over the episode,
     averaged over the AVs.
@@ -237,16 +268,26 @@ def reward_decomposition(rollout: Rollout, agent: int = 0) -> Figure:
     Terms are the keys of ``info["reward_terms"]`` (``ego/<term>``, ``social/<term>``,
     ``ego``, ``social``, ``svo``; see :meth:`mixedtraffic.rewards.SVOReward.decompose`).
     """
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.4), width_ratios=[3, 2])
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 3.6), width_ratios=[3, 2])
     series = rollout.term_series(agent)
     time = np.array([r.time + rollout.policy_period for r in rollout.steps])
-    for name, values in series.items():
-        style = "-" if "/" in name else "--"
-        left.plot(time, values, style, label=name, lw=1.8 if name == "svo" else 1.0)
+    palette = [plt.get_cmap("tab20")(k) for k in range(20)]  # distinct colours, one per term
+    for k, (name, values) in enumerate(series.items()):
+        style = "-" if name.startswith("ego") else "--" if name.startswith("social") else ":"
+        colour = "black" if name == "svo" else palette[k % len(palette)]
+        left.plot(time, values, style, color=colour, label=name, lw=2.0 if name == "svo" else 1.2)
     left.set_xlabel("t [s]")
     left.set_ylabel("reward")
+    magnitudes = np.abs(np.concatenate([v for v in series.values()])) if series else np.zeros(1)
+    magnitudes = magnitudes[np.isfinite(magnitudes) & (magnitudes > 0)]
+    if magnitudes.size and magnitudes.max() > 10 * np.percentile(magnitudes, 90):
+        # a large, rare term (the mission bonus) would flatten the others on a linear axis
+        typical = float(np.percentile(magnitudes, 90))
+        left.set_yscale("symlog", linthresh=typical)
+        left.yaxis.set_major_formatter(_PLAIN)
+        left.set_ylabel(f"reward (linear within ±{typical:.2g}, log beyond)")
     left.set_title(f"{rollout.agent_ids[agent]}: reward terms per step", fontsize=9)
-    left.legend(fontsize=7, ncol=2)
+    left.legend(fontsize=7, ncol=2, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
     names = list(series)
     totals = np.array(
         [[np.nansum(rollout.term_series(i)[n]) if n in rollout.term_series(i) else 0.0 for n in names]
@@ -258,8 +299,13 @@ def reward_decomposition(rollout: Rollout, agent: int = 0) -> Figure:
     ]
     right.barh(names, mean, color=colours)
     right.axvline(0, color="black", lw=0.5)
+    if mean.size and np.nanmax(np.abs(mean)) > 10 * max(np.nanmedian(np.abs(mean)), 1e-9):
+        right.set_xscale("symlog", linthresh=1.0)  # one term dwarfs the others
+        right.xaxis.set_major_formatter(_PLAIN)
+        right.set_xlabel("episode sum, mean over AVs (log beyond ±1)")
     right.invert_yaxis()
-    right.set_xlabel("episode sum (mean over AVs)")
+    if right.get_xscale() == "linear":
+        right.set_xlabel("episode sum (mean over AVs)")
     right.set_title("decomposition of the return", fontsize=9)
     fig.tight_layout()
     return fig
@@ -328,6 +374,8 @@ def learning_curves(
             )
         else:
             ax.plot(xs, ys, color=colour, label=label)
+    if all(np.allclose(np.asarray(y, float), np.round(np.asarray(y, float))) for _, y in curves.values()):
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts and indices: no fractional ticks
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)
@@ -414,7 +462,11 @@ def heatmap(
     ax.set_yticks(range(len(row_labels)), row_labels)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    fig.colorbar(image, ax=ax, label=colorbar_label)
+    bar = fig.colorbar(image, ax=ax, label=colorbar_label)
+    if log:  # plain numbers on a log scale ("20", not "2×10¹")
+        bar.ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        bar.ax.yaxis.set_major_formatter(_PLAIN)
+        bar.ax.yaxis.set_minor_formatter(NullFormatter())
     fig.tight_layout()
     if annotate:
         for (r, c), value in np.ndenumerate(values):
