@@ -87,6 +87,11 @@ if figure.exists():
 # %% [markdown]
 # The committed adaptation study (H2), if it is there: A_error of each training pair (rows)
 # tested in each pair (columns), on a log colour scale. The diagonal is training = test.
+#
+# **A_error** (paper §8) scores a policy in one test situation by its crashes and by the
+# distance it did not travel: A_error = 2/3 · C + 1/3 · 100 · (1 − DT / DT_max), in %, with C the
+# crash rate [%], DT the mean distance travelled and DT_max = speed limit × episode duration.
+# 0 is a policy that never crashes and always drives at the limit; lower is better.
 
 # %%
 figure = RESULTS / "adaptation" / "adaptation_A_error.png"
@@ -100,6 +105,12 @@ else:
 #
 # Run two of the eight training pairs now. The matrix has blank rows for the pairs that have not
 # run yet; a later sweep into the same folder fills them in.
+#
+# What to expect at the `smoke` budget: each agent trains 2 episodes and is tested on 1 episode
+# per cell. Both agents start from the same initial network (seed 0) and have barely moved from
+# it, so the two rows come out the same: this run shows the mechanics (jobs, result files,
+# resume), not H2. At the `course` budget each pair trains long enough for the rows to differ,
+# and the committed figure above is what that gives.
 
 # %%
 folder = OUT / "adaptation"
@@ -119,8 +130,10 @@ print("skipped:", again.skipped)
 # ## Transfer to the merge, live
 #
 # T1 learns the merge from scratch, T2 after plain highway driving (egoistic reward, no mission
-# term), T3 after the exit scenario. At the smoke budget the curves are a few points long: the
-# point is the mechanics, not the result.
+# term), T3 after the exit scenario. At the smoke budget each run has a couple of episodes, so
+# the curves are a few points long and every merge fails: the point is the mechanics, not the
+# result. In the table, T4–T6 (transfer to the exit) did not run here, so their cells are nan;
+# "steps to target" is nan where a run never reached the from-scratch run's final return.
 
 # %%
 transfer_budget = study_budget("transfer", BUDGET)

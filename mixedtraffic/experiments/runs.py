@@ -125,6 +125,16 @@ def situation_config(training: dict[str, Any], situation: Mapping[str, Any]) -> 
     return TrainingConfig.from_json(values)
 
 
+def _train_or_resume(config: Any, folder: Path) -> Any:
+    """A job's training run: resumed from its checkpoint if an interrupted sweep left one, else
+    started (without the warning a user's ``--resume`` gets when there is nothing to resume)."""
+    from mixedtraffic.learning.training import run_training
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="resume: no checkpoint", category=UserWarning)
+        return run_training(config, folder, resume=True, progress=False)
+
+
 def test_policy(
     policy: Any, training: dict[str, Any], situation: Mapping[str, Any], episodes: int, safe: bool | None = None
 ) -> dict[str, Any]:
@@ -189,13 +199,13 @@ def train_and_test(
 
     :return: ``{"training", "tests": {situation name: summary}, "curve", "source_episodes"}``
     """
-    from mixedtraffic.learning.training import TrainingConfig, run_training
+    from mixedtraffic.learning.training import TrainingConfig
 
     folder = Path(out)
     target = dict(training)
     skip_episodes = skip_steps = 0
     if source is not None:
-        source_trainer = run_training(TrainingConfig.from_json(source), folder / "source", resume=True, progress=False)
+        source_trainer = _train_or_resume(TrainingConfig.from_json(source), folder / "source")
         skip_episodes = source_trainer.model.completed_episodes
         skip_steps = source_trainer.model.num_timesteps
         start = folder / "train" / "checkpoint"
@@ -204,7 +214,7 @@ def train_and_test(
         target["episodes"] = int(training["episodes"]) + skip_episodes
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="resuming")  # the source's settings differ
-        run_training(TrainingConfig.from_json(target), folder / "train", resume=True, progress=False)
+        _train_or_resume(TrainingConfig.from_json(target), folder / "train")
     tests = {s["name"]: test_policy(str(folder / "train" / "final"), training, s, test_episodes) for s in situations}
     curve = learning_curve(folder / "train", skip_episodes, skip_steps)
     (folder / "tests.json").write_text(json.dumps(tests, indent=2))
