@@ -3,6 +3,11 @@
 Run the scripted ``Blocking`` policy (and, for contrast, ``Yielding``) on seeds 0..4 and count
 the episodes whose mission was not accomplished, once with aggressive and once with
 conservative human drivers.
+
+Default merge traffic (18 HVs, 20 s), no mask: behind blocking AVs the merge fails in 5 of 5
+episodes with aggressive HVs, but in only 1 of 5 with conservative ones, whose long time gaps
+(T = 3 s) leave room; yielding AVs fail 1 of 5 and 0 of 5. So blocking AVs can still make the
+merge fail with conservative drivers, but rarely: the human drivers do much of the AVs' work.
 """
 
 from __future__ import annotations
