@@ -114,6 +114,14 @@ def log_rollout(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float = 0
     :param rollout: a :class:`~mixedtraffic.evaluation.rollout.Rollout`
     :param arrow_time: velocity arrows show the distance covered in this time [s]
     """
+    _log_road(rec, rollout)
+    _log_frames(rec, rollout, arrow_time)
+    for record in rollout.steps:
+        _log_step(rec, rollout, record)
+
+
+def _log_road(rec: rr.RecordingStream, rollout: Rollout) -> None:
+    """The lanes and the static obstacles, once."""
     rec.log(
         "world/road/lanes",
         rr.LineStrips2D(_lane_edges(rollout), colors=[150, 150, 150], radii=0.1),
@@ -129,6 +137,10 @@ def log_rollout(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float = 0
             ),
             static=True,
         )
+
+
+def _log_frames(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float) -> None:
+    """Every recorded frame: the vehicles as boxes (crashed ones labelled ✕) and their velocities."""
     half_sizes = np.stack([rollout.length, rollout.width], axis=1) / 2
     colours = rollout.colours
     for frame in rollout.frames:
@@ -153,54 +165,49 @@ def log_rollout(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float = 0
                 origins=frame.position, vectors=arrow_time * frame.velocity, colors=colours
             ),
         )
+
+
+def _log_step(rec: rr.RecordingStream, rollout: Rollout, record: Any) -> None:
+    """One decision: speeds and TTC scores at decision time, the actions and the mask's
+    interventions; one policy period later, the rewards, the crashes and the mission's end."""
     cap = rollout.safety_horizon or SCORE_CAP
     agents = rollout.agent_ids
-    for record in rollout.steps:
-        _set_time(rec, record.time, record.step)
-        for i, av in enumerate(agents):
-            rec.log(f"speed/{av}", rr.Scalars(float(record.speeds[i])))
-            if record.safety_scores is not None:
-                for a, name in enumerate(ACTION_NAMES):
-                    rec.log(
-                        f"safety/{av}/{name}",
-                        rr.Scalars(float(min(record.safety_scores[i, a], cap))),
-                    )
-                if rollout.safety_threshold is not None:
-                    rec.log(f"safety/{av}/threshold", rr.Scalars(rollout.safety_threshold))
-        actions = ", ".join(
-            f"{av} {ACTION_NAMES[a]}" for av, a in zip(agents, record.executed, strict=True)
+    _set_time(rec, record.time, record.step)
+    for i, av in enumerate(agents):
+        rec.log(f"speed/{av}", rr.Scalars(float(record.speeds[i])))
+        if record.safety_scores is not None:
+            for a, name in enumerate(ACTION_NAMES):
+                rec.log(f"safety/{av}/{name}", rr.Scalars(float(min(record.safety_scores[i, a], cap))))
+            if rollout.safety_threshold is not None:
+                rec.log(f"safety/{av}/threshold", rr.Scalars(rollout.safety_threshold))
+    actions = ", ".join(f"{av} {ACTION_NAMES[a]}" for av, a in zip(agents, record.executed, strict=True))
+    rec.log("events", rr.TextLog(f"step {record.step}: {actions}", level=rr.TextLogLevel.INFO))
+    for intervention in record.interventions:
+        rec.log(
+            "events",
+            rr.TextLog(
+                f"mask: {agents[intervention.agent]} {ACTION_NAMES[intervention.original]} "
+                f"(TTC {intervention.original_score:.2f} s) → {ACTION_NAMES[intervention.replacement]} "
+                f"(TTC {intervention.replacement_score:.2f} s)",
+                level=rr.TextLogLevel.WARN,
+            ),
         )
-        rec.log("events", rr.TextLog(f"step {record.step}: {actions}", level=rr.TextLogLevel.INFO))
-        for intervention in record.interventions:
-            rec.log(
-                "events",
-                rr.TextLog(
-                    f"mask: {agents[intervention.agent]} {ACTION_NAMES[intervention.original]} "
-                    f"(TTC {intervention.original_score:.2f} s) → {ACTION_NAMES[intervention.replacement]} "
-                    f"(TTC {intervention.replacement_score:.2f} s)",
-                    level=rr.TextLogLevel.WARN,
-                ),
-            )
-        _set_time(rec, record.time + rollout.policy_period, record.step + 1)
-        for i, av in enumerate(agents):
-            rec.log(f"reward/{av}/total", rr.Scalars(record.rewards[i]))
-            for name, value in (record.reward_terms[i] if record.reward_terms else {}).items():
-                rec.log(f"reward/{av}/{name}", rr.Scalars(float(value)))
-        for vid in record.new_crashes:
-            rec.log("events", rr.TextLog(f"crash: {vid}", level=rr.TextLogLevel.ERROR))
-        if record.mission["step"] == record.step + 1:
-            level = (
-                rr.TextLogLevel.INFO
-                if record.mission["status"] == "accomplished"
-                else rr.TextLogLevel.WARN
-            )
-            rec.log(
-                "events",
-                rr.TextLog(
-                    f"mission {record.mission['status']} at t = {record.mission['time']:.0f} s",
-                    level=level,
-                ),
-            )
+    _set_time(rec, record.time + rollout.policy_period, record.step + 1)
+    for i, av in enumerate(agents):
+        rec.log(f"reward/{av}/total", rr.Scalars(record.rewards[i]))
+        for name, value in (record.reward_terms[i] if record.reward_terms else {}).items():
+            rec.log(f"reward/{av}/{name}", rr.Scalars(float(value)))
+    for vid in record.new_crashes:
+        rec.log("events", rr.TextLog(f"crash: {vid}", level=rr.TextLogLevel.ERROR))
+    if record.mission["step"] == record.step + 1:
+        accomplished = record.mission["status"] == "accomplished"
+        rec.log(
+            "events",
+            rr.TextLog(
+                f"mission {record.mission['status']} at t = {record.mission['time']:.0f} s",
+                level=rr.TextLogLevel.INFO if accomplished else rr.TextLogLevel.WARN,
+            ),
+        )
 
 
 def record_rollout(
