@@ -48,7 +48,6 @@ import numpy as np
 from highway_env.road.road import LaneIndex, Road
 from highway_env.vehicle.objects import Landmark
 
-from mixedtraffic import fastsim_vehicles
 from mixedtraffic.fastsim_collisions import polygons_intersecting
 from mixedtraffic.fastsim_controllers import vehicle_params
 from mixedtraffic.fastsim_frame import _ActState, _Frame
@@ -91,7 +90,7 @@ class FastRoad(MixedRoad):
         self._frame: _Frame | None = None
         self._acting = False
         self._pending: tuple[Any, ...] | None = None
-        self._params_key: tuple[Any, ...] | None = None
+        self._params_key: list[Any] | None = None  # the vehicles the constants were read for
         self._params: dict[str, Any] = {}
         self._index: dict[int, int] = {}
         self._collision_results: dict[tuple[int, int], Any] | None = None
@@ -117,18 +116,22 @@ class FastRoad(MixedRoad):
             self._frame = None
         return self._table
 
+    def invalidate_params(self) -> None:
+        """Forget the vehicles' IDM/MOBIL constants: a vehicle's behaviour changed (its ``set_behaviour``)."""
+        self._params_key = None
+
     def _setup(self) -> tuple[LaneTable, dict[str, Any], tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
         """The lane table, the vehicles' constants and the lane lines; None if the frame falls back."""
         if self.record_history or self.neighbour_vehicles_connected_lanes:
             return None
         key = self._params_key  # the vehicles themselves (not ids, which can be reused)
-        if key is None or key[0] != fastsim_vehicles._params_version or key[1] != self.vehicles:
+        if key is None or key != self.vehicles:
             vehicles = self.vehicles
             if not all(type(v) in _BATCHED for v in vehicles):
                 return None
             is_idm = np.array([_BATCHED[type(v)] for v in vehicles], dtype=bool)
             self._params = vehicle_params(vehicles, is_idm)
-            self._params_key = (fastsim_vehicles._params_version, list(vehicles))
+            self._params_key = list(vehicles)
         table = self.lane_table()
         if not table.supported:
             return None

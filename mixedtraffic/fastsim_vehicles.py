@@ -5,14 +5,13 @@ While :class:`~mixedtraffic.fastsim.FastRoad` acts, a vehicle's own decisions (M
 frame's lane projection and frozen headings instead of recomputing them (MOBIL itself runs
 compiled, :func:`~mixedtraffic.fastsim_kernels.mobil`), and ``_is_colliding`` reads the polygon
 test FastRoad batched; outside ``act`` each is highway-env's own.
-``set_behaviour`` bumps ``_params_version``, which tells FastRoad to re-read the IDM/MOBIL
+``set_behaviour`` calls its road's ``invalidate_params``, which tells FastRoad to re-read the IDM/MOBIL
 constants.
 """
 
 from __future__ import annotations
 
 import math
-from itertools import count
 from typing import Any
 
 import numpy as np
@@ -26,8 +25,6 @@ from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver
 
 __all__ = ["FastAutonomousVehicle", "FastHumanDriver", "FastMissionDriver"]
 
-_PARAMS_VERSION = count()
-_params_version = next(_PARAMS_VERSION)
 
 class _PrecomputedCollisions:
     """Reads the polygon test of a pair from the frame's batch, when FastRoad computed it."""
@@ -101,9 +98,10 @@ class _FastIDM(_PrecomputedCollisions):
     target_lane_index: LaneIndex
 
     def set_behaviour(self, behaviour: DriverBehaviour) -> None:
-        global _params_version
         super().set_behaviour(behaviour)  # type: ignore[misc]
-        _params_version = next(_PARAMS_VERSION)
+        invalidate = getattr(getattr(self, "road", None), "invalidate_params", None)
+        if callable(invalidate):  # a FastRoad re-reads the IDM/MOBIL constants at its next frame
+            invalidate()
 
     def change_lane_policy(self) -> None:
         """IDMVehicle.change_lane_policy; the reachability test reads the frame's projection.

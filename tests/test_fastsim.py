@@ -223,3 +223,24 @@ def test_fast_and_plain_agree_with_an_obstacle_and_a_landmark_on_the_road() -> N
         np.testing.assert_allclose(fast, plain, rtol=0, atol=ATOL, err_msg=f"states at step {step}")
         assert fast_events == plain_events, f"events differ at step {step}"
     assert sum(crashed for *_, crashed in runs[1][-1][1]) > 0, "the rollout should crash vehicles"
+
+
+def test_a_changed_behaviour_is_read_again_by_the_fast_road() -> None:
+    """``set_behaviour`` invalidates the road's cached constants (no module-global counter)."""
+    from mixedtraffic.behaviours import AGGRESSIVE, CONSERVATIVE, HumanDriver
+    from mixedtraffic.fastsim_controllers import VEHICLE_COLUMNS
+
+    env = MixedTrafficEnv("merge", config={"humans_count": 6, "duration": 3, "behaviour": "aggressive"})
+    env.reset(seed=0)
+    road: Any = env.road
+    assert isinstance(road, FastRoad)
+    env.step((1,) * 4)
+    human = next(v for v in road.vehicles if isinstance(v, HumanDriver) and v.behaviour is AGGRESSIVE)
+    slot = road.vehicles.index(human)
+    column = list(VEHICLE_COLUMNS).index("time_wanted")
+    assert road._params["constants"][slot, column] == AGGRESSIVE.time_gap
+    human.set_behaviour(CONSERVATIVE)
+    assert road._params_key is None  # forgotten at once
+    env.step((1,) * 4)
+    assert road._params["constants"][slot, column] == CONSERVATIVE.time_gap  # read again
+    env.close()
