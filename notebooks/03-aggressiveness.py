@@ -66,12 +66,12 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 # AVs do. At the default parameters (10 episodes per bar, seeds 100000–100009, mask on) the
 # egoistic AVs fail every aggressive merge, 100 % [72, 100], the social ones 40 % [17, 69]: the
 # whiskers do not overlap, the social AVs make room. With moderate HVs the order is the same but
-# not yet shown (social 20 % [6, 51], egoistic 50 % [24, 76]); with conservative HVs, who yield
+# not yet shown (social 20 % [6, 51], egoistic 60 % [31, 83]); with conservative HVs, who yield
 # by themselves, the two are alike (20 % against 30 %). Gap-opening AVs (the scripted reference)
 # fail 0–10 %, blocking ones 100 % with moderate and aggressive HVs, and no bar has a crash: the
 # mask keeps them at zero here. On 300 test episodes per cell (`mixedtraffic/checkpoints/README.md`)
 # the same checkpoints fail 21.7 % [17.4, 26.7] (social) against 98.7 % [96.6, 99.5] (egoistic)
-# of the aggressive merges, 18.0 against 67.3 % with moderate HVs and 17.0 against 22.7 % with
+# of the aggressive merges, 18.0 against 51.7 % with moderate HVs and 17.0 against 26.0 % with
 # conservative ones.
 #
 # The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
