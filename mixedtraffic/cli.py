@@ -30,9 +30,9 @@ __all__ = ["build_parser", "main"]
 
 def scripted_references() -> dict[str, Callable[..., Sequence[int]]]:
     """The scripted AVs the demo shows next to the learned ones, by name (imported on use)."""
-    from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
+    from mixedtraffic.policies import BY_NAME
 
-    return {"gap-opening": GapOpening(), "yielding": Yielding(), "keep-headway": KeepHeadway(), "blocking": Blocking()}
+    return {name: cls() for name, cls in BY_NAME.items()}
 
 
 def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:

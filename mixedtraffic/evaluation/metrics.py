@@ -35,7 +35,7 @@ import numpy as np
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
 from mixedtraffic.observations import env_config_for
-from mixedtraffic.policies.protocol import is_learned
+from mixedtraffic.policies.protocol import as_policy, is_learned
 from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION
 
 __all__ = [
@@ -346,6 +346,7 @@ def evaluate(
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be an integer >= 1")
+    policy = as_policy(policy)  # once, not at every episode
     apply = is_learned(policy) if safe is None else safe
     env = gym.make(env_id, config=env_config_for(policy, config))
     multi_agent: MixedTrafficEnv = env.unwrapped  # type: ignore[assignment]

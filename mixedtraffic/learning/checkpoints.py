@@ -260,10 +260,8 @@ def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
             data = json.loads(archive.read("data"))
             state = th.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
         model.policy.load_state_dict(state)
-    except (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile,
-            pickle.UnpicklingError) as error:  # fmt: skip
-        first_line = (str(error).strip().splitlines() or [""])[0]  # torch's refusals run over many lines
-        raise ValueError(f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {first_line}") from None
+    except _UNREADABLE as error:
+        raise _unreadable(path, error) from None
     for name in _PLAIN_FIELDS:  # counters stored as plain JSON numbers
         if isinstance(data.get(name), int | float) and not isinstance(data.get(name), bool):
             setattr(model, name, data[name])
@@ -277,8 +275,17 @@ def _load_model(path: Path, **kwargs: Any) -> SafeDQN:
     """``SafeDQN.load`` (unpickles the zip's serialized fields), with a damaged file named in the error."""
     try:
         return SafeDQN.load(path, device="cpu", **kwargs)
-    except (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile) as error:
-        raise ValueError(f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {error}") from None
+    except _UNREADABLE as error:
+        raise _unreadable(path, error) from None
+
+
+_UNREADABLE = (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError)
+
+
+def _unreadable(path: Path, error: BaseException) -> ValueError:
+    """The one-line error for a damaged or refused model file (torch's refusals run over many lines)."""
+    first_line = (str(error).strip().splitlines() or [""])[0]
+    return ValueError(f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {first_line}")
 
 
 def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]) -> dict[str, Any]:

@@ -262,8 +262,7 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
         values.update(duration=SMOKE["duration"], humans=SMOKE["humans"])
     config = TrainingConfig(**values)
     if args.scripted is not None:
-        scripted = {"keep-headway": policies.KeepHeadway, "yielding": policies.Yielding, "blocking": policies.Blocking}
-        return config, scripted[args.scripted]()
+        return config, policies.BY_NAME[args.scripted]()
     import gymnasium as gym
 
     env = gym.make(config.env_id, config=config.env_config())

@@ -16,6 +16,7 @@ from mixedtraffic.policies.protocol import (
     is_learned,
 )
 from mixedtraffic.policies.scripted import (
+    BY_NAME,
     Blocking,
     DrivingFast,
     Escorting,
@@ -26,6 +27,7 @@ from mixedtraffic.policies.scripted import (
 )
 
 __all__ = [
+    "BY_NAME",
     "Blocking",
     "DrivingFast",
     "Escorting",

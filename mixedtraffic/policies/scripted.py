@@ -33,6 +33,7 @@ from mixedtraffic.actions import FASTER, IDLE, SLOWER
 from mixedtraffic.scene import Scene
 
 __all__ = [
+    "BY_NAME",
     "Blocking",
     "DrivingFast",
     "Escorting",
@@ -307,3 +308,12 @@ class DrivingFast:
         actions = np.full(scene.agents.size, FASTER)
         gaps, speed = _gaps_and_speeds(scene)
         return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
+
+
+BY_NAME: dict[str, type] = {
+    "gap-opening": GapOpening,
+    "yielding": Yielding,
+    "keep-headway": KeepHeadway,
+    "blocking": Blocking,
+}
+"""The scripted AVs the CLI, the demo and the widget panels offer, by the name they show."""

@@ -36,7 +36,7 @@ from matplotlib.figure import Figure
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
 from mixedtraffic.observations import env_config_for
-from mixedtraffic.policies import Blocking, GapOpening, KeepHeadway, Yielding
+from mixedtraffic.policies import BY_NAME
 from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards import SVOReward
 from mixedtraffic.safety import SafetyMask
@@ -57,12 +57,7 @@ __all__ = [
     "run_panel",
 ]
 
-POLICIES: dict[str, Callable[[], Any]] = {
-    "gap-opening": GapOpening,
-    "yielding": Yielding,
-    "keep-headway": KeepHeadway,
-    "blocking": Blocking,
-}
+POLICIES: dict[str, Callable[[], Any]] = dict(BY_NAME)
 """Policy factories by name; :func:`register_policy` adds more (shipped checkpoints)."""
 
 BEHAVIOUR_CHOICES = ("aggressive", "moderate", "conservative", "mixed", "graded")
