@@ -24,6 +24,7 @@ from mixedtraffic.policies import Blocking, GapOpening
 from mixedtraffic.safety import ACTION_NAMES, FASTER, IDLE, SLOWER
 
 SOLUTIONS = Path(__file__).parent.parent / "tutorials" / "solutions"
+sys.path.insert(0, str(SOLUTIONS))  # as when a solution runs as a script: its shared helpers import
 
 
 def solution(name: str) -> ModuleType:

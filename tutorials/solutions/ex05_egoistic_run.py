@@ -24,20 +24,13 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from _notebook05 import notebook_config  # the solutions' folder is on the path when they run
+
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.metrics import Estimate, evaluate, wilson_interval
 
 PHIS = {"social": 45.0, "egoistic": 0.0}  # [°]
-
-
-def notebook_config(**changes: Any) -> TrainingConfig:
-    """Notebook 05's run at its default parameters, with ``changes``."""
-    base = TrainingConfig(
-        scenario="merge", behaviour="mixed", phi_degrees=45, humans=18, duration=20.0,
-        episodes=120, rotation_steps=300, checkpoint_every=60, seed=0, dqn={"prefill_episodes": 10},
-    )  # fmt: skip
-    return replace(base, **changes)
 
 
 def train_pair(config: TrainingConfig, out: str | Path) -> dict[str, Any]:
