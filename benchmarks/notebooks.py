@@ -3,7 +3,10 @@
 The test suite runs every notebook at the smoke budget (``MIXEDTRAFFIC_SMOKE=1``) without a time
 limit; the budgets a workshop needs (a notebook at its default parameters in about two minutes
 on a laptop CPU) are measured here instead. For each notebook it prints the wall time of the
-whole run and of its slowest cell, and the load of the machine before and after.
+whole run and of its slowest cell, the CPU time the kernel (and any process it started) used,
+and the load of the machine before and after. On a busy machine the wall time grows with the
+load while the CPU time does not: the CPU time of a single-threaded kernel is what the wall time
+would be on a quiet machine of the same kind.
 
 Run: ``python benchmarks/notebooks.py [--budgets smoke default] [--only 03 05]``.
 """
@@ -17,13 +20,29 @@ import time
 from pathlib import Path
 
 import nbformat
+import psutil
 from nbclient import NotebookClient
 
 FOLDER = Path(__file__).resolve().parent.parent / "notebooks"
 
 
-def run(path: Path, smoke: bool) -> tuple[float, float, int]:
-    """Wall time of the whole notebook [s], of its slowest cell [s] and that cell's index."""
+def _cpu_seconds(process: psutil.Process) -> float:
+    """User + system CPU time of a process and of its finished and running children [s]."""
+    total = 0.0
+    times = process.cpu_times()
+    total += times.user + times.system + times.children_user + times.children_system
+    for child in process.children(recursive=True):
+        try:
+            times = child.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        total += times.user + times.system
+    return total
+
+
+def run(path: Path, smoke: bool) -> tuple[float, float, int, float]:
+    """Wall time of the whole notebook [s], of its slowest cell [s], that cell's index, and the
+    kernel's CPU time [s]."""
     notebook = nbformat.read(path, as_version=4)
     times: list[float] = []
     with tempfile.TemporaryDirectory() as out:
@@ -39,10 +58,14 @@ def run(path: Path, smoke: bool) -> tuple[float, float, int]:
             )
             start = time.perf_counter()
             with client.setup_kernel():
+                assert client.km is not None
+                kernel = psutil.Process(client.km.provisioner.pid)  # type: ignore[union-attr]
+                cpu_start = _cpu_seconds(kernel)
                 for index, cell in enumerate(notebook.cells):
                     began = time.perf_counter()
                     client.execute_cell(cell, index)
                     times.append(time.perf_counter() - began)
+                cpu = _cpu_seconds(kernel) - cpu_start
             total = time.perf_counter() - start
         finally:
             for key, value in saved.items():
@@ -51,7 +74,7 @@ def run(path: Path, smoke: bool) -> tuple[float, float, int]:
                 else:
                     os.environ[key] = value
     slowest = max(range(len(times)), key=times.__getitem__)
-    return total, times[slowest], slowest
+    return total, times[slowest], slowest, cpu
 
 
 def main() -> None:
@@ -63,11 +86,11 @@ def main() -> None:
     if args.only:
         paths = [p for p in paths if p.name[:2] in args.only]
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-    print(f"{'notebook':36s} {'budget':8s} {'total s':>8s} {'slowest cell s':>15s}")
+    print(f"{'notebook':36s} {'budget':8s} {'total s':>8s} {'slowest cell s':>15s} {'kernel CPU s':>13s}")
     for path in paths:
         for budget in args.budgets:
-            total, slowest, index = run(path, smoke=budget == "smoke")
-            print(f"{path.stem:36s} {budget:8s} {total:8.1f} {slowest:10.1f} (#{index})", flush=True)
+            total, slowest, index, cpu = run(path, smoke=budget == "smoke")
+            print(f"{path.stem:36s} {budget:8s} {total:8.1f} {slowest:10.1f} (#{index:2d}) {cpu:13.1f}", flush=True)
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 
