@@ -13,7 +13,7 @@ import argparse
 
 import numpy as np
 
-from mixedtraffic.classify import BehaviourClassifier, simulate_styles
+from mixedtraffic.evaluation.classify import BehaviourClassifier, simulate_styles
 
 PRESETS = ("aggressive", "moderate", "conservative")
 

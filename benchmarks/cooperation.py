@@ -38,8 +38,8 @@ from typing import Any
 import numpy as np
 
 from mixedtraffic import policies
-from mixedtraffic.metrics import evaluate, mean_interval
-from mixedtraffic.metrics import wilson_interval as rate
+from mixedtraffic.evaluation.metrics import evaluate, mean_interval
+from mixedtraffic.evaluation.metrics import wilson_interval as rate
 from mixedtraffic.rewards import SVOReward
 from mixedtraffic.viz.traffic import RandomPolicy
 

@@ -64,12 +64,12 @@ import numpy as np
 import torch as th
 
 import mixedtraffic  # noqa: F401
+from mixedtraffic.cli.learning import json_object
+from mixedtraffic.evaluation.metrics import Estimate, EvaluationReport, evaluate, mean_interval
 from mixedtraffic.learning import SemiSequentialTrainer
 from mixedtraffic.learning.checkpoints import load_policy
-from mixedtraffic.learning.commands import json_object
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
-from mixedtraffic.metrics import Estimate, EvaluationReport, evaluate, mean_interval
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
 from mixedtraffic.views import LearnerView
 

@@ -1,7 +1,7 @@
 """Benchmark: cost of the VelocityMap observation (paper §4) per agent per step.
 
 Builds random highway scenes with 4 AVs and 22 vehicles in all (the paper's |I| = 4, |H| = 18),
-times ``observe`` of :class:`~mixedtraffic.velocity_map.VelocityMap` and of the kinematics
+times ``observe`` of :class:`~mixedtraffic.observations.velocity_map.VelocityMap` and of the kinematics
 vector observation on the same scenes, and prints milliseconds per agent per step and their
 ratio. Target (issue 4): VelocityMap under 0.5 ms per agent per step.
 
@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 from mixedtraffic.observations import KinematicsObservation, ObservationModel
+from mixedtraffic.observations.velocity_map import VelocityMap
 from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
-from mixedtraffic.velocity_map import VelocityMap
 
 
 def random_scenes(count: int, agents: int = 4, vehicles: int = 22, seed: int = 0) -> list[Scene]:

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 import mixedtraffic  # noqa: E402, F401
-from mixedtraffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR  # noqa: E402
+from mixedtraffic.traffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR  # noqa: E402
 
 VIEW = {"screen_width": 1400, "screen_height": 300, "scaling": 2.0, "centering_position": [0.42, 0.3]}
 

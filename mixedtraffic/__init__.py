@@ -14,7 +14,9 @@ from mixedtraffic._version import __version__
 from mixedtraffic.registry import SCENARIO_IDS, register_envs
 
 if TYPE_CHECKING:
-    from mixedtraffic.behaviours import (
+    from mixedtraffic.env.core import ACTIONS, MixedTrafficEnv, paper_setup
+    from mixedtraffic.scene import Scene, make_scene
+    from mixedtraffic.traffic.behaviours import (
         AGGRESSIVE,
         CONSERVATIVE,
         MODERATE,
@@ -24,9 +26,7 @@ if TYPE_CHECKING:
         graded,
         preset,
     )
-    from mixedtraffic.env import ACTIONS, MixedTrafficEnv, paper_setup
-    from mixedtraffic.scene import Scene, make_scene
-    from mixedtraffic.views import MixedTrafficParallelEnv
+    from mixedtraffic.views.parallel import MixedTrafficParallelEnv
 
 register_envs()
 
@@ -34,7 +34,7 @@ _LAZY = {
     **dict.fromkeys(
         ("AGGRESSIVE", "CONSERVATIVE", "MODERATE", "PAPER_AGGRESSIVE", "DriverBehaviour", "HumanDriver", "graded",
          "preset"),
-        "mixedtraffic.behaviours",
+        "mixedtraffic.traffic.behaviours",
     ),
     **dict.fromkeys(("ACTIONS", "MixedTrafficEnv", "paper_setup"), "mixedtraffic.env"),
     **dict.fromkeys(("Scene", "make_scene"), "mixedtraffic.scene"),
@@ -51,7 +51,7 @@ def __getattr__(name: str) -> Any:
 
 def parallel_env(scenario: str = "merge", config: dict[str, Any] | None = None, **kwargs: Any) -> MixedTrafficParallelEnv:
     """A PettingZoo ParallelEnv view of the scenario (see :mod:`mixedtraffic.views`)."""
-    from mixedtraffic.views import MixedTrafficParallelEnv
+    from mixedtraffic.views.parallel import MixedTrafficParallelEnv
 
     return MixedTrafficParallelEnv(scenario=scenario, config=config, **kwargs)
 

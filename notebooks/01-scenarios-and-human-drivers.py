@@ -34,8 +34,8 @@ SEED = 0
 import gymnasium as gym
 import numpy as np
 
-from mixedtraffic import behaviours
 from mixedtraffic.policies import KeepHeadway
+from mixedtraffic.traffic import behaviours
 from mixedtraffic.viz import plots, run_rollout
 from mixedtraffic.viz.traffic import lane_changes, time_gaps
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel

@@ -43,8 +43,7 @@ from pathlib import Path
 
 from IPython.display import Image, display
 
-from mixedtraffic.experiments import adaptation, transfer
-from mixedtraffic.experiments.commands import study_budget
+from mixedtraffic.experiments import adaptation, study_budget, transfer
 from mixedtraffic.experiments.sweep import run_jobs
 from mixedtraffic.viz import plots
 

@@ -18,17 +18,17 @@ import mixedtraffic
 PACKAGE = Path(mixedtraffic.__file__).parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    # vocabulary and data every stage reads
-    ("_version", "registry", "actions", "validation", "scene", "behaviours", "road"),
-    # the stages of the method: traffic and its exact speed-ups, observations, rewards, the mask,
-    # scripted policies, the driver classifier
-    ("scenarios", "scenarios.*", "fastsim*", "velocity_map", "observations", "reward_terms", "rewards", "policies.*",
-     "safety_kernel", "safety", "policies", "classify"),  # fmt: skip
-    ("env", "safety_wrapper"),  # the env and what wraps it
-    ("views", "metrics", "evaluation", "evaluation.*"),  # single-agent and PettingZoo views; evaluation
+    # vocabulary and data every stage reads; the human drivers and the road
+    ("_version", "registry", "actions", "validation", "scene", "traffic", "traffic.behaviours", "traffic.road"),
+    # the stages of the method: scenarios and the exact speed-ups, observations, rewards, the mask
+    # (and its wrapper), scripted policies, the driver classifier
+    ("traffic.scenarios", "traffic.scenarios.*", "sim", "sim.*", "observations", "observations.*", "rewards",
+     "rewards.*", "safety", "safety.*", "policies", "policies.*", "evaluation.classify"),  # fmt: skip
+    ("env", "env.*"),  # the env
+    ("views", "views.*", "evaluation", "evaluation.*"),  # learner, training and PettingZoo views; evaluation
     ("learning", "learning.*"),  # SafeDQN, replay, semi-sequential training, checkpoints
     ("viz", "viz.*", "experiments", "experiments.*", "checkpoints"),  # what reads rollouts and runs
-    ("", "cli", "*.commands"),  # the package's front door and the command line
+    ("", "cli", "cli.*"),  # the package's front door and the command line
 )
 
 
@@ -89,9 +89,7 @@ def _short(target: str) -> str | None:
 
 
 def _layer(name: str) -> int:
-    """The layer of a module ("" is the package's ``__init__``); the command-line modules are last."""
-    if fnmatch(name, "*.commands"):
-        return len(LAYERS) - 1
+    """The layer of a module ("" is the package's ``__init__``)."""
     for rank, patterns in enumerate(LAYERS):
         if any(fnmatch(name, pattern) for pattern in patterns):
             return rank

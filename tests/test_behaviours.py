@@ -8,7 +8,7 @@ import pytest
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 
-from mixedtraffic.behaviours import (
+from mixedtraffic.traffic.behaviours import (
     AGGRESSIVE,
     CONSERVATIVE,
     MODERATE,

@@ -13,8 +13,8 @@ import pytest
 import mixedtraffic
 from mixedtraffic import checkpoints
 from mixedtraffic.cli import build_parser, main
+from mixedtraffic.cli.learning import training_config
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError
-from mixedtraffic.learning.commands import training_config
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.policies import GapOpening
@@ -72,9 +72,9 @@ def test_a_shipped_policy_drives_the_env_of_its_observation() -> None:
 
 
 def test_evaluators_and_rollouts_feed_a_learned_policy_its_own_observation() -> None:
-    from mixedtraffic.metrics import evaluate
+    from mixedtraffic.evaluation.metrics import evaluate
+    from mixedtraffic.evaluation.rollout import run_rollout
     from mixedtraffic.viz.compare import compare_policies
-    from mixedtraffic.viz.rollout import run_rollout
 
     model = checkpoints.pretrained("merge-egoistic")
     small = {"humans_count": 6, "duration": 2}

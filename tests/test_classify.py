@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mixedtraffic.classify import (
+from mixedtraffic.evaluation.classify import (
     BehaviourClassifier,
     closeness_centrality,
     degree_centrality,

@@ -10,11 +10,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mixedtraffic  # noqa: F401  (registers the ids)
-from mixedtraffic.behaviours import HumanDriver
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
 from mixedtraffic.safety import SafetyMask
-from mixedtraffic.scenarios import AutonomousVehicle, MissionDriver
 from mixedtraffic.scene import AV, HV, MISSION
+from mixedtraffic.traffic.behaviours import HumanDriver
+from mixedtraffic.traffic.scenarios import AutonomousVehicle, MissionDriver
 from mixedtraffic.views import LearnerView
 
 SCENARIOS = ("merge", "exit")

@@ -10,7 +10,7 @@ import pytest
 
 from mixedtraffic.cli import main
 from mixedtraffic.experiments import adaptation, comparison, sensitivity, transfer
-from mixedtraffic.experiments.commands import STUDIES, study_budget, study_module
+from mixedtraffic.experiments.studies import STUDIES, study_budget, study_module
 
 
 @pytest.mark.parametrize("study", STUDIES)

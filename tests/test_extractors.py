@@ -15,7 +15,7 @@ from mixedtraffic.learning.extractors import (
     extractor_for,
 )
 from mixedtraffic.observations import KinematicsObservation
-from mixedtraffic.velocity_map import VelocityMap
+from mixedtraffic.observations.velocity_map import VelocityMap
 
 
 def forward_ms(net: th.nn.Module, batch: th.Tensor, repeats: int = 20) -> float:

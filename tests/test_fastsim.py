@@ -1,4 +1,4 @@
-"""The fast simulation (mixedtraffic.fastsim) drives highway-env's trajectories.
+"""The fast simulation (mixedtraffic.sim.road) drives highway-env's trajectories.
 
 The contract (fastsim's "Exactness"): the same discrete events (lane changes, crashes, mission
 outcome) at the same policy steps, and positions, speeds and headings within ``ATOL`` at every
@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.fastsim import FastRoad
-from mixedtraffic.road import MixedRoad
+from mixedtraffic.sim.road import FastRoad
+from mixedtraffic.traffic.road import MixedRoad
 
 STEPS = 15  # policy steps, i.e. 225 simulation frames per rollout
 ATOL = 1e-6  # [m], [m/s], [rad]
@@ -128,7 +128,7 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
     (numpy's SIMD kernels may differ in the last bit between CPUs)."""
     from highway_env.vehicle.objects import Obstacle
 
-    from mixedtraffic.fastsim_collisions import collision_pairs, polygons_intersecting
+    from mixedtraffic.sim.collisions import collision_pairs, polygons_intersecting
 
     rng = np.random.default_rng(3)
     dt = 1 / 15
@@ -172,7 +172,7 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
 
 def test_compiled_mobil_decides_as_highway_env_mobil(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every MOBIL decision of a rollout: the compiled one equals the vehicle's own ``mobil``."""
-    from mixedtraffic import fastsim_vehicles
+    from mixedtraffic.sim import vehicles as fastsim_vehicles
 
     compiled_mobil = fastsim_vehicles._FastIDM._mobil
     decisions: list[tuple[bool, bool]] = []
@@ -227,8 +227,8 @@ def test_fast_and_plain_agree_with_an_obstacle_and_a_landmark_on_the_road() -> N
 
 def test_a_changed_behaviour_is_read_again_by_the_fast_road() -> None:
     """``set_behaviour`` invalidates the road's cached constants (no module-global counter)."""
-    from mixedtraffic.behaviours import AGGRESSIVE, CONSERVATIVE, HumanDriver
-    from mixedtraffic.fastsim_controllers import VEHICLE_COLUMNS
+    from mixedtraffic.sim.controllers import VEHICLE_COLUMNS
+    from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, HumanDriver
 
     env = MixedTrafficEnv("merge", config={"humans_count": 6, "duration": 3, "behaviour": "aggressive"})
     env.reset(seed=0)

@@ -14,15 +14,15 @@ import pytest
 
 import mixedtraffic
 from mixedtraffic.cli import main
-from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
-from mixedtraffic.learning.commands import (
+from mixedtraffic.cli.learning import (
     add_evaluate_parser,
     add_train_parser,
     training_config,
 )
+from mixedtraffic.evaluation.metrics import evaluate
+from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
-from mixedtraffic.metrics import evaluate
 from mixedtraffic.rewards import default_social, social_sum
 
 SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3}

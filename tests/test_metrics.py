@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mixedtraffic.metrics import (
+from mixedtraffic.evaluation.metrics import (
     EpisodeRecord,
     EvaluationReport,
     across_seeds,
@@ -102,8 +102,8 @@ def test_distance_per_vehicle_matches_its_speed() -> None:
 def test_a_rollout_and_evaluate_measure_the_same_distance_travelled() -> None:
     import gymnasium as gym
 
+    from mixedtraffic.evaluation.rollout import run_rollout
     from mixedtraffic.policies import GapOpening
-    from mixedtraffic.viz.rollout import run_rollout
 
     config = {**SMALL, "behaviour": "aggressive", "safety": None}
     report = evaluate(GapOpening(), "mixedtraffic/merge-v0", config, episodes=2, seed=5, safe=False)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mixedtraffic.observations import VelocityMap, observation_from_config
+from mixedtraffic.observations.velocity_map import CHANNELS, linear_speed_map, signed_log_speed_map
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, make_scene
-from mixedtraffic.velocity_map import CHANNELS, linear_speed_map, signed_log_speed_map
 
 AV_C, HV_C, MISSION_C, EGO_C, ROAD_C = range(5)
 
@@ -156,7 +156,7 @@ def test_road_channel_follows_a_diagonal_lane() -> None:
 
 
 def test_road_raster_is_computed_once_per_road_and_reused_across_maps() -> None:
-    from mixedtraffic import velocity_map
+    from mixedtraffic.observations import velocity_map
 
     def layout(shift: float) -> RoadLayout:
         return RoadLayout(

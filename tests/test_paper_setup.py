@@ -9,9 +9,14 @@ import numpy as np
 import pytest
 
 import mixedtraffic
-from mixedtraffic.behaviours import AGGRESSIVE, PAPER_AGGRESSIVE, DriverBehaviour, idm_attributes
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.scene import AV, HV
+from mixedtraffic.traffic.behaviours import (
+    AGGRESSIVE,
+    PAPER_AGGRESSIVE,
+    DriverBehaviour,
+    idm_attributes,
+)
 
 SCENARIOS = ("merge", "exit")
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)

@@ -132,7 +132,7 @@ def mission_status(policy: object, seed: int, scenario: str) -> str:
     import gymnasium as gym
 
     import mixedtraffic  # noqa: F401  (registers the envs)
-    from mixedtraffic.metrics import run_episode
+    from mixedtraffic.evaluation.metrics import run_episode
 
     env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "aggressive"})
     record = run_episode(env.unwrapped, policy, seed, safe=True)  # type: ignore[arg-type]

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-import mixedtraffic.rewards as rewards
 from mixedtraffic.rewards import (
     DEFAULT_MISSION_WEIGHT,
     Cooperation,
@@ -25,6 +24,7 @@ from mixedtraffic.rewards import (
     default_ego_utility,
     default_reward,
     default_social,
+    svo,
 )
 from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
 
@@ -313,7 +313,7 @@ def test_a_custom_harsh_braking_term_composes_with_the_default() -> None:
 
 
 def test_module_examples_run() -> None:
-    result = doctest.testmod(rewards)
+    result = doctest.testmod(svo)  # the examples of the rewards package are in svo's docstring
     assert result.attempted > 0 and result.failed == 0
 
 
@@ -338,7 +338,7 @@ def test_follower_credit_pays_the_av_that_opened_the_gap() -> None:
     ctx = RewardContext(
         scene=after, actions=np.full(4, IDLE), mission_accomplished_at=0.0, previous_scene=before
     )
-    assert rewards.mission_follower(ctx, 5).tolist() == [True] + [False] * 5
+    assert svo.mission_follower(ctx, 5).tolist() == [True] + [False] * 5
     follower = MissionBonus(weight=200.0, distance_exponent=0.0, credit="follower")
     assert [follower(ctx, i) for i in range(4)] == [200.0, 0.0, 0.0, 0.0]
     nearby = MissionBonus(weight=200.0)  # the paper's form pays the escort most
@@ -357,9 +357,9 @@ def test_follower_credit_uses_the_lane_left_in_the_step() -> None:
     ctx = RewardContext(
         scene=after, actions=np.full(2, IDLE), mission_accomplished_at=0.0, previous_scene=before
     )
-    assert rewards.mission_follower(ctx, 2).tolist() == [True, False, False]
+    assert svo.mission_follower(ctx, 2).tolist() == [True, False, False]
     without = RewardContext(scene=after, actions=np.full(2, IDLE), mission_accomplished_at=0.0)
-    assert not rewards.mission_follower(without, 2).any()  # no AV behind in the exit lane
+    assert not svo.mission_follower(without, 2).any()  # no AV behind in the exit lane
 
 
 def test_mission_credit_is_checked() -> None:

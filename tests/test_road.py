@@ -1,4 +1,4 @@
-"""Neighbour search along lane lines (mixedtraffic.road): no blind spot at a segment boundary."""
+"""Neighbour search along lane lines (mixedtraffic.traffic.road): no blind spot at a segment boundary."""
 
 from __future__ import annotations
 
@@ -8,10 +8,10 @@ import gymnasium as gym
 import pytest
 
 import mixedtraffic  # noqa: F401  (registers the env ids)
-from mixedtraffic.behaviours import AGGRESSIVE, HumanDriver
 from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.fastsim import FastHumanDriver, FastRoad
-from mixedtraffic.road import MixedRoad, lane_lines
+from mixedtraffic.sim.road import FastHumanDriver, FastRoad
+from mixedtraffic.traffic.behaviours import AGGRESSIVE, HumanDriver
+from mixedtraffic.traffic.road import MixedRoad, lane_lines
 
 BOUNDARY = 480.0  # [m] merge's node b: segment a→b ends, b→c begins
 

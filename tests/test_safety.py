@@ -22,7 +22,7 @@ from mixedtraffic.safety import (
     apply_safety,
     select_action,
 )
-from mixedtraffic.safety_wrapper import SafeActions
+from mixedtraffic.safety.wrapper import SafeActions
 from mixedtraffic.scene import AV, HV, Scene, make_scene
 
 # lanes are 4 m apart: lane 0 at y = 0, lane 1 at y = 4, lane 2 at y = 8

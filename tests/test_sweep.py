@@ -141,7 +141,7 @@ def test_a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one(tmp_path:
 
 def test_report_of_a_damaged_study_card_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from mixedtraffic.cli import main
-    from mixedtraffic.experiments.commands import STUDY_CARD
+    from mixedtraffic.experiments.studies import STUDY_CARD
 
     (tmp_path / STUDY_CARD).write_text("{broken")
     assert main(["report", str(tmp_path)]) == 2

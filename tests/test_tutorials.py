@@ -18,10 +18,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from mixedtraffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 from mixedtraffic.learning.config import SMOKE, TrainingConfig
 from mixedtraffic.policies import Blocking, GapOpening
 from mixedtraffic.safety import ACTION_NAMES, FASTER, IDLE, SLOWER
+from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 
 SOLUTIONS = Path(__file__).parent.parent / "tutorials" / "solutions"
 sys.path.insert(0, str(SOLUTIONS))  # as when a solution runs as a script: its shared helpers import
@@ -290,7 +290,7 @@ def test_the_median_time_gap_falls_with_the_longitudinal_level() -> None:
 
 
 def test_mixed_exit_traffic_is_painted_by_preset() -> None:
-    from mixedtraffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
+    from mixedtraffic.traffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
 
     ex01 = solution("ex01_exit_colours")
     counts = ex01.colour_counts(seed=0, config={"humans_count": 12})
@@ -432,7 +432,7 @@ def test_without_substeps_only_the_world_loses_rows(tmp_path: Path) -> None:
 
 
 def test_the_course_adaptation_study_is_at_most_54000_env_steps() -> None:
-    from mixedtraffic.experiments.commands import study_budget
+    from mixedtraffic.experiments import study_budget
 
     ex07 = solution("ex07_course_budget")
     assert ex07.study_env_steps(study_budget("adaptation", "course")) == {
@@ -444,8 +444,7 @@ def test_the_course_adaptation_study_is_at_most_54000_env_steps() -> None:
 
 
 def test_a_resumed_sweep_skips_the_finished_adaptation_jobs(tmp_path: Path) -> None:
-    from mixedtraffic.experiments import adaptation
-    from mixedtraffic.experiments.commands import study_budget
+    from mixedtraffic.experiments import adaptation, study_budget
 
     ex07 = solution("ex07_adaptation_matrix")
     budget = study_budget("adaptation", "smoke")

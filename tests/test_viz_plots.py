@@ -14,9 +14,9 @@ from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 import mixedtraffic  # noqa: E402
+from mixedtraffic.evaluation.rollout import Rollout, run_rollout  # noqa: E402
 from mixedtraffic.policies import Yielding  # noqa: E402
 from mixedtraffic.viz import plots  # noqa: E402
-from mixedtraffic.viz.rollout import Rollout, run_rollout  # noqa: E402
 
 SMALL = {"behaviour": "aggressive", "duration": 4, "humans_count": 10, "controlled_vehicles": 2}
 
@@ -125,7 +125,7 @@ def test_safety_scores_plot_caps_inf_at_the_horizon(rollout: Rollout) -> None:
 
 
 def test_velocity_map_channel_view() -> None:
-    from mixedtraffic.velocity_map import VelocityMap
+    from mixedtraffic.observations.velocity_map import VelocityMap
 
     env = gym.make(
         mixedtraffic.SCENARIO_IDS["merge"],

@@ -10,10 +10,10 @@ import pytest
 
 import mixedtraffic
 from mixedtraffic.cli import main
-from mixedtraffic.policies import Yielding
+from mixedtraffic.evaluation.rollout import run_rollout
+from mixedtraffic.policies import PolicyInput, PredictPolicy, Yielding, as_policy
 from mixedtraffic.safety import ACTION_NAMES, SafetyMask
 from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, replay_command, show
-from mixedtraffic.viz.rollout import PolicyInput, PredictPolicy, as_policy, run_rollout
 from mixedtraffic.viz.traffic import RandomPolicy
 
 SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)
@@ -156,7 +156,7 @@ def test_replay_command_dry_run(
 
 def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(tmp_path: Path) -> None:
     from mixedtraffic import checkpoints
-    from mixedtraffic.metrics import evaluate
+    from mixedtraffic.evaluation.metrics import evaluate
 
     config = checkpoints.training_config("merge-social").env_config()
     config.update(behaviour="aggressive", duration=8)

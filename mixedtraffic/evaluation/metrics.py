@@ -32,9 +32,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
-from mixedtraffic.observations import env_config_for
+from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.policies.protocol import as_policy, is_learned
 from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION
 

@@ -30,11 +30,11 @@ import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.actions import ACTIONS_COUNT
-from mixedtraffic.observations import policy_observation
+from mixedtraffic.observations.registry import policy_observation
 from mixedtraffic.policies.protocol import PolicyInput, as_policy
-from mixedtraffic.safety import Intervention, SafetyAssessment, SafetyMask, apply_safety
-from mixedtraffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
+from mixedtraffic.safety.mask import Intervention, SafetyAssessment, SafetyMask, apply_safety
 from mixedtraffic.scene import RoadLayout
+from mixedtraffic.traffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
 
 __all__ = [
     "CLASS_COLOURS",
@@ -261,7 +261,7 @@ def run_rollout(
     """Play one seeded episode and record it.
 
     :param env: a mixed-traffic env (``gym.make("mixedtraffic/merge-v0", ...)``), maybe wrapped
-        in :class:`~mixedtraffic.safety_wrapper.SafeActions`
+        in :class:`~mixedtraffic.safety.wrapper.SafeActions`
     :param policy: see :func:`~mixedtraffic.policies.as_policy`
     :param seed: episode seed
     :param mask: the safety mask to apply (Algorithm 3, test rule), its interventions recorded:

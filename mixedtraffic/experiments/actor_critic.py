@@ -73,7 +73,7 @@ def train_a2c_and_test(
 
     from mixedtraffic.experiments.runs import learning_curve, situation_config, test_policy
     from mixedtraffic.learning.extractors import extractor_for
-    from mixedtraffic.views import LearnerView
+    from mixedtraffic.views.learner import LearnerView
 
     th.set_num_threads(1)
     folder = Path(out)

@@ -7,8 +7,11 @@ semi-sequential multi-agent training on stable-baselines3.
 - :class:`SemiSequentialTrainer` (``semi_sequential.py``): one network shared by all AVs, the
   learner rotating, the partners driven by a frozen copy;
 - ``extractors.py``: Conv3D (VelocityMap history), Conv2D (stacked frames), MLP (kinematics);
-- ``config.py``, ``checkpoints.py``, ``training.py``, ``commands.py``: the run configuration,
-  saving, the training run behind ``mixedtraffic train`` and ``mixedtraffic evaluate``.
+- ``config.py``, ``checkpoints.py``, ``training.py``: the run configuration, saving, and the
+  training run behind ``mixedtraffic train`` (:mod:`mixedtraffic.cli.learning`).
+
+The learner's env view (:class:`~mixedtraffic.views.TrainingView`) lives in
+:mod:`mixedtraffic.views`; it is named here too, since training is what it serves.
 
 Names are imported on first use, so that ``import mixedtraffic.learning`` does not load torch.
 """
@@ -31,7 +34,7 @@ if TYPE_CHECKING:
         RotationCallback,
         SemiSequentialTrainer,
     )
-    from mixedtraffic.learning.training_view import PartnerTransition, TrainingView
+    from mixedtraffic.views.training import PartnerTransition, TrainingView
 
 _HOMES = {  # name -> submodule; imported on first use (torch and SB3 are slow to import)
     "PAPER_HYPERPARAMETERS": "dqn",
@@ -44,8 +47,8 @@ _HOMES = {  # name -> submodule; imported on first use (torch and SB3 are slow t
     "FrozenPartners": "semi_sequential",
     "RotationCallback": "semi_sequential",
     "SemiSequentialTrainer": "semi_sequential",
-    "PartnerTransition": "training_view",
-    "TrainingView": "training_view",
+    "PartnerTransition": "mixedtraffic.views.training",
+    "TrainingView": "mixedtraffic.views.training",
     "TrainingConfig": "config",
 }
 
@@ -53,7 +56,8 @@ _HOMES = {  # name -> submodule; imported on first use (torch and SB3 are slow t
 def __getattr__(name: str) -> Any:
     if name not in _HOMES:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(import_module(f"{__name__}.{_HOMES[name]}"), name)
+    home = _HOMES[name]
+    return getattr(import_module(home if "." in home else f"{__name__}.{home}"), name)
 
 
 __all__ = [

@@ -239,7 +239,7 @@ _PLAIN_FIELDS = ("num_timesteps", "completed_episodes", "exploration_rate", "int
 
 def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
     """A SafeDQN rebuilt from the card, with the weights of ``model.zip``; nothing is unpickled."""
-    from mixedtraffic.views import LearnerView
+    from mixedtraffic.views.learner import LearnerView
 
     path = folder / MODEL
     try:

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from mixedtraffic.registry import SCENARIO_IDS
-from mixedtraffic.rewards import SVOReward, social_sum
+from mixedtraffic.rewards.svo import SVOReward, social_sum
 
 __all__ = ["SMOKE", "TrainingConfig"]
 

@@ -25,7 +25,7 @@ The replay buffer is a :class:`~mixedtraffic.learning.replay.BalancedReplayBuffe
 mixed into each batch at ``rare_fraction``), and learning waits until ``prefill_episodes``
 episodes are in the buffer. The masks come from the env's ``action_masks()`` (a
 :class:`~mixedtraffic.views.LearnerView` forwards the learner's row); if the env also has
-``safety_scores()`` (a :class:`~mixedtraffic.learning.training_view.TrainingView`) they are
+``safety_scores()`` (a :class:`~mixedtraffic.views.training.TrainingView`) they are
 used for the all-unsafe fallback.
 
 Defaults follow the paper's table: buffer 8,000, batch 32, learning rate 5e-4 (Adam),
@@ -48,7 +48,7 @@ from torch.nn import functional as F
 
 from mixedtraffic.learning.extractors import extractor_for
 from mixedtraffic.learning.replay import BalancedReplayBuffer
-from mixedtraffic.safety import select_action
+from mixedtraffic.safety.mask import select_action
 
 __all__ = ["PAPER_HYPERPARAMETERS", "SafeDQN"]
 

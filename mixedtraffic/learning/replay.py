@@ -9,7 +9,7 @@ batch from it::
 
 with f = ``rare_fraction`` (when the rare buffer is still empty, the whole batch comes from the
 main buffer). A transition is rare when its ``info["rare_event"]`` is True (set by
-:class:`~mixedtraffic.learning.training_view.TrainingView`: the agent crashed, or the mission
+:class:`~mixedtraffic.views.training.TrainingView`: the agent crashed, or the mission
 was accomplished, in that step); without that key, when it ended the episode by termination
 rather than by the time limit.
 

@@ -1,7 +1,7 @@
 """Semi-sequential multi-agent training, paper §6 (Algorithm 1).
 
 One Q-network w is shared by all N AVs. At any time one AV is the *learner*: it acts and learns
-with w⁺ (the SB3 model, through a :class:`~mixedtraffic.learning.training_view.TrainingView`).
+with w⁺ (the SB3 model, through a :class:`~mixedtraffic.views.training.TrainingView`).
 The other AVs are *partners*: they act with a frozen copy w⁻, greedily among their safe actions
 (Algorithm 3's test rule), all partners in one batched forward pass. Every ``rotation_steps``
 env steps::
@@ -28,10 +28,10 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from torch import nn
 
-from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv
 from mixedtraffic.learning.dqn import SafeDQN
-from mixedtraffic.learning.training_view import TrainingView
-from mixedtraffic.safety import select_action
+from mixedtraffic.safety.mask import select_action
+from mixedtraffic.views.training import TrainingView
 
 __all__ = ["FrozenPartners", "RotationCallback", "SemiSequentialTrainer", "StopAfterEpisodes"]
 

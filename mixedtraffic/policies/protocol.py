@@ -28,7 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from mixedtraffic.safety import select_action
+from mixedtraffic.safety.mask import select_action
 from mixedtraffic.scene import Scene
 
 __all__ = ["Policy", "PolicyInput", "PredictPolicy", "ScenePolicy", "as_policy", "is_learned"]

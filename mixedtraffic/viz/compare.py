@@ -17,11 +17,11 @@ from typing import Any
 
 import gymnasium as gym
 
-from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv
 from mixedtraffic.evaluation.rollout import run_rollout
-from mixedtraffic.observations import env_config_for
+from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.registry import SCENARIO_IDS
-from mixedtraffic.safety import SafetyMask
+from mixedtraffic.safety.mask import SafetyMask
 from mixedtraffic.viz.plots import Interval, mean_interval, wilson_interval
 
 __all__ = ["compare_policies", "mean_table", "share_table"]
@@ -35,6 +35,7 @@ def compare_policies(
     scenario: str = "merge",
     threshold: float = 0.0,
     config: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> list[dict[str, Any]]:
     """Episode metrics of every policy under every behaviour, on seeds ``seed .. seed+episodes-1``.
 
@@ -46,6 +47,7 @@ def compare_policies(
     :param threshold: safety mask TTC threshold [s]; 0 = no mask
     :param config: other env config keys (a learned policy gets the observation it reads, see
         :func:`~mixedtraffic.observations.env_config_for`)
+    :param progress: show a tqdm bar over all ``len(behaviours) * len(policies) * episodes`` episodes
     :return: rows with ``behaviour``, ``policy``, ``threshold`` and :meth:`Rollout.metrics` keys (``mission``,
         ``crash``, ``av_crash``, ``distance_m``, ``av_return``, ``interventions``, ...)
     """
@@ -60,6 +62,11 @@ def compare_policies(
         else None
     )
     rows = []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(behaviours) * len(policies) * episodes, desc="compare", unit="episode")
     for behaviour in behaviours:
         base = {**(config or {}), "behaviour": behaviour, "safety": None}
         envs: dict[str, gym.Env[Any, Any]] = {}  # one env per observation the policies read
@@ -79,8 +86,12 @@ def compare_policies(
                         **rollout.metrics(),
                     }
                 )
+                if bar is not None:
+                    bar.update()
         for env in envs.values():
             env.close()
+    if bar is not None:
+        bar.close()
     return rows
 
 

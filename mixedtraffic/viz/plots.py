@@ -318,7 +318,7 @@ def safety_scores(
 
     Scores above ``cap`` (default: the mask's horizon), inf included, are drawn at ``cap``.
     """
-    from mixedtraffic.safety import ACTION_NAMES
+    from mixedtraffic.safety.mask import ACTION_NAMES
 
     fig, ax = _axes(ax, (8, 3))
     records = [r for r in rollout.steps if r.safety_scores is not None]
@@ -525,7 +525,7 @@ def sensitivity_grid(
 def velocity_map_channels(model: Any, observation: np.ndarray, frame: int = -1) -> Figure:
     """One AV's VelocityMap observation, one titled panel per channel (paper §4).
 
-    :param model: the :class:`~mixedtraffic.velocity_map.VelocityMap` that made it
+    :param model: the :class:`~mixedtraffic.observations.velocity_map.VelocityMap` that made it
     :param observation: one agent's observation (C, T, H, W)
     :param frame: history index (-1: the current frame)
     """

@@ -47,7 +47,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
-from mixedtraffic.safety import ACTION_NAMES, SafetyMask
+from mixedtraffic.safety.mask import ACTION_NAMES, SafetyMask
 
 __all__ = [
     "APPLICATION_ID",

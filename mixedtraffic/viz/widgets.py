@@ -33,13 +33,13 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-from mixedtraffic.env import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
-from mixedtraffic.observations import env_config_for
+from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.policies import BY_NAME
 from mixedtraffic.registry import SCENARIO_IDS
-from mixedtraffic.rewards import SVOReward
-from mixedtraffic.safety import SafetyMask
+from mixedtraffic.rewards.svo import SVOReward
+from mixedtraffic.safety.mask import SafetyMask
 from mixedtraffic.viz.plots import animate_rollout, animation_html, reward_decomposition
 
 __all__ = [

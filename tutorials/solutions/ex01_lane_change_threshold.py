@@ -30,8 +30,8 @@ from typing import Any
 import gymnasium as gym
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
-from mixedtraffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 from mixedtraffic.policies import KeepHeadway
+from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 from mixedtraffic.viz import run_rollout
 from mixedtraffic.viz.traffic import lane_changes
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.metrics import mean_interval, wilson_interval
+from mixedtraffic.evaluation.metrics import mean_interval, wilson_interval
 from mixedtraffic.policies import Yielding
 from mixedtraffic.viz.compare import compare_policies
 

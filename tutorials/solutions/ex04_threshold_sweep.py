@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.metrics import wilson_interval
+from mixedtraffic.evaluation.metrics import wilson_interval
 from mixedtraffic.viz.compare import compare_policies
 from mixedtraffic.viz.traffic import RandomPolicy
 

@@ -23,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.experiments import adaptation
-from mixedtraffic.experiments.commands import study_budget
+from mixedtraffic.experiments import adaptation, study_budget
 from mixedtraffic.experiments.sweep import Job, SweepReport, run_jobs
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "adaptation"  # the committed study

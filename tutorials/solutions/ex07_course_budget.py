@@ -25,8 +25,7 @@ import time
 from typing import Any
 
 from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.experiments import adaptation
-from mixedtraffic.experiments.commands import study_budget
+from mixedtraffic.experiments import adaptation, study_budget
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 

@@ -18,7 +18,7 @@ import csv
 from itertools import combinations
 from pathlib import Path
 
-from mixedtraffic.metrics import wilson_interval
+from mixedtraffic.evaluation.metrics import wilson_interval
 
 COMPARISON = Path(__file__).resolve().parents[2] / "results" / "comparison" / "comparison.csv"
 
