@@ -14,7 +14,8 @@ from mixedtraffic._version import __version__
 from mixedtraffic.registry import SCENARIO_IDS, register_envs
 
 if TYPE_CHECKING:
-    from mixedtraffic.env.core import ACTIONS, MixedTrafficEnv, paper_setup
+    from mixedtraffic.env.config import paper_setup
+    from mixedtraffic.env.core import ACTIONS, MixedTrafficEnv
     from mixedtraffic.scene import Scene, make_scene
     from mixedtraffic.traffic.behaviours import (
         AGGRESSIVE,
