@@ -51,7 +51,7 @@ POLICIES = {"social": social, "egoistic": egoistic, "gap-opening": GapOpening(),
 
 # %%
 rows = compare_policies(POLICIES, behaviours=("conservative", "moderate", "aggressive"),
-                        episodes=EPISODES, seed=SEED, threshold=THRESHOLD)
+                        episodes=EPISODES, seed=SEED, threshold=THRESHOLD, progress=True)
 len(rows)
 
 # %%
@@ -81,13 +81,19 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 # ## Graded aggressiveness
 #
 # The learned pair along the graded scale, from conservative (0) to aggressive (1) on both
-# axes at once. At the default parameters only the aggressive end separates them (social 40 %,
+# axes at once. Level 0 is the conservative preset and level 1 the aggressive one, parameter for
+# parameter (`behaviours.graded`), so their bars reuse the episodes above and only level 0.5
+# runs here. At the default parameters only the aggressive end separates them (social 40 %,
 # egoistic 100 %); at 0 and 0.5 both fail 0–30 % and ten episodes do not tell them apart (at
 # 0.5 the egoistic AVs failed none, the social ones 2 of 10).
 
 # %%
-graded_rows = compare_policies({"social": social, "egoistic": egoistic}, behaviours=(0.0, 0.5, 1.0),
-                               episodes=EPISODES, seed=SEED, threshold=THRESHOLD)
+LEVELS = {"conservative": "0.0", "aggressive": "1.0"}  # graded(0) and graded(1): the presets
+ends = [{**row, "behaviour": LEVELS[row["behaviour"]]} for row in rows
+        if row["policy"] in ("social", "egoistic") and row["behaviour"] in LEVELS]
+middle = compare_policies({"social": social, "egoistic": egoistic}, behaviours=(0.5,),
+                          episodes=EPISODES, seed=SEED, threshold=THRESHOLD, progress=True)
+graded_rows = sorted(ends + middle, key=lambda row: float(row["behaviour"]))
 plots.metric_bars(share_table(graded_rows, "mission_failed"), ylabel="mission failed [%]",
                   title="mission failure vs aggressiveness level");
 

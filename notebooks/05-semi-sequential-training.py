@@ -50,9 +50,9 @@ from pathlib import Path
 import torch
 
 from mixedtraffic import checkpoints
+from mixedtraffic.evaluation.metrics import evaluate
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
-from mixedtraffic.metrics import evaluate
 from mixedtraffic.viz import plots
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel, register_policy
 
@@ -124,7 +124,7 @@ print((checkpoints.pretrained_path("merge-social") / "COMMAND.txt").read_text())
 test = {"behaviour": "aggressive", "humans_count": HUMANS, "duration": DURATION, "safety": {"threshold": 1.5}}
 policies = {"yours (social)": model, "shipped social": checkpoints.pretrained("merge-social"),
             "shipped egoistic": checkpoints.pretrained("merge-egoistic")}
-reports = {name: evaluate(policy, "mixedtraffic/merge-v0", test, TEST_EPISODES, seed=100_000)
+reports = {name: evaluate(policy, "mixedtraffic/merge-v0", test, TEST_EPISODES, seed=100_000, progress=True)
            for name, policy in policies.items()}
 for name, report in reports.items():
     print(f"{name:17} {report}")

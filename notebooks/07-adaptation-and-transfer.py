@@ -113,7 +113,7 @@ else:
 
 # %%
 folder = OUT / "adaptation"
-run_jobs(jobs[:2], folder, workers=WORKERS, progress=False)
+run_jobs(jobs[:2], folder, workers=WORKERS, progress=True)
 found = adaptation.matrices(folder, budget)
 plots.adaptation_matrix(found["A_error"], adaptation.PAIRS, metric="A_error [%]", log=True);
 
@@ -138,7 +138,7 @@ print("skipped:", again.skipped)
 transfer_budget = study_budget("transfer", BUDGET)
 merge_tasks = [job for job in transfer.jobs(transfer_budget) if job.name.split("_")[0] in ("T1", "T2", "T3")]
 folder = OUT / "transfer"
-run_jobs(merge_tasks, folder, workers=WORKERS, progress=False)
+run_jobs(merge_tasks, folder, workers=WORKERS, progress=True)
 print(transfer.aggregate(folder, transfer_budget).split("![")[0])
 
 # %%
