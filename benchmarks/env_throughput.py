@@ -9,7 +9,7 @@ default safety mask on (a separate cost), the same comparison on 3 lanes, a per-
 vehicle-frame at 22, 44, 88 and 176 vehicles and at 1, 4, 8 and 16 AVs (at a fixed density: 6
 lanes, 13 m spawn spacing), and whether the fast path was bit-identical to the reference on this
 machine for a few seeded episodes (printed, not asserted: the contract is events identical and
-states within 1e-6, see ``tests/test_fastsim.py``).
+states within 1e-6, see ``tests/test_sim.py``).
 
 Each configuration runs three interleaved rounds and keeps its best, so that other load on the
 machine hurts all alike; compare the ratios rather than the absolute figures. Our env runs

@@ -91,7 +91,7 @@ def test_mobil_sees_the_new_follower_behind_the_boundary(fast: bool, search: str
 
 
 def test_fast_and_plain_agree_with_highway_env_search() -> None:
-    from tests.test_fastsim import assert_same_trajectories, rollout
+    from tests.test_sim import assert_same_trajectories, rollout
 
     plain = rollout("merge", "aggressive", fast=False, search="segment")
     assert_same_trajectories(plain, rollout("merge", "aggressive", fast=True, search="segment"))

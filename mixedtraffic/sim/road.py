@@ -27,7 +27,7 @@ at a lane's end), the AVs' meta-actions, and ``handle_collisions``.
 Exactness: every float operation is highway-env's, in the same order; the kernels' ``asin``,
 ``atan``, ``tan``, ``atan2`` and ``pow`` are the C library's, which differ from numpy's (SIMD,
 e.g. on AVX-512) in the last bit for a few percent of inputs, so the fast path is not bit-identical
-to highway-env's. The contract, on any CPU, checked by ``tests/test_fastsim.py`` on a fixed suite
+to highway-env's. The contract, on any CPU, checked by ``tests/test_sim.py`` on a fixed suite
 of seeded episodes (both scenarios, every behaviour): the same discrete events (lane changes,
 crashes, mission outcome) at the same policy steps, and positions, speeds and headings within
 1e-6 (m, m/s, rad) at every policy step. highway-env's lateral controller is unstable below about

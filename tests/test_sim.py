@@ -1,6 +1,6 @@
 """The fast simulation (mixedtraffic.sim.road) drives highway-env's trajectories.
 
-The contract (fastsim's "Exactness"): the same discrete events (lane changes, crashes, mission
+The contract (mixedtraffic.sim.road's "Exactness"): the same discrete events (lane changes, crashes, mission
 outcome) at the same policy steps, and positions, speeds and headings within ``ATOL`` at every
 policy step, on any CPU (the compiled kernels' ``asin``, ``atan``, ``pow`` may differ from numpy's
 in the last bit).
@@ -172,9 +172,9 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
 
 def test_compiled_mobil_decides_as_highway_env_mobil(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every MOBIL decision of a rollout: the compiled one equals the vehicle's own ``mobil``."""
-    from mixedtraffic.sim import vehicles as fastsim_vehicles
+    from mixedtraffic.sim import vehicles as sim_vehicles
 
-    compiled_mobil = fastsim_vehicles._FastIDM._mobil
+    compiled_mobil = sim_vehicles._FastIDM._mobil
     decisions: list[tuple[bool, bool]] = []
 
     def both(self: Any, state: Any, column: int, side: Any, lane_id: int | None) -> bool:
@@ -182,7 +182,7 @@ def test_compiled_mobil_decides_as_highway_env_mobil(monkeypatch: pytest.MonkeyP
         decisions.append((compiled, bool(self.mobil(side))))
         return compiled
 
-    monkeypatch.setattr(fastsim_vehicles._FastIDM, "_mobil", both)
+    monkeypatch.setattr(sim_vehicles._FastIDM, "_mobil", both)
     for scenario, behaviour in (("merge", "aggressive"), ("exit", "mixed")):
         rollout(scenario, behaviour, fast=True)
     assert all(compiled == own for compiled, own in decisions)
