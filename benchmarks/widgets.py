@@ -1,0 +1,55 @@
+"""Widget latency: how long a Run click of the rollout panel takes, per AV policy.
+
+A click runs one seeded episode, draws its reward decomposition and builds its animation
+(:meth:`mixedtraffic.viz.widgets.RolloutPanel.on_run`). For each policy this prints the wall
+time and the CPU time of the first click (which loads the policy: a checkpoint or a scripted
+class) and of a second click on the next seed. On a busy machine the wall time grows with the
+load while the CPU time does not: the CPU time is what the wall time would be on a quiet machine
+of the same kind (the panel runs on one thread).
+
+Run: ``python benchmarks/widgets.py [--policies "social (merge)" yielding ...] [--no-animate]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import time
+
+from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel, available_policies
+
+DEFAULT_POLICIES = ("yielding", "social (merge)", "egoistic (merge)", "social (exit)")
+
+
+def click(panel: RolloutPanel) -> tuple[float, float]:
+    """Wall and CPU time [s] of one Run click (what it displays is dropped: no notebook here)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    with contextlib.redirect_stdout(io.StringIO()):
+        panel.on_run()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES), help="panel policy names")
+    parser.add_argument("--no-animate", action="store_true", help="time the clicks without the animation")
+    args = parser.parse_args()
+    unknown = sorted(set(args.policies) - set(available_policies()))
+    if unknown:
+        parser.error(f"--policies {unknown} are not panel policies; choose among {available_policies()}")
+    print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+    print(f"{'policy':20s} {'scenario':8s} {'1st click wall s':>16s} {'CPU s':>6s} {'2nd click wall s':>16s} {'CPU s':>6s}")
+    for name in args.policies:
+        scenario = "exit" if "(exit)" in name else "merge"
+        panel = RolloutPanel(PanelSettings(scenario=scenario, policy=name), animate=not args.no_animate)
+        first = click(panel)
+        panel.inputs["seed"].value += 1
+        second = click(panel)
+        print(f"{name:20s} {scenario:8s} {first[0]:16.2f} {first[1]:6.2f} {second[0]:16.2f} {second[1]:6.2f}", flush=True)
+    print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
+
+
+if __name__ == "__main__":
+    main()
