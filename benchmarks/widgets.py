@@ -2,8 +2,8 @@
 
 A click runs one seeded episode, draws its reward decomposition and builds its animation
 (:meth:`mixedtraffic.viz.widgets.RolloutPanel.on_run`). For each policy this prints the wall
-time and the CPU time of the first click (which loads the policy: a checkpoint or a scripted
-class) and of a second click on the next seed. On a busy machine the wall time grows with the
+time of building the panel (which loads the panel's checkpoint, if its policy is a learned one),
+then the wall and CPU time of a first click and of a second click on the next seed. On a busy machine the wall time grows with the
 load while the CPU time does not: the CPU time is what the wall time would be on a quiet machine
 of the same kind (the panel runs on one thread).
 
@@ -40,14 +40,16 @@ def main() -> None:
     if unknown:
         parser.error(f"--policies {unknown} are not panel policies; choose among {available_policies()}")
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-    print(f"{'policy':20s} {'scenario':8s} {'1st click wall s':>16s} {'CPU s':>6s} {'2nd click wall s':>16s} {'CPU s':>6s}")
+    print(f"{'policy':20s} {'scenario':8s} {'panel s':>7s} {'1st click wall s':>16s} {'CPU s':>6s} {'2nd click wall s':>16s} {'CPU s':>6s}")
     for name in args.policies:
         scenario = "exit" if "(exit)" in name else "merge"
+        built = time.perf_counter()
         panel = RolloutPanel(PanelSettings(scenario=scenario, policy=name), animate=not args.no_animate)
+        built = time.perf_counter() - built
         first = click(panel)
         panel.inputs["seed"].value += 1
         second = click(panel)
-        print(f"{name:20s} {scenario:8s} {first[0]:16.2f} {first[1]:6.2f} {second[0]:16.2f} {second[1]:6.2f}", flush=True)
+        print(f"{name:20s} {scenario:8s} {built:7.2f} {first[0]:16.2f} {first[1]:6.2f} {second[0]:16.2f} {second[1]:6.2f}", flush=True)
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

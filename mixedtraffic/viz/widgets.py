@@ -282,6 +282,8 @@ class RolloutPanel:
             raise ValueError(f"controls {unknown} are unknown; choose among {list(CONTROLS)}")
         self.base = settings or PanelSettings()
         self.animate = animate
+        if self.base.policy in LEARNED_POLICIES:
+            POLICIES[self.base.policy]()  # load the checkpoint now (cached): the first click only runs
         self.last_result: PanelResult | None = None
         style = {"description_width": "11em"}
         layout = w.Layout(width="30em")
