@@ -461,6 +461,9 @@ def seeds(args: argparse.Namespace) -> None:
         print(f"mean over training seeds, 95 % t interval ({behaviour} HVs)")
         for label, row in report.get(behaviour, {}).items():
             c, mf, dt = row["C"], row["MF"], row["DT"]
+            if len(row["seeds"]) == 1:  # one seed: no interval over seeds to give
+                print(f"  {label:22s} n=1  C {c[0]:.1f}  MF {mf[0]:.1f}  DT {dt[0]:.1f} (one seed: no interval over seeds)")
+                continue
             print(f"  {label:22s} n={len(row['seeds'])}  C {c[0]:.1f} [{c[1]:.1f}, {c[2]:.1f}]  "
                   f"MF {mf[0]:.1f} [{mf[1]:.1f}, {mf[2]:.1f}]  DT {dt[0]:.1f} [{dt[1]:.1f}, {dt[2]:.1f}]")
         if args.social in arms and args.egoistic in arms:
@@ -469,8 +472,8 @@ def seeds(args: argparse.Namespace) -> None:
             for key in ("MF", "C", "DT") if paired else ():
                 gap = mean_interval(a[s][(behaviour, True)][key] - b[s][(behaviour, True)][key] for s in paired)
                 report[behaviour][f"{args.social} - {args.egoistic} {key}"] = {"seeds": paired, key: _triple(gap)}
-                print(f"  {args.social} − {args.egoistic}, {key}, paired over {len(paired)} seeds: "
-                      f"{gap.value:+.1f} [{gap.low:+.1f}, {gap.high:+.1f}]")
+                interval = f" [{gap.low:+.1f}, {gap.high:+.1f}]" if len(paired) > 1 else " (one seed: no interval)"
+                print(f"  {args.social} − {args.egoistic}, {key}, paired over {len(paired)} seeds: {gap.value:+.1f}{interval}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
