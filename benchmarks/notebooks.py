@@ -4,9 +4,9 @@ The test suite runs every notebook at the smoke budget (``MIXEDTRAFFIC_SMOKE=1``
 limit; the budgets a workshop needs (a notebook at its default parameters in about two minutes
 on a laptop CPU) are measured here instead. For each notebook it prints the wall time of the
 whole run and of its slowest cell, the CPU time the kernel (and any process it started) used,
-and the load of the machine before and after. On a busy machine the wall time grows with the
-load while the CPU time does not: the CPU time of a single-threaded kernel is what the wall time
-would be on a quiet machine of the same kind.
+and the load of the machine before and after. Measure the budgets on a quiet machine: under load
+both times grow, the CPU time too (torch's threads spin while they wait for a core). On the
+2-core machine at load 3–6, notebook 03 took 184 s wall and 119 s of CPU; quiet, 20 s and 27 s.
 
 Run: ``python benchmarks/notebooks.py [--budgets smoke default] [--only 03 05]``.
 """

@@ -3,9 +3,8 @@
 A click runs one seeded episode, draws its reward decomposition and builds its animation
 (:meth:`mixedtraffic.viz.widgets.RolloutPanel.on_run`). For each policy this prints the wall
 time of building the panel (which loads the panel's checkpoint, if its policy is a learned one),
-then the wall and CPU time of a first click and of a second click on the next seed. On a busy machine the wall time grows with the
-load while the CPU time does not: the CPU time is what the wall time would be on a quiet machine
-of the same kind (the panel runs on one thread).
+then the wall and CPU time of a first click and of a second click on the next seed. Measure on
+a quiet machine: under load both grow.
 
 Run: ``python benchmarks/widgets.py [--policies "social (merge)" yielding ...] [--no-animate]``.
 """
