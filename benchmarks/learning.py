@@ -54,8 +54,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -65,7 +67,7 @@ import torch as th
 
 import mixedtraffic  # noqa: F401
 from mixedtraffic.cli.learning import json_object
-from mixedtraffic.evaluation.metrics import Estimate, EvaluationReport, evaluate, mean_interval
+from mixedtraffic.evaluation.metrics import EvaluationReport, evaluate, mean_interval
 from mixedtraffic.learning import SemiSequentialTrainer
 from mixedtraffic.learning.checkpoints import load_policy
 from mixedtraffic.learning.config import TrainingConfig
@@ -388,15 +390,13 @@ def summary(args: argparse.Namespace) -> None:
             print(f"{label:32s} {seed:4d} {test['C']:6.1f} {test['MF']:6.1f} {test['DT']:7.1f}")
         report[label] = {
             "seeds": sorted(tests),
-            **{key: _triple(mean_interval(t[key] for t in tests.values())) for key in ("C", "MF", "DT")},
+            **{key: _over_seeds(t[key] for t in tests.values()) for key in ("C", "MF", "DT")},
         }
     print("\nmean over training seeds, 95% t interval")
     for label, row in report.items():
         c, mf, dt = row["C"], row["MF"], row["DT"]
-        print(
-            f"{label:32s} n={len(row['seeds'])}  C {c[0]:.1f} [{c[1]:.1f}, {c[2]:.1f}]  "
-            f"MF {mf[0]:.1f} [{mf[1]:.1f}, {mf[2]:.1f}]  DT {dt[0]:.1f} [{dt[1]:.1f}, {dt[2]:.1f}]"
-        )
+        print(f"{label:32s} n={len(row['seeds'])}  C {c[0]:.1f}{_bounds(c)}  MF {mf[0]:.1f}{_bounds(mf)}  "
+              f"DT {dt[0]:.1f}{_bounds(dt)}")
     # the criterion: social+mask fails fewer missions than egoistic+mask, and crashes less with the mask
     for first, second, keys in (
         ("social_mask", "egoistic_mask", ("MF", "C")),
@@ -405,12 +405,9 @@ def summary(args: argparse.Namespace) -> None:
         a, b = by_label.get(first, {}), by_label.get(second, {})
         paired = sorted(set(a) & set(b))
         for key in keys if paired else ():
-            gap = mean_interval(a[s][key] - b[s][key] for s in paired)
-            report[f"{first} - {second} {key}"] = {"seeds": paired, key: _triple(gap)}
-            print(
-                f"{first} − {second}, {key}, paired over {len(paired)} seeds: "
-                f"{gap.value:+.1f} pp [{gap.low:+.1f}, {gap.high:+.1f}]"
-            )
+            gap = _over_seeds(a[s][key] - b[s][key] for s in paired)
+            report[f"{first} - {second} {key}"] = {"seeds": paired, key: gap}
+            print(f"{first} − {second}, {key}, paired over {len(paired)} seeds: {gap[0]:+.1f} pp{_bounds(gap, '+')}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
@@ -456,30 +453,40 @@ def seeds(args: argparse.Namespace) -> None:
                 if cells:
                     report.setdefault(behaviour, {})[label] = {
                         "seeds": list(cells),
-                        **{key: _triple(mean_interval(t[key] for t in cells.values())) for key in ("C", "MF", "DT")},
+                        **{key: _over_seeds(t[key] for t in cells.values()) for key in ("C", "MF", "DT")},
                     }
         print(f"mean over training seeds, 95 % t interval ({behaviour} HVs)")
         for label, row in report.get(behaviour, {}).items():
             c, mf, dt = row["C"], row["MF"], row["DT"]
-            if len(row["seeds"]) == 1:  # one seed: no interval over seeds to give
-                print(f"  {label:22s} n=1  C {c[0]:.1f}  MF {mf[0]:.1f}  DT {dt[0]:.1f} (one seed: no interval over seeds)")
-                continue
-            print(f"  {label:22s} n={len(row['seeds'])}  C {c[0]:.1f} [{c[1]:.1f}, {c[2]:.1f}]  "
-                  f"MF {mf[0]:.1f} [{mf[1]:.1f}, {mf[2]:.1f}]  DT {dt[0]:.1f} [{dt[1]:.1f}, {dt[2]:.1f}]")
+            print(f"  {label:22s} n={len(row['seeds'])}  C {c[0]:.1f}{_bounds(c)}  MF {mf[0]:.1f}{_bounds(mf)}  "
+                  f"DT {dt[0]:.1f}{_bounds(dt)}")
         if args.social in arms and args.egoistic in arms:
             a, b = arms[args.social], arms[args.egoistic]
             paired = sorted(s for s in set(a) & set(b) if (behaviour, True) in a[s] and (behaviour, True) in b[s])
             for key in ("MF", "C", "DT") if paired else ():
-                gap = mean_interval(a[s][(behaviour, True)][key] - b[s][(behaviour, True)][key] for s in paired)
-                report[behaviour][f"{args.social} - {args.egoistic} {key}"] = {"seeds": paired, key: _triple(gap)}
-                interval = f" [{gap.low:+.1f}, {gap.high:+.1f}]" if len(paired) > 1 else " (one seed: no interval)"
-                print(f"  {args.social} − {args.egoistic}, {key}, paired over {len(paired)} seeds: {gap.value:+.1f}{interval}")
+                gap = _over_seeds(a[s][(behaviour, True)][key] - b[s][(behaviour, True)][key] for s in paired)
+                report[behaviour][f"{args.social} - {args.egoistic} {key}"] = {"seeds": paired, key: gap}
+                print(f"  {args.social} − {args.egoistic}, {key}, paired over {len(paired)} seeds: "
+                      f"{gap[0]:+.1f}{_bounds(gap, '+')}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
 
-def _triple(estimate: Estimate) -> tuple[float, float, float]:
+def _over_seeds(values: Iterable[float]) -> tuple[float, float, float]:
+    """Mean over training seeds with its 95 % t interval; the bounds are nan for one seed, which
+    gives no interval (``mean_interval`` would give a zero-width one)."""
+    data = list(values)
+    estimate = mean_interval(data)
+    if len(data) == 1:
+        return estimate.value, math.nan, math.nan
     return estimate.value, estimate.low, estimate.high
+
+
+def _bounds(estimate: tuple[float, float, float], sign: str = "") -> str:
+    """`` [low, high]`` of an :func:`_over_seeds` triple, or a note that one seed gives none."""
+    if math.isnan(estimate[1]):
+        return " (one seed: no interval)"
+    return f" [{estimate[1]:{sign}.1f}, {estimate[2]:{sign}.1f}]"
 
 
 def _line(report: EvaluationReport) -> str:

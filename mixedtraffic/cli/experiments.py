@@ -29,6 +29,7 @@ from mixedtraffic.experiments.studies import (
 
 __all__ = ["add_report_parser", "add_sweep_parser"]
 
+
 def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``sweep`` to an argparse sub-parser collection; sets ``func``."""
     parser: argparse.ArgumentParser = subparsers.add_parser("sweep", help="run a study of paper §9 as a job sweep")
