@@ -468,3 +468,33 @@ def test_a_resumed_run_goes_on_exactly_as_the_uninterrupted_one(tmp_path: Path, 
     assert resumed.model.num_timesteps == whole.model.num_timesteps
     for a, b in zip(resumed.model.q_net.parameters(), whole.model.q_net.parameters(), strict=True):
         assert th.allclose(a, b, rtol=0, atol=1e-6), "the resumed network learned as the uninterrupted one"
+
+
+def test_snapshots_keep_each_checkpoints_policy_and_change_nothing_learned(tmp_path: Path) -> None:
+    import torch as th
+
+    from mixedtraffic.learning.checkpoints import REPLAY
+    from mixedtraffic.learning.training import snapshot_folder
+
+    config = TrainingConfig(episodes=5, **SMALL, dqn=DQN, seed=2)  # a checkpoint every 2 episodes
+    plain = run_training(config, tmp_path / "plain", progress=False)
+    args = add_train_parser(argparse.ArgumentParser().add_subparsers()).parse_args(
+        ["--episodes", "5", "--out", "x", "--keep-snapshots"]
+    )
+    assert training_config(args).keep_snapshots
+    kept = run_training(TrainingConfig(**{**config.to_json(), "keep_snapshots": True}), tmp_path / "kept", progress=False)
+    assert not (tmp_path / "plain" / "snapshots").exists()
+    folders = sorted(p.name for p in (tmp_path / "kept" / "snapshots").iterdir())
+    assert folders == ["episode-00002", "episode-00004"]
+    assert snapshot_folder(tmp_path / "kept", 2).name == "episode-00002"
+    env = gym.make(config.env_id, config=config.env_config())
+    for episodes in (2, 4):
+        folder = snapshot_folder(tmp_path / "kept", episodes)
+        assert not (folder / REPLAY).exists()  # the policy only
+        _, card = load_policy(folder, env)
+        assert card["progress"]["episodes"] == episodes and card["config"]["keep_snapshots"]
+    assert (tmp_path / "kept" / "episodes.csv").read_text() == (tmp_path / "plain" / "episodes.csv").read_text()
+    for a, b in zip(kept.model.q_net.parameters(), plain.model.q_net.parameters(), strict=True):
+        assert th.allclose(a, b, rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match="keep_snapshots"):
+        TrainingConfig(keep_snapshots="yes")  # type: ignore[arg-type]

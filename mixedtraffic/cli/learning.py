@@ -92,6 +92,12 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--unsafe-reward", type=float, default=None, help="r_unsafe of unsafe pairs (default -5)")
     parser.add_argument("--checkpoint-every", type=int, default=500, help="episodes between checkpoints")
     parser.add_argument(
+        "--keep-snapshots",
+        action="store_true",
+        help="also keep each checkpoint's policy in <out>/snapshots/episode-N (a few MB each), "
+        "to choose one on validation episodes",
+    )
+    parser.add_argument(
         "--social",
         type=json_object,
         default={},
@@ -164,6 +170,7 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "rotation_steps": args.rotation_steps,
         "share_experience": args.share_experience,
         "checkpoint_every": args.checkpoint_every,
+        "keep_snapshots": args.keep_snapshots,
         "dqn": dqn,
         "social": args.social,
     }

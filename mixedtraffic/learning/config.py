@@ -51,6 +51,9 @@ class TrainingConfig:
         see environment.md, "CPU defaults")
     :param share_experience: store the partners' transitions too
     :param checkpoint_every: episodes between checkpoints
+    :param keep_snapshots: also keep each periodic checkpoint's policy (network and card, no
+        replay buffer) in ``<out>/snapshots/episode-NNNNN``, to choose a checkpoint on
+        validation episodes afterwards; it does not change what is learned
     :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
     :param social: keyword arguments of :func:`mixedtraffic.rewards.social_sum`, the social sum
         of the reward (empty: the default social sum)
@@ -74,6 +77,7 @@ class TrainingConfig:
     train_freq: int = 2  # [env steps]; chosen by `benchmarks/learning.py cpu-defaults` (environment.md)
     share_experience: bool = False
     checkpoint_every: int = 500  # [episodes]
+    keep_snapshots: bool = False
     dqn: dict[str, Any] = field(default_factory=dict)
     social: dict[str, Any] = field(default_factory=dict)
 
@@ -91,6 +95,8 @@ class TrainingConfig:
                 isinstance(value, bool) or not isinstance(value, int) or value < 1
             ):
                 raise ValueError(f"{name}={value!r} must be a positive integer")
+        if not isinstance(self.keep_snapshots, bool):
+            raise ValueError(f"keep_snapshots={self.keep_snapshots!r} must be True or False")
         if not 0 <= self.phi_degrees <= 90:
             raise ValueError(f"phi_degrees={self.phi_degrees!r} must lie in [0, 90] [°]")
         if not self.safety_threshold >= 0:

@@ -8,7 +8,9 @@
 - ``episodes.csv``: one line per training episode (learner, return, length, crash, mission, ε);
 - a resumable checkpoint in ``<out>/checkpoint`` every ``checkpoint_every`` episodes, and the
   final one in ``<out>/final``. With ``resume=True`` a run restarts from ``<out>/checkpoint``
-  and continues to its budget.
+  and continues to its budget. With ``keep_snapshots`` each periodic checkpoint's policy also
+  stays in ``<out>/snapshots/episode-NNNNN`` (network and card, a few MB), for choosing a
+  checkpoint on validation episodes afterwards.
 """
 
 from __future__ import annotations
@@ -31,7 +33,12 @@ from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
 from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
 
-__all__ = ["TrainingMonitor", "run_training"]
+__all__ = ["TrainingMonitor", "run_training", "snapshot_folder"]
+
+
+def snapshot_folder(out: str | Path, episodes: int) -> Path:
+    """Where a run keeps the snapshot of its policy after ``episodes`` training episodes."""
+    return Path(out) / "snapshots" / f"episode-{episodes:05d}"
 
 class TrainingMonitor(BaseCallback):
     """Progress bar, per-episode CSV log and periodic checkpoints.
@@ -96,6 +103,9 @@ class TrainingMonitor(BaseCallback):
         if model.completed_episodes - self.last_saved >= self.config.checkpoint_every:
             self.last_saved = model.completed_episodes
             save_checkpoint(self.out / "checkpoint", self.trainer, self.config.to_json())
+            if self.config.keep_snapshots:
+                snapshot = snapshot_folder(self.out, model.completed_episodes)
+                save_checkpoint(snapshot, self.trainer, self.config.to_json(), resumable=False)
 
     def _end_episode(self, model: SafeDQN, info: dict[str, Any]) -> None:
         crashed = bool(info["crashed"])
@@ -172,7 +182,7 @@ def run_training(
     if resume and (checkpoint / "model.zip").is_file():
         card = restore_trainer(trainer, checkpoint)
         saved = TrainingConfig.from_json(card["config"]).to_json()
-        budget = {"episodes", "steps", "checkpoint_every"}
+        budget = {"episodes", "steps", "checkpoint_every", "keep_snapshots"}
         changed = sorted(k for k, v in config.to_json().items() if saved.get(k) != v and k not in budget)
         if changed:
             warnings.warn(f"resuming {str(checkpoint)!r} with changed settings {changed}", stacklevel=2)
