@@ -34,8 +34,16 @@ social_mask − the same policy tested without the mask (C).
 arm, and prints per behaviour each seed's C %, MF %, DT with 95 % intervals, their mean over
 seeds with a 95 % t interval and the paired per-seed gaps social − egoistic (results/full-method).
 
+``snapshots``: for training runs made with ``mixedtraffic train --keep-snapshots``, tests every
+snapshot (``<run>/snapshots/episode-N``) and the final policy on the same validation episodes
+(``--seed``, 200000 by default: not the test seeds) under each ``--behaviours``, mask on, and
+prints MF % and C % with 95 % Wilson intervals per snapshot and the snapshot with the lowest
+score (mean MF + mean C over the behaviours). Each result is written next to its snapshot as
+``val-<behaviour>-<seed>x<episodes>.json`` as soon as it is done, and reused by a rerun.
+
 Run::
 
+    python benchmarks/learning.py snapshots runs/merge-social-vm-s3 [--behaviours aggressive] [--episodes 60]
     python benchmarks/learning.py seeds social=runs/merge-social-vm-s0 egoistic=runs/merge-egoistic-vm-s0 \
         social=runs/merge-social-vm-s1 egoistic=runs/merge-egoistic-vm-s1 [--json seeds.json]
 
@@ -472,6 +480,49 @@ def seeds(args: argparse.Namespace) -> None:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
 
+def snapshots(args: argparse.Namespace) -> None:
+    th.set_num_threads(1)
+    report: dict[str, Any] = {}
+    for run in map(Path, args.runs):
+        folders = sorted((run / "snapshots").glob("episode-*"))
+        if not folders:
+            raise SystemExit(f"snapshots: {run} has no snapshots/episode-* (train it with --keep-snapshots)")
+        def episodes_of(folder: Path) -> int:
+            return int(json.loads((folder / "checkpoint.json").read_text())["progress"]["episodes"])
+
+        if (run / "final").is_dir() and episodes_of(run / "final") != episodes_of(folders[-1]):
+            folders.append(run / "final")  # unless the last snapshot is the final policy
+        rows: dict[str, dict[str, Any]] = {}
+        for folder in folders:
+            card = json.loads((folder / "checkpoint.json").read_text())
+            saved = TrainingConfig.from_json(card["config"])
+            row: dict[str, Any] = {"episodes": int(card["progress"]["episodes"])}
+            for behaviour in args.behaviours:
+                path = folder / f"val-{behaviour}-{args.seed}x{args.episodes}.json"
+                if not path.exists():
+                    config = TrainingConfig(**{**saved.to_json(), "behaviour": behaviour})
+                    env = gym.make(config.env_id, config=config.env_config())
+                    policy, _ = load_policy(folder, env)
+                    env.close()
+                    result = evaluate(policy, config.env_id, config.env_config(), args.episodes, args.seed)
+                    path.write_text(json.dumps(result.summary(), indent=2))
+                row[behaviour] = json.loads(path.read_text())
+            row["score"] = float(np.mean([row[b]["MF"] + row[b]["C"] for b in args.behaviours]))
+            rows[folder.name] = row
+            cells = "  ".join(
+                f"{b}: MF {row[b]['MF']:5.1f} [{row[b]['MF_low']:4.1f}, {row[b]['MF_high']:5.1f}]  C {row[b]['C']:4.1f}"
+                for b in args.behaviours
+            )
+            print(f"{run.name} {folder.name:14s} ({row['episodes']:5d} episodes)  {cells}  score {row['score']:5.1f}",
+                  flush=True)
+        best = min(rows, key=lambda name: rows[name]["score"])
+        print(f"{run.name}: lowest score {rows[best]['score']:.1f} at {best} "
+              f"({args.episodes} validation episodes from seed {args.seed}, {', '.join(args.behaviours)} HVs)")
+        report[str(run)] = {"best": best, "snapshots": rows}
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2))
+
+
 def _over_seeds(values: Iterable[float]) -> tuple[float, float, float]:
     """Mean over training seeds with its 95 % t interval; the bounds are nan for one seed, which
     gives no interval (``mean_interval`` would give a zero-width one)."""
@@ -549,9 +600,16 @@ def main() -> None:
     e.add_argument("--social", default="social", help="arm whose paired gaps are taken ...")
     e.add_argument("--egoistic", default="egoistic", help="... against this arm")
     e.add_argument("--json", help="also write the means and the paired gaps to this file")
+    n = sub.add_parser("snapshots")
+    n.add_argument("runs", nargs="+", help="training run folders made with `mixedtraffic train --keep-snapshots`")
+    n.add_argument("--behaviours", nargs="+", default=["aggressive"],
+                   choices=["aggressive", "moderate", "conservative", "mixed"])
+    n.add_argument("--episodes", type=int, default=60, help="validation episodes per behaviour")
+    n.add_argument("--seed", type=int, default=200_000, help="seed of the first validation episode")
+    n.add_argument("--json", help="also write every snapshot's results and the best one to this file")
     args = parser.parse_args()
     {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults, "curves": curves,
-     "seeds": seeds}[
+     "seeds": seeds, "snapshots": snapshots}[
         args.what
     ](args)
 
