@@ -76,8 +76,9 @@ import torch as th
 import mixedtraffic  # noqa: F401
 from mixedtraffic.cli.learning import json_object
 from mixedtraffic.evaluation.metrics import EvaluationReport, evaluate, mean_interval
+from mixedtraffic.experiments.runs import situation_config
 from mixedtraffic.learning import SemiSequentialTrainer
-from mixedtraffic.learning.checkpoints import load_policy
+from mixedtraffic.learning.checkpoints import load_policy, read_card
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
@@ -487,23 +488,20 @@ def snapshots(args: argparse.Namespace) -> None:
         folders = sorted((run / "snapshots").glob("episode-*"))
         if not folders:
             raise SystemExit(f"snapshots: {run} has no snapshots/episode-* (train it with --keep-snapshots)")
-        def episodes_of(folder: Path) -> int:
-            return int(json.loads((folder / "checkpoint.json").read_text())["progress"]["episodes"])
-
-        if (run / "final").is_dir() and episodes_of(run / "final") != episodes_of(folders[-1]):
-            folders.append(run / "final")  # unless the last snapshot is the final policy
+        cards = {folder: read_card(folder) for folder in folders}
+        final = run / "final"
+        final_card = read_card(final) if final.is_dir() else None
+        if final_card and final_card["progress"]["episodes"] != cards[folders[-1]]["progress"]["episodes"]:
+            cards[final] = final_card  # unless the last snapshot is the final policy
         rows: dict[str, dict[str, Any]] = {}
-        for folder in folders:
-            card = json.loads((folder / "checkpoint.json").read_text())
-            saved = TrainingConfig.from_json(card["config"])
+        for folder, card in cards.items():
             row: dict[str, Any] = {"episodes": int(card["progress"]["episodes"])}
+            policy = None
             for behaviour in args.behaviours:
                 path = folder / f"val-{behaviour}-{args.seed}x{args.episodes}.json"
                 if not path.exists():
-                    config = TrainingConfig(**{**saved.to_json(), "behaviour": behaviour})
-                    env = gym.make(config.env_id, config=config.env_config())
-                    policy, _ = load_policy(folder, env)
-                    env.close()
+                    policy = policy or load_policy(folder)[0]
+                    config = situation_config(card["config"], {"behaviour": behaviour})
                     result = evaluate(policy, config.env_id, config.env_config(), args.episodes, args.seed)
                     path.write_text(json.dumps(result.summary(), indent=2))
                 row[behaviour] = json.loads(path.read_text())

@@ -40,6 +40,7 @@ def snapshot_folder(out: str | Path, episodes: int) -> Path:
     """Where a run keeps the snapshot of its policy after ``episodes`` training episodes."""
     return Path(out) / "snapshots" / f"episode-{episodes:05d}"
 
+
 class TrainingMonitor(BaseCallback):
     """Progress bar, per-episode CSV log and periodic checkpoints.
 
