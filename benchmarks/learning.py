@@ -41,8 +41,20 @@ prints MF % and C % with 95 % Wilson intervals per snapshot and the snapshot wit
 score (mean MF + mean C over the behaviours). Each result is written next to its snapshot as
 ``val-<behaviour>-<seed>x<episodes>.json`` as soon as it is done, and reused by a rerun.
 
+``levels``: H1 (paper §9) on trained checkpoints: tests each run's final policy, mask on, at
+graded HV aggressiveness levels (0 conservative, 1 aggressive; lateral = longitudinal) and,
+with ``--grid``, at lateral × longitudinal pairs, on the same seeded episodes, and prints per
+level the mean over training seeds of C %, MF %, DT of each arm, and the gains of social over
+egoistic AVs paired by training seed: PG_safety = C(egoistic) − C(social) [pp], PG_efficiency =
+(DT(social) − DT(egoistic)) / DT(egoistic) [%] and the mission gain MF(egoistic) − MF(social)
+[pp], each with a 95 % t interval, and each gain's least-squares slope over the levels (per seed,
+then its mean and t interval). Each result is written to ``<run>/levels/`` as soon as it is done,
+and reused by a rerun.
+
 Run::
 
+    python benchmarks/learning.py levels social=runs/merge-social-vm-s0 egoistic=runs/merge-egoistic-vm-s0 ... \
+        [--levels 0 0.25 0.5 0.75 1] [--grid 0 0.5 1] [--episodes 300] [--json levels.json] [--png levels.png]
     python benchmarks/learning.py snapshots runs/merge-social-vm-s3 [--behaviours aggressive] [--episodes 60]
     python benchmarks/learning.py seeds social=runs/merge-social-vm-s0 egoistic=runs/merge-egoistic-vm-s0 \
         social=runs/merge-social-vm-s1 egoistic=runs/merge-egoistic-vm-s1 [--json seeds.json]
@@ -521,6 +533,131 @@ def snapshots(args: argparse.Namespace) -> None:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
 
+GAINS = {  # gain -> (label, social-over-egoistic gain from the two arms' test summaries)
+    "PG_safety": ("PG_safety pp", lambda s, e: e["C"] - s["C"]),
+    "PG_efficiency": ("PG_efficiency %", lambda s, e: 100 * (s["DT"] - e["DT"]) / e["DT"]),
+    "MF_gain": ("MF gain pp", lambda s, e: e["MF"] - s["MF"]),
+}
+
+
+def _level_result(run: Path, card: dict[str, Any], cell: tuple[float, float], episodes: int, seed: int,
+                  cache: dict[str, Any]) -> dict[str, Any]:
+    """The test summary of ``run``'s final policy at (lateral, longitudinal) = ``cell``, mask on:
+    read from ``<run>/levels/``, or measured there (the policy loads once per run, in ``cache``)."""
+    lateral, longitudinal = cell
+    path = run / "levels" / f"lat{lateral:g}-lon{longitudinal:g}-{seed}x{episodes}.json"
+    if not path.exists():
+        if "policy" not in cache:
+            cache["policy"] = load_policy(run / "final")[0]
+        behaviour = {"lateral": lateral, "longitudinal": longitudinal}
+        config = situation_config(card["config"], {"behaviour": behaviour})
+        result = evaluate(cache["policy"], config.env_id, config.env_config(), episodes, seed)
+        path.parent.mkdir(exist_ok=True)
+        temporary = path.with_suffix(".tmp")
+        temporary.write_text(json.dumps(result.summary(), indent=2))
+        os.replace(temporary, path)
+    summary: dict[str, Any] = json.loads(path.read_text())
+    return summary
+
+
+def levels(args: argparse.Namespace) -> None:
+    th.set_num_threads(1)
+    for value in [*args.levels, *args.grid]:
+        if not 0.0 <= value <= 1.0:
+            raise SystemExit(f"levels: every level must lie in [0, 1], got {value:g}")
+    diagonal = [(v, v) for v in args.levels]
+    off = [(a, o) for a in args.grid for o in args.grid if (a, o) not in diagonal]
+    cells = [(cell, args.episodes) for cell in diagonal] + [(cell, args.grid_episodes) for cell in off]
+    # arm -> training seed -> cell -> test summary
+    arms: dict[str, dict[int, dict[tuple[float, float], dict[str, Any]]]] = {}
+    for spec in args.runs:
+        arm, _, folder = spec.partition("=")
+        if not folder:
+            raise SystemExit(f"levels: {spec!r} must be ARM=FOLDER (e.g. social=runs/merge-social-vm-s0)")
+        run = Path(folder)
+        if not (run / "final").is_dir():
+            raise SystemExit(f"levels: {run} has no final/ policy (a finished `mixedtraffic train` run)")
+        card = read_card(run / "final")
+        seed = int(card["config"]["seed"])
+        if seed in arms.setdefault(arm, {}):
+            raise SystemExit(f"levels: arm {arm!r} has training seed {seed} twice")
+        cache: dict[str, Any] = {}
+        arms[arm][seed] = {}
+        for cell, episodes in cells:
+            arms[arm][seed][cell] = _level_result(run, card, cell, episodes, args.seed, cache)
+            t = arms[arm][seed][cell]
+            print(f"{arm:9s} seed {seed}  lateral {cell[0]:g} longitudinal {cell[1]:g}  n={t['episodes']}  "
+                  f"C {t['C']:5.1f} [{t['C_low']:4.1f}, {t['C_high']:4.1f}]  "
+                  f"MF {t['MF']:5.1f} [{t['MF_low']:4.1f}, {t['MF_high']:5.1f}]  DT {t['DT']:6.1f}", flush=True)
+    for needed in (args.social, args.egoistic):
+        if needed not in arms:
+            raise SystemExit(f"levels: no run of arm {needed!r} (give {needed}=FOLDER)")
+    social, egoistic = arms[args.social], arms[args.egoistic]
+    paired = sorted(set(social) & set(egoistic))
+    if not paired:
+        raise SystemExit(f"levels: arms {args.social!r} and {args.egoistic!r} share no training seed")
+    print(f"\nmask on, {args.episodes} episodes per level from seed {args.seed}; mean over training seeds "
+          f"{paired} with 95 % t intervals; gains paired by seed")
+    header = "".join(f"  {GAINS[g][0]:>26s}" for g in GAINS)
+    print(f"{'level':>5s}  {'C % soc / ego':>13s}  {'MF % soc / ego':>14s}  {'DT m soc / ego':>15s}{header}")
+    report: dict[str, Any] = {"seeds": paired, "episodes": args.episodes, "seed": args.seed, "levels": {}, "grid": {}}
+
+    def row(cell: tuple[float, float]) -> dict[str, Any]:
+        means = {f"{key}_{arm}": _over_seeds(runs[s][cell][key] for s in paired)
+                 for arm, runs in ((args.social, social), (args.egoistic, egoistic)) for key in ("C", "MF", "DT")}
+        gains = {g: _over_seeds(gain(social[s][cell], egoistic[s][cell]) for s in paired)
+                 for g, (_, gain) in GAINS.items()}
+        return {**means, **gains}
+
+    for cell, _ in cells[: len(diagonal)]:
+        r = report["levels"][f"{cell[0]:g}"] = row(cell)
+        soc, ego = args.social, args.egoistic
+        gains = "".join(f"  {r[g][0]:+7.1f}{_bounds(r[g], '+'):>19s}" for g in GAINS)
+        print(f"{cell[0]:5g}  {r['C_' + soc][0]:5.1f} / {r['C_' + ego][0]:5.1f}  "
+              f"{r['MF_' + soc][0]:6.1f} / {r['MF_' + ego][0]:5.1f}  {r['DT_' + soc][0]:6.1f} / {r['DT_' + ego][0]:6.1f}"
+              f"{gains}")
+    if len(diagonal) > 1:
+        x = np.array(args.levels, dtype=float)
+        for g, (label, gain) in GAINS.items():
+            slopes = [float(np.polyfit(x, [gain(social[s][c], egoistic[s][c]) for c, _ in cells[: len(diagonal)]], 1)[0])
+                      for s in paired]
+            slope = report.setdefault("slopes", {})[g] = _over_seeds(slopes)
+            print(f"slope of {label} over the levels (per unit level): {slope[0]:+.1f}{_bounds(slope, '+')}  "
+                  f"per seed: {', '.join(f'{v:+.1f}' for v in slopes)}")
+    if args.grid:
+        print(f"\nlateral x longitudinal grid ({args.grid_episodes} episodes off the diagonal): "
+              "PG_safety pp and MF gain pp, mean over seeds [95 % t interval]")
+        for lateral in args.grid:
+            for longitudinal in args.grid:
+                cell = (lateral, longitudinal)
+                r = report["grid"][f"{lateral:g},{longitudinal:g}"] = row(cell)
+                print(f"  lateral {lateral:g} longitudinal {longitudinal:g}:  PG_safety {r['PG_safety'][0]:+5.1f}"
+                      f"{_bounds(r['PG_safety'], '+')}  MF gain {r['MF_gain'][0]:+5.1f}{_bounds(r['MF_gain'], '+')}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2))
+    if args.png:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        figure, axes = plt.subplots(1, len(GAINS), figsize=(4.2 * len(GAINS), 3.4))
+        for axis, (g, (label, _)) in zip(axes, GAINS.items(), strict=True):
+            values = [report["levels"][f"{v:g}"][g] for v in args.levels]
+            mean = np.array([v[0] for v in values])
+            axis.plot(args.levels, mean, "o-", color="C0")
+            if len(paired) > 1:
+                axis.fill_between(args.levels, [v[1] for v in values], [v[2] for v in values], color="C0", alpha=0.2,
+                                  label=f"95 % t interval, {len(paired)} seeds")
+                axis.legend(fontsize=8)
+            axis.axhline(0, color="grey", lw=0.8)
+            axis.set_xlabel("HV aggressiveness level")
+            axis.set_ylabel(label)
+        figure.tight_layout()
+        figure.savefig(args.png, dpi=120)
+        print(f"figure: {args.png}")
+
+
 def _over_seeds(values: Iterable[float]) -> tuple[float, float, float]:
     """Mean over training seeds with its 95 % t interval; the bounds are nan for one seed, which
     gives no interval (``mean_interval`` would give a zero-width one)."""
@@ -605,9 +742,21 @@ def main() -> None:
     n.add_argument("--episodes", type=int, default=60, help="validation episodes per behaviour")
     n.add_argument("--seed", type=int, default=200_000, help="seed of the first validation episode")
     n.add_argument("--json", help="also write every snapshot's results and the best one to this file")
+    v = sub.add_parser("levels")
+    v.add_argument("runs", nargs="+", help="ARM=FOLDER: finished training runs (one per arm and training seed)")
+    v.add_argument("--levels", type=float, nargs="+", default=[0.0, 0.25, 0.5, 0.75, 1.0],
+                   help="aggressiveness levels in [0, 1] (lateral = longitudinal)")
+    v.add_argument("--grid", type=float, nargs="*", default=[], help="also the lateral x longitudinal grid of these levels")
+    v.add_argument("--episodes", type=int, default=300, help="test episodes per level")
+    v.add_argument("--grid-episodes", type=int, default=200, help="test episodes per grid cell off the diagonal")
+    v.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
+    v.add_argument("--social", default="social", help="arm whose gains are taken ...")
+    v.add_argument("--egoistic", default="egoistic", help="... over this arm")
+    v.add_argument("--json", help="also write the table, the slopes and the grid to this file")
+    v.add_argument("--png", help="also plot each gain against the level to this file")
     args = parser.parse_args()
     {"throughput": throughput, "quality": quality, "summary": summary, "cpu-defaults": cpu_defaults, "curves": curves,
-     "seeds": seeds, "snapshots": snapshots}[
+     "seeds": seeds, "snapshots": snapshots, "levels": levels}[
         args.what
     ](args)
 
