@@ -85,7 +85,12 @@ plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]"
 # parameter (`behaviours.graded`), so their bars reuse the episodes above and only level 0.5
 # runs here. At the default parameters only the aggressive end separates them (social 40 %,
 # egoistic 100 %); at 0 and 0.5 both fail 0–30 % and ten episodes do not tell them apart (at
-# 0.5 the egoistic AVs failed none, the social ones 2 of 10).
+# 0.5 the egoistic AVs failed none, the social ones 2 of 10). On 300 episodes per level the same
+# pair fails 18.7 % [14.7, 23.5] (social) against 3.3 % [1.8, 6.0] (egoistic) at level 0.5: in
+# the middle of the scale the merging human gets in by itself, and the social AVs' room-making
+# gets in its way. Over four training seeds per arm, the social AVs' mission gain (egoistic MF
+# minus social MF) is +14.0 pp at level 0, −13.6 pp at 0.5 and +45.5 pp at 1: largest at the
+# aggressive end, but not growing steadily (`results/full-method/sensitivity.md`).
 
 # %%
 LEVELS = {"conservative": "0.0", "aggressive": "1.0"}  # graded(0) and graded(1): the presets
@@ -114,4 +119,4 @@ RolloutPanel(PanelSettings(policy=DEFAULT_LEARNED, behaviour="aggressive"),
 #    `{"lateral": 1, "longitudinal": 0}` with `{"lateral": 0, "longitudinal": 1}`.
 # 2. Repeat the comparison in the exit scenario (`scenario="exit"`). Is the pattern the same?
 # 3. The paper's performance gain is PG = C(egoistic) − C(social). Compute a mission-failure
-#    version of it per behaviour from `share_table` and check that it grows with aggressiveness.
+#    version of it per behaviour from `share_table` and check whether it grows with aggressiveness.
