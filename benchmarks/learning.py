@@ -433,13 +433,26 @@ def summary(args: argparse.Namespace) -> None:
         Path(args.json).write_text(json.dumps(report, indent=2))
 
 
-def _test_summaries(folder: Path) -> dict[tuple[str, bool], dict[str, Any]]:
-    """(behaviour, mask) -> the summary.json of ``mixedtraffic evaluate --out <folder>/test-<behaviour>[-nomask]``."""
+def _test_summaries(folder: Path, prefix: str = "") -> dict[tuple[str, bool], dict[str, Any]]:
+    """(behaviour, mask) -> the summary.json of ``mixedtraffic evaluate --out <folder>/<prefix>test-<behaviour>[-nomask]``."""
     found = {}
-    for path in sorted(folder.glob("test-*/summary.json")):
+    for path in sorted(folder.glob(f"{prefix}test-*/summary.json")):
         summary = json.loads(path.read_text())
         found[(summary["situation"]["behaviour"], bool(summary["mask"]))] = summary
     return found
+
+
+def _chosen_prefix(folder: Path) -> str:
+    """The test folders' prefix of the run's snapshot chosen on validation (``snapshots --json``
+    written to ``<folder>/snapshots-validation.json``): ``snapshot-N-`` for ``episode-N``, none
+    when the final policy scored best."""
+    path = folder / "snapshots-validation.json"
+    if not path.is_file():
+        raise SystemExit(f"seeds --chosen: {folder} has no snapshots-validation.json "
+                         f"(run `benchmarks/learning.py snapshots {folder} --json {path}` first)")
+    (result,) = json.loads(path.read_text()).values()
+    best = result["best"]
+    return "" if best == "final" else f"snapshot-{best.removeprefix('episode-')}-"
 
 
 def seeds(args: argparse.Namespace) -> None:
@@ -449,9 +462,10 @@ def seeds(args: argparse.Namespace) -> None:
         arm, _, folder = spec.partition("=")
         if not folder:
             raise SystemExit(f"seeds: {spec!r} must be ARM=FOLDER (e.g. social=runs/merge-social-vm-s0)")
-        tests = _test_summaries(Path(folder))
+        prefix = _chosen_prefix(Path(folder)) if args.chosen else ""
+        tests = _test_summaries(Path(folder), prefix)
         if not tests:
-            raise SystemExit(f"seeds: {folder} has no test-*/summary.json (run `mixedtraffic evaluate --out` first)")
+            raise SystemExit(f"seeds: {folder} has no {prefix}test-*/summary.json (run `mixedtraffic evaluate --out` first)")
         seed = int(json.loads((Path(folder) / "config.json").read_text())["seed"])
         if seed in arms.setdefault(arm, {}):
             raise SystemExit(f"seeds: arm {arm!r} has training seed {seed} twice")
@@ -735,6 +749,9 @@ def main() -> None:
     e.add_argument("--social", default="social", help="arm whose paired gaps are taken ...")
     e.add_argument("--egoistic", default="egoistic", help="... against this arm")
     e.add_argument("--json", help="also write the means and the paired gaps to this file")
+    e.add_argument("--chosen", action="store_true",
+                   help="use each run's snapshot chosen on validation (snapshots-validation.json), "
+                        "tested into FOLDER/snapshot-N-test-*, instead of its final checkpoint's FOLDER/test-*")
     n = sub.add_parser("snapshots")
     n.add_argument("runs", nargs="+", help="training run folders made with `mixedtraffic train --keep-snapshots`")
     n.add_argument("--behaviours", nargs="+", default=["aggressive"],
