@@ -156,3 +156,92 @@ def test_sweep_budgets_must_be_positive(capsys: pytest.CaptureFixture[str]) -> N
         with pytest.raises(SystemExit):
             main(["sweep", "comparison", "--out", "x", option, "0"])
         assert "must be >= 1, got 0" in capsys.readouterr().err
+
+
+def _capture_sweep(monkeypatch: pytest.MonkeyPatch) -> dict[str, object]:
+    """Make ``run_study`` record the budget it gets instead of running anything."""
+    import mixedtraffic.cli.experiments as commands
+
+    seen: dict[str, object] = {}
+
+    def run_study(study: str, budget: object, *args: object, **kwargs: object) -> dict[str, object]:
+        seen.update(study=study, budget=budget)
+        return {"ran": [], "skipped": [], "failures": {}}
+
+    monkeypatch.setattr(commands, "run_study", run_study)
+    return seen
+
+
+def test_sweep_seeds_and_settings_reach_the_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    from mixedtraffic.cli import main
+    from mixedtraffic.experiments.studies import study_budget
+
+    seen = _capture_sweep(monkeypatch)
+    argv = ["sweep", "transfer", "--budget", "paper", "--out", "x", "--train-episodes", "1000", "--seeds", "3", "1",
+            "--set", "source_episodes=500", "--set", "window=100", "--set", "phi_degrees=30"]  # fmt: skip
+    assert main(argv) == 0
+    expected = study_budget("transfer", "paper").scaled(
+        train_episodes=1000, seeds=(3, 1), source_episodes=500, window=100, phi_degrees=30.0
+    )
+    assert seen["budget"] == expected
+    assert main(["sweep", "adaptation", "--out", "x"]) == 0  # nothing given: the named budget as it is
+    assert seen["budget"] == study_budget("adaptation", "course")
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        (["--set", "window=abc"], "--set window=abc: window takes an integer"),
+        (["--set", "window=0"], "--set window=0: window must be >= 1"),
+        (["--set", "foo=1"], "--set foo: not a setting of the transfer budget; choose one of ["),
+        (["--set", "dqn=1"], "--set dqn: not a setting of the transfer budget"),
+        (["--set", "seeds=1"], "--set seeds: use --seeds instead"),
+        (["--set", "train_episodes=5"], "--set train_episodes: use --train-episodes instead"),
+        (["--seeds", "0", "0"], "--seeds 0 0: a seed is repeated"),
+        (["--set", "phi_degrees=120"], "phi_degrees=120.0 must lie in [0, 90]"),
+    ],
+)
+def test_bad_sweep_settings_name_the_field_and_run_nothing(
+    option: list[str], message: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mixedtraffic.cli import main
+
+    seen = _capture_sweep(monkeypatch)
+    assert main(["sweep", "transfer", "--out", "x", *option]) == 2
+    assert message in capsys.readouterr().err
+    assert seen == {}
+
+
+@pytest.mark.parametrize(("option", "message"), [("--seeds", "must be >= 0, got -1"), ("--set", "is not FIELD=VALUE")])
+def test_malformed_sweep_options_are_usage_errors(option: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from mixedtraffic.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["sweep", "transfer", "--out", "x", option, "-1" if option == "--seeds" else "window"])
+    assert message in capsys.readouterr().err
+
+
+def test_a_study_resumes_with_more_seeds_but_not_with_other_settings(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import mixedtraffic.experiments.studies as studies
+    from mixedtraffic.experiments.sweep import SweepReport
+
+    ran: list[list[str]] = []
+
+    def run_jobs(jobs: list[Job], out: Path, **kwargs: object) -> SweepReport:
+        ran.append([j.name for j in jobs])
+        return SweepReport()
+
+    monkeypatch.setattr(studies, "run_jobs", run_jobs)
+    budget = studies.study_budget("adaptation", "smoke")
+    studies.run_study("adaptation", budget, tmp_path, "smoke", progress=False)
+    studies.run_study("adaptation", budget.scaled(seeds=(0, 1)), tmp_path, "smoke", progress=False)
+    assert len(ran[1]) == 2 * len(ran[0])
+    assert json.loads((tmp_path / studies.STUDY_CARD).read_text())["settings"]["seeds"] == [0, 1]
+    with pytest.raises(ValueError, match=r"train_episodes=2 \(now 5\); resume it with the same settings"):
+        studies.run_study("adaptation", budget.scaled(train_episodes=5, seeds=(0, 1)), tmp_path, "smoke")
+    with pytest.raises(ValueError, match="holds a study of adaptation, not of transfer"):
+        studies.run_study("transfer", studies.study_budget("transfer", "smoke"), tmp_path, "smoke")
+    assert len(ran) == 2  # the refused resumes ran nothing
+    assert json.loads((tmp_path / studies.STUDY_CARD).read_text())["settings"]["train_episodes"] == 2

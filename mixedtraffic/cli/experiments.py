@@ -15,6 +15,8 @@ Examples::
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +26,7 @@ from mixedtraffic.experiments.studies import (
     STUDIES,
     run_study,
     study_budget,
+    study_module,
     write_report,
 )
 
@@ -43,6 +46,13 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--train-episodes", type=positive_int, default=None, help="override the budget's episodes per training"
     )
     parser.add_argument("--test-episodes", type=positive_int, default=None, help="override the budget's test episodes")
+    parser.add_argument(
+        "--seeds", type=seed, nargs="+", default=None, metavar="SEED", help="override the budget's training seeds"
+    )
+    parser.add_argument(
+        "--set", dest="settings", type=setting, action="append", default=[], metavar="FIELD=VALUE",
+        help="override another field of the study's budget (e.g. source_episodes=500 for transfer); repeatable",
+    )  # fmt: skip
     parser.add_argument("--no-progress", action="store_true")
     parser.set_defaults(func=sweep_command)
     return parser
@@ -50,9 +60,16 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run ``mixedtraffic sweep``."""
-    changes = {k: v for k, v in (("train_episodes", args.train_episodes), ("test_episodes", args.test_episodes))
-               if v is not None}  # fmt: skip
+    if args.seeds is not None and len(set(args.seeds)) < len(args.seeds):
+        raise ValueError(f"--seeds {' '.join(map(str, args.seeds))}: a seed is repeated")
+    changes: dict[str, Any] = {}
+    for name, value in (("train_episodes", args.train_episodes), ("test_episodes", args.test_episodes),
+                        ("seeds", None if args.seeds is None else tuple(args.seeds))):  # fmt: skip
+        if value is not None:
+            changes[name] = value
+    changes.update(parse_settings(args.study, args.budget, args.settings))
     budget = study_budget(args.study, args.budget, **changes)
+    study_module(args.study).jobs(budget)  # a bad setting fails here, before anything runs
     outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
                         progress=not args.no_progress)  # fmt: skip
     print(f"{args.study}: {len(outcome['ran'])} jobs ran, {len(outcome['skipped'])} already done, "
@@ -60,6 +77,56 @@ def sweep_command(args: argparse.Namespace) -> int:
     for name, error in outcome["failures"].items():
         print(f"  failed {name}: {error}")
     return 1 if outcome["failures"] else 0
+
+
+def seed(text: str) -> int:
+    """An argparse ``type``: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def setting(text: str) -> tuple[str, str]:
+    """An argparse ``type``: ``FIELD=VALUE``."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not FIELD=VALUE")
+    return name.strip(), value.strip()
+
+
+_KIND_NAMES = {int: "an integer", float: "a number", str: "a string"}
+_OWN_OPTIONS = {"train_episodes": "--train-episodes", "test_episodes": "--test-episodes", "seeds": "--seeds"}
+
+
+def parse_settings(study: str, budget: str, settings: Sequence[tuple[str, str]]) -> dict[str, Any]:
+    """``--set FIELD=VALUE`` pairs as budget changes, each value parsed to its field's type.
+
+    Only the budget's scalar fields (int, float, str) can be set; integers must be >= 1.
+
+    :raise ValueError: a field the budget does not have, one with its own option, or a value
+        of the wrong type (the message names the field and what is allowed)
+    """
+    base = study_budget(study, budget)
+    kinds = {f.name: type(getattr(base, f.name)) for f in fields(base)}
+    settable = sorted(n for n, k in kinds.items() if k in (int, float, str) and n not in _OWN_OPTIONS)
+    parsed: dict[str, Any] = {}
+    for name, value in settings:
+        if name in _OWN_OPTIONS:
+            raise ValueError(f"--set {name}: use {_OWN_OPTIONS[name]} instead")
+        if name not in settable:
+            raise ValueError(f"--set {name}: not a setting of the {study} budget; choose one of {settable}")
+        kind = kinds[name]
+        try:
+            parsed[name] = kind(value)
+        except ValueError:
+            raise ValueError(f"--set {name}={value}: {name} takes {_KIND_NAMES[kind]}") from None
+        if kind is int and parsed[name] < 1:
+            raise ValueError(f"--set {name}={value}: {name} must be >= 1")
+    return parsed
 
 
 def add_report_parser(subparsers: Any) -> argparse.ArgumentParser:

@@ -47,6 +47,33 @@ def _budget_from_card(study: str, card: dict[str, Any]) -> Budget:
     return base.scaled(**values)
 
 
+RESUME_MAY_CHANGE = ("seeds",)  # a resumed study may add seeds; every other setting must match
+
+
+def _check_resumable(out: Path, study: str, settings: dict[str, Any]) -> None:
+    """Refuse to resume ``out`` with other settings: its finished jobs would be kept as they are
+    and mixed with jobs run under the new settings."""
+    card_path = out / STUDY_CARD
+    if not card_path.exists():
+        return
+    try:
+        card = json.loads(card_path.read_text())
+        before = dict(card["settings"])
+        before_study = card["study"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}") from None
+    if before_study != study:
+        raise ValueError(f"out={str(out)!r} holds a study of {before_study}, not of {study}; choose another folder")
+    now = json.loads(json.dumps(settings))  # tuples as lists, as in the card
+    changed = sorted(k for k in set(before) | set(now) if k not in RESUME_MAY_CHANGE and before.get(k) != now.get(k))
+    if changed:
+        listed = ", ".join(f"{k}={before.get(k)!r} (now {now.get(k)!r})" for k in changed)
+        raise ValueError(
+            f"out={str(out)!r} holds a study of {study} run with {listed}; resume it with the same settings "
+            f"(only {', '.join(RESUME_MAY_CHANGE)} may change) or choose another folder"
+        )
+
+
 def run_study(
     study: str,
     budget: Budget,
@@ -59,13 +86,18 @@ def run_study(
 ) -> dict[str, Any]:
     """Run (or resume) a study at ``budget`` into ``out``, then aggregate it.
 
+    Resuming runs the jobs that have not finished; its settings must be those of the study
+    already in ``out``, except that it may add seeds.
+
     :param budget_name: the named budget ``budget`` derives from (recorded in ``study.json``)
     :return: ``{"ran", "skipped", "failures"}`` job names
+    :raise ValueError: ``out`` holds another study, or the same one with other settings
     """
     out = Path(out)
+    settings = budget.to_json()
+    _check_resumable(out, study, settings)
     out.mkdir(parents=True, exist_ok=True)
     named = study_budget(study, budget_name).to_json() if budget_name in BUDGET_NAMES else {}
-    settings = budget.to_json()
     changed = sorted(k for k, v in settings.items() if named.get(k) != v)
     card = {"study": study, "budget": budget_name, "changed": changed, "settings": settings}
     (out / STUDY_CARD).write_text(json.dumps(card, indent=2))
