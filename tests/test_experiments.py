@@ -92,3 +92,52 @@ def test_smoke_sweep_through_the_cli_writes_results_figures_report_and_resumes(
     capsys.readouterr()
     assert main(args) == 0  # second run: everything is done already
     assert f"0 jobs ran, {jobs} already done" in capsys.readouterr().out
+
+
+def _write_result(out: Path, name: str, result: dict[str, object]) -> None:
+    folder = out / "jobs" / name
+    folder.mkdir(parents=True)
+    (folder / "result.json").write_text(json.dumps({"result": result}))
+
+
+def test_adaptation_reports_each_seed_and_intervals_over_seeds(tmp_path: Path) -> None:
+    budget = study_budget("adaptation", "smoke").scaled(seeds=(0, 1))
+    n = len(adaptation.PAIRS)
+    for seed, diagonal in ((0, 2.0), (1, 2.5)):  # each seed tests its own pair best
+        error = np.full((n, n), 10.0) + np.arange(n)[:, None]  # later rows adapt worse
+        np.fill_diagonal(error, diagonal)
+        for r, pair in enumerate(adaptation.PAIRS):
+            tests = {t: {"A_error": error[r, c], "C": 1.0, "DT": 300.0, "MF": 50.0} for c, t in enumerate(adaptation.PAIRS)}
+            _write_result(tmp_path, adaptation._name(pair, seed), {"tests": tests})
+    by_seed = adaptation.seed_matrices(tmp_path, budget)
+    assert sorted(by_seed) == [0, 1]
+    stats = adaptation.seed_statistics(by_seed)
+    assert stats["diagonal_best_columns"] == {0: n, 1: n}
+    gaps = stats["diagonal_gap"]["per_seed"]
+    assert gaps[0] < gaps[1] < 0  # seed 1's diagonal is worse, both beat the off-diagonal cells
+    assert stats["diagonal_gap"]["low"] < stats["diagonal_gap"]["mean"] < stats["diagonal_gap"]["high"] < 0
+    rows = stats["by_training_pair"]
+    assert rows["merge/mixed"]["mean"] < rows["exit/conservative"]["mean"]
+    assert stats["moderate_mixed_gap"]["mean"] < 0  # the mixed and moderate rows (0, 2, 4, 6) lie below the others
+    report = adaptation.aggregate(tmp_path, budget)
+    assert "### Over seeds (0, 1" in report and "| merge/mixed |" in report
+    assert (tmp_path / "adaptation_MF.png").stat().st_size > 1_000
+    (tmp_path / "jobs" / adaptation._name("exit/moderate", 1) / "result.json").unlink()
+    assert sorted(adaptation.seed_matrices(tmp_path, budget)) == [0]  # an unfinished seed is left out
+
+
+def test_transfer_reports_steps_to_target_per_seed(tmp_path: Path) -> None:
+    budget = study_budget("transfer", "smoke").scaled(seeds=(0, 1), window=2)
+    for task in transfer.TASKS:
+        for seed in (0, 1):
+            fast = task not in transfer.SCRATCH.values()  # pre-trained tasks reach the target sooner
+            returns = [1.0, 1.0, 1.0, 1.0] if fast else [0.0, 0.0, 1.0, 1.0]
+            curve = {"episode": [1, 2, 3, 4], "timesteps": [10, 20, 30, 40], "return": returns}
+            tests = {"t": {"C": 0.0, "MF": 10.0 * (seed + 1), "DT": 300.0}}
+            _write_result(tmp_path, f"{task}_s{seed}", {"curve": curve, "tests": tests})
+    report = transfer.aggregate(tmp_path, budget)
+    rows = {r["task"]: r for r in json.loads((tmp_path / "transfer.json").read_text())["tasks"]}
+    assert rows["T1"]["steps_to_target_per_seed"] == "40 / 40"
+    assert rows["T2"]["steps_to_target_per_seed"] == "20 / 20"
+    assert rows["T2"]["MF_per_seed"] == "10.0 / 20.0" and rows["T2"]["MF"] == pytest.approx(15.0)
+    assert "| T2 | highway → merge | 20 / 20 |" in report

@@ -24,7 +24,7 @@ import numpy as np
 from mixedtraffic.experiments.runs import Budget, save_figure, training_job, write_csv
 from mixedtraffic.experiments.sweep import Job, load_result
 
-__all__ = ["BUDGETS", "PAIRS", "AdaptationBudget", "aggregate", "jobs"]
+__all__ = ["BUDGETS", "PAIRS", "AdaptationBudget", "aggregate", "jobs", "seed_matrices", "seed_statistics"]
 
 SCENARIOS = ("merge", "exit")
 BEHAVIOURS = ("mixed", "aggressive", "moderate", "conservative")
@@ -83,6 +83,78 @@ def matrices(out: Path, budget: AdaptationBudget) -> dict[str, np.ndarray]:
     return result
 
 
+def seed_matrices(out: Path, budget: AdaptationBudget, metric: str = "A_error") -> dict[int, np.ndarray]:
+    """One 8×8 ``metric`` matrix per seed whose 8 training jobs have all finished."""
+    result: dict[int, np.ndarray] = {}
+    for seed in budget.seeds:
+        found = [load_result(out, _name(pair, seed)) for pair in PAIRS]
+        tests = [f["tests"] for f in found if f is not None]
+        if len(tests) == len(PAIRS):
+            result[seed] = np.array([[t[test][metric] for test in PAIRS] for t in tests], dtype=np.float64)
+    return result
+
+
+def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
+    """H2's two claims per seed, and their means over seeds with 95 % t intervals.
+
+    - ``diagonal_gap``: mean of the diagonal minus mean off it (negative: the diagonal is better);
+    - ``diagonal_best_columns``: test pairs whose best training pair is the pair itself;
+    - ``by_training_pair``: each training pair's mean over the 8 test pairs;
+    - ``moderate_mixed_gap``: mean of the mixed and moderate rows minus mean of the other rows
+      (negative: mixed and moderate training adapt better).
+    """
+    from mixedtraffic.evaluation.metrics import mean_interval
+
+    off = ~np.eye(len(PAIRS), dtype=bool)
+    chosen = np.array([p.split("/")[1] in ("mixed", "moderate") for p in PAIRS])
+    per_seed: dict[str, dict[int, Any]] = {"diagonal_gap": {}, "diagonal_best_columns": {}, "moderate_mixed_gap": {}}
+    rows: dict[str, dict[int, float]] = {p: {} for p in PAIRS}
+    for seed, m in by_seed.items():
+        per_seed["diagonal_gap"][seed] = float(np.mean(np.diag(m)) - np.mean(m[off]))
+        per_seed["diagonal_best_columns"][seed] = int(sum(m[c, c] <= m[:, c].min() + 1e-9 for c in range(len(PAIRS))))
+        by_row = m.mean(axis=1)
+        per_seed["moderate_mixed_gap"][seed] = float(by_row[chosen].mean() - by_row[~chosen].mean())
+        for pair, value in zip(PAIRS, by_row, strict=True):
+            rows[pair][seed] = float(value)
+
+    def summary(values: dict[int, float]) -> dict[str, Any]:
+        estimate = mean_interval(values.values())
+        return {"per_seed": values, "mean": estimate.value, "low": estimate.low, "high": estimate.high}
+
+    return {
+        "seeds": sorted(by_seed),
+        "diagonal_gap": summary(per_seed["diagonal_gap"]),
+        "diagonal_best_columns": per_seed["diagonal_best_columns"],
+        "moderate_mixed_gap": summary(per_seed["moderate_mixed_gap"]),
+        "by_training_pair": {p: summary(v) for p, v in rows.items()},
+    }
+
+
+def _seed_lines(stats: dict[str, Any]) -> list[str]:
+    seeds = stats["seeds"]
+
+    def cell(s: dict[str, Any]) -> str:
+        values = " / ".join(f"{s['per_seed'][k]:.1f}" for k in seeds)
+        return f"{values} | {s['mean']:.1f} [{s['low']:.1f}, {s['high']:.1f}]"
+
+    gap, mixed = stats["diagonal_gap"], stats["moderate_mixed_gap"]
+    best = " / ".join(str(stats["diagonal_best_columns"][k]) for k in seeds)
+    return [
+        f"### Over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over seeds)",
+        "",
+        f"- Diagonal minus off-diagonal mean A_error (negative: trained-in pairs are tested best): "
+        f"{cell(gap).replace(' | ', ' per seed; mean ')} pp.",
+        f"- Test pairs whose best training pair is the pair itself: {best} of {len(PAIRS)} per seed.",
+        f"- Mixed and moderate training rows minus the other rows (negative: they adapt better): "
+        f"{cell(mixed).replace(' | ', ' per seed; mean ')} pp.",
+        "",
+        f"| trained in | mean A_error % per seed ({' / '.join(map(str, seeds))}) | mean over seeds [95 %] |",
+        "|---|---|---|",
+        *(f"| {p} | {cell(s)} |" for p, s in stats["by_training_pair"].items()),
+        "",
+    ]
+
+
 def aggregate(out: Path, budget: AdaptationBudget) -> str:
     """Write ``adaptation.json``, ``adaptation_<metric>.csv`` and heatmaps; return markdown."""
     import matplotlib.pyplot as plt
@@ -90,11 +162,14 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
     from mixedtraffic.viz import plots
 
     found = matrices(out, budget)
+    by_seed = seed_matrices(out, budget)
+    stats = seed_statistics(by_seed) if by_seed else None
     (out / "adaptation.json").write_text(
-        json.dumps({"pairs": list(PAIRS), **{k: v.tolist() for k, v in found.items()}}, indent=2)
+        json.dumps({"pairs": list(PAIRS), **{k: v.tolist() for k, v in found.items()}, "over_seeds": stats}, indent=2)
     )
     figures = []
-    for metric, label, log in (("A_error", "A_error [%]", True), ("C", "C [%]", False), ("DT", "DT [m]", False)):
+    metrics = (("A_error", "A_error [%]", True), ("C", "C [%]", False), ("DT", "DT [m]", False), ("MF", "MF [%]", False))
+    for metric, label, log in metrics:
         rows = [{"trained_in": p, **{q: found[metric][r, c] for c, q in enumerate(PAIRS)}} for r, p in enumerate(PAIRS)]
         write_csv(out / f"adaptation_{metric}.csv", rows)
         fig = plots.adaptation_matrix(found[metric], PAIRS, metric=label, log=log)
@@ -118,6 +193,8 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
         ]
     else:
         lines += [f"{int(np.isnan(error).any(axis=1).sum())} of {len(PAIRS)} training pairs have not finished.", ""]
+    if stats is not None:
+        lines += _seed_lines(stats)
     lines += [*(f"![{f}]({f})" for f in figures), ""]
     return "\n".join(lines)
 

@@ -133,17 +133,21 @@ def aggregate(out: Path, budget: TransferBudget) -> str:
     for scenario, task in SCRATCH.items():
         finals = [moving_average(c["return"], budget.window)[-1] for c in curves.get(task, []) if c["return"]]
         targets[scenario] = float(np.mean(finals)) if finals else math.nan
+    from mixedtraffic.evaluation.metrics import mean_interval
+
     rows = []
     for task, (source, target) in TASKS.items():
         runs, summaries = curves.get(task, []), tests.get(task, [])
         steps = [steps_to_target(c, targets[target], budget.window) for c in runs if c["return"]]
+        final = mean_interval(moving_average(c["return"], budget.window)[-1] for c in runs if c["return"])
         rows.append({
             "task": task, "source": source or "-", "target": target, "runs": len(runs),
             "target_return": targets[target],
             "steps_to_target": float(np.mean(steps)) if steps and np.isfinite(steps).all() else math.nan,
-            "final_return": float(np.mean([moving_average(c["return"], budget.window)[-1] for c in runs if c["return"]]))
-            if runs else math.nan,
+            "steps_to_target_per_seed": " / ".join("never" if math.isnan(x) else f"{x:.0f}" for x in steps),
+            "final_return": final.value, "final_return_low": final.low, "final_return_high": final.high,
             **{m: float(np.mean([s[m] for s in summaries])) if summaries else math.nan for m in ("C", "MF", "DT")},
+            "MF_per_seed": " / ".join(f"{s['MF']:.1f}" for s in summaries),
         })  # fmt: skip
     write_csv(out / "transfer.csv", rows)
     (out / "transfer.json").write_text(json.dumps({"tasks": rows, "curves": curves}, indent=2))
@@ -165,10 +169,14 @@ def aggregate(out: Path, budget: TransferBudget) -> str:
         "",
         f"Target return: the final {budget.window}-episode moving-average return of the from-scratch task.",
         "",
-        "| task | source → target | steps to target | final return | C % | MF % | DT m |",
+        f"Seeds {', '.join(map(str, budget.seeds))}; per-seed values are listed in seed order, the final return "
+        "is the mean over seeds with a 95 % t interval, C, MF and DT are means over seeds of the test episodes.",
+        "",
+        "| task | source → target | steps to target (per seed) | final return | C % | MF % (per seed) | DT m |",
         "|---|---|---|---|---|---|---|",
-        *(f"| {r['task']} | {r['source']} → {r['target']} | {r['steps_to_target']:.0f} | {r['final_return']:.2f} | "
-          f"{r['C']:.1f} | {r['MF']:.1f} | {r['DT']:.0f} |" for r in rows),
+        *(f"| {r['task']} | {r['source']} → {r['target']} | {r['steps_to_target_per_seed'] or '-'} | "
+          f"{r['final_return']:.2f} [{r['final_return_low']:.2f}, {r['final_return_high']:.2f}] | "
+          f"{r['C']:.1f} | {r['MF']:.1f} ({r['MF_per_seed'] or '-'}) | {r['DT']:.0f} |" for r in rows),
         "",
         *(f"![{f}]({f})" for f in figures),
         "",
