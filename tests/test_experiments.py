@@ -120,7 +120,11 @@ def test_adaptation_reports_each_seed_and_intervals_over_seeds(tmp_path: Path) -
     assert rows["merge/mixed"]["mean"] < rows["exit/conservative"]["mean"]
     assert stats["moderate_mixed_gap"]["mean"] < 0  # the mixed and moderate rows (0, 2, 4, 6) lie below the others
     report = adaptation.aggregate(tmp_path, budget)
-    assert "### Over seeds (0, 1" in report and "| merge/mixed |" in report
+    assert "### A_error over seeds (0, 1" in report and "### MF over seeds (0, 1" in report
+    assert "| merge/mixed |" in report
+    saved = json.loads((tmp_path / "adaptation.json").read_text())["over_seeds"]
+    assert saved["A_error"]["diagonal_gap"]["mean"] == pytest.approx(stats["diagonal_gap"]["mean"])
+    assert saved["MF"]["diagonal_gap"]["mean"] == pytest.approx(0.0)  # MF is 50 % in every cell
     assert (tmp_path / "adaptation_MF.png").stat().st_size > 1_000
     (tmp_path / "jobs" / adaptation._name("exit/moderate", 1) / "result.json").unlink()
     assert sorted(adaptation.seed_matrices(tmp_path, budget)) == [0]  # an unfinished seed is left out

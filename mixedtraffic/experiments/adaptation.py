@@ -130,7 +130,7 @@ def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
     }
 
 
-def _seed_lines(stats: dict[str, Any]) -> list[str]:
+def _seed_lines(stats: dict[str, Any], metric: str) -> list[str]:
     seeds = stats["seeds"]
 
     def cell(s: dict[str, Any]) -> str:
@@ -140,15 +140,15 @@ def _seed_lines(stats: dict[str, Any]) -> list[str]:
     gap, mixed = stats["diagonal_gap"], stats["moderate_mixed_gap"]
     best = " / ".join(str(stats["diagonal_best_columns"][k]) for k in seeds)
     return [
-        f"### Over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over seeds)",
+        f"### {metric} over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over seeds)",
         "",
-        f"- Diagonal minus off-diagonal mean A_error (negative: trained-in pairs are tested best): "
+        f"- Diagonal minus off-diagonal mean {metric} (negative: trained-in pairs are tested best): "
         f"{cell(gap).replace(' | ', ' per seed; mean ')} pp.",
         f"- Test pairs whose best training pair is the pair itself: {best} of {len(PAIRS)} per seed.",
         f"- Mixed and moderate training rows minus the other rows (negative: they adapt better): "
         f"{cell(mixed).replace(' | ', ' per seed; mean ')} pp.",
         "",
-        f"| trained in | mean A_error % per seed ({' / '.join(map(str, seeds))}) | mean over seeds [95 %] |",
+        f"| trained in | mean {metric} % per seed ({' / '.join(map(str, seeds))}) | mean over seeds [95 %] |",
         "|---|---|---|",
         *(f"| {p} | {cell(s)} |" for p, s in stats["by_training_pair"].items()),
         "",
@@ -162,8 +162,11 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
     from mixedtraffic.viz import plots
 
     found = matrices(out, budget)
-    by_seed = seed_matrices(out, budget)
-    stats = seed_statistics(by_seed) if by_seed else None
+    stats = {}
+    for metric in ("A_error", "MF"):  # the paper's score, and the mission (which A_error leaves out)
+        by_seed = seed_matrices(out, budget, metric)
+        if by_seed:
+            stats[metric] = seed_statistics(by_seed)
     (out / "adaptation.json").write_text(
         json.dumps({"pairs": list(PAIRS), **{k: v.tolist() for k, v in found.items()}, "over_seeds": stats}, indent=2)
     )
@@ -193,8 +196,8 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
         ]
     else:
         lines += [f"{int(np.isnan(error).any(axis=1).sum())} of {len(PAIRS)} training pairs have not finished.", ""]
-    if stats is not None:
-        lines += _seed_lines(stats)
+    for metric, values in stats.items():
+        lines += _seed_lines(values, metric)
     lines += [*(f"![{f}]({f})" for f in figures), ""]
     return "\n".join(lines)
 
