@@ -29,3 +29,10 @@ def slow_square(x: int, out: str) -> dict[str, int]:
 
     time.sleep(0.3)
     return square(x, out)
+
+
+def process_id(x: int, out: str) -> dict[str, int]:
+    """The id of the process that ran the job."""
+    import os
+
+    return {"x": x, "pid": os.getpid()}

@@ -76,6 +76,13 @@ def test_ray_backend_runs_the_same_jobs_into_the_same_layout(
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses Linux's parent-death signal")
+def test_each_job_runs_in_a_process_of_its_own(tmp_path: Path) -> None:
+    """A worker reused job after job would keep each training's memory (see ``_run_local``)."""
+    report = run_jobs(jobs("a", "b", "c", "d", fn="_sweep_jobs:process_id"), tmp_path, workers=2, progress=False)
+    pids = [r["pid"] for r in report.results.values()]
+    assert report.ok and len(set(pids)) == 4 and os.getpid() not in pids
+
+
 def test_pool_workers_die_with_a_killed_sweep(tmp_path: Path) -> None:
     import signal
     import subprocess

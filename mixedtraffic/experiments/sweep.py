@@ -181,26 +181,42 @@ def _die_with_parent(parent: int) -> None:
 def _run_local(
     jobs: list[Job], out: Path, workers: int | None, retries: int, report: SweepReport, bar: Any
 ) -> None:
+    """Run ``jobs`` on at most ``workers`` processes, each job in a process of its own.
+
+    A worker that runs job after job keeps what each training leaves allocated (replay buffers,
+    allocator arenas, caches): one peaked at 16.8 GiB over six transfer jobs of 1,000 episodes,
+    where one 10,000-episode training peaks at 2.3 GiB. So every job gets a fresh single-worker
+    pool (forked where the platform forks, so scripts need no ``__main__`` guard), and its memory
+    goes back to the system when it ends.
+    """
     if not jobs:
         return
     attempts = dict.fromkeys((job.name for job in jobs), 0)
-    with ProcessPoolExecutor(
-        max_workers=workers or os.cpu_count() or 1, initializer=_die_with_parent, initargs=(os.getpid(),)
-    ) as pool:
-        running: dict[Future[Any], Job] = {pool.submit(execute_job, j, str(out)): j for j in jobs}
-        while running:
+    waiting = list(jobs)
+    limit = workers or os.cpu_count() or 1
+    running: dict[Future[Any], tuple[Job, ProcessPoolExecutor]] = {}
+    try:
+        while waiting or running:
+            while waiting and len(running) < limit:
+                job = waiting.pop(0)
+                pool = ProcessPoolExecutor(max_workers=1, initializer=_die_with_parent, initargs=(os.getpid(),))
+                running[pool.submit(execute_job, job, str(out))] = (job, pool)
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in finished:
-                job = running.pop(future)
+                job, pool = running.pop(future)
+                pool.shutdown(wait=True)
                 try:
                     report.results[job.name] = future.result()
                 except Exception as error:  # noqa: BLE001 - recorded, the sweep goes on
                     attempts[job.name] += 1
                     if attempts[job.name] <= retries:
-                        running[pool.submit(execute_job, job, str(out))] = job
+                        waiting.insert(0, job)
                         continue
                     report.failures[job.name] = _record_failure(job, out, error)
                 bar.update()
+    finally:
+        for _, pool in running.values():
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_ray(
