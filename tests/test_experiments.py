@@ -119,6 +119,9 @@ def test_adaptation_reports_each_seed_and_intervals_over_seeds(tmp_path: Path) -
     rows = stats["by_training_pair"]
     assert rows["merge/mixed"]["mean"] < rows["exit/conservative"]["mean"]
     assert stats["moderate_mixed_gap"]["mean"] < 0  # the mixed and moderate rows (0, 2, 4, 6) lie below the others
+    # same-scenario cells: 8 diagonal ones and 3 per row at 10 + row; the other scenario's: 4 per row
+    same = {seed: (8 * d + 3 * sum(range(10, 18))) / 32 for seed, d in ((0, 2.0), (1, 2.5))}
+    assert stats["same_scenario_gap"]["per_seed"] == pytest.approx({k: v - 4 * sum(range(10, 18)) / 32 for k, v in same.items()})
     report = adaptation.aggregate(tmp_path, budget)
     assert "### A_error over seeds (0, 1" in report and "### MF over seeds (0, 1" in report
     assert "| merge/mixed |" in report

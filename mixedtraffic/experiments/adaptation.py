@@ -101,19 +101,26 @@ def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
     - ``diagonal_best_columns``: test pairs whose best training pair is the pair itself;
     - ``by_training_pair``: each training pair's mean over the 8 test pairs;
     - ``moderate_mixed_gap``: mean of the mixed and moderate rows minus mean of the other rows
-      (negative: mixed and moderate training adapt better).
+      (negative: mixed and moderate training adapt better);
+    - ``same_scenario_gap``: mean of the cells trained and tested in the same scenario minus
+      mean of the cells tested in the other one (negative: a scenario is learnt for itself).
     """
     from mixedtraffic.evaluation.metrics import mean_interval
 
     off = ~np.eye(len(PAIRS), dtype=bool)
     chosen = np.array([p.split("/")[1] in ("mixed", "moderate") for p in PAIRS])
-    per_seed: dict[str, dict[int, Any]] = {"diagonal_gap": {}, "diagonal_best_columns": {}, "moderate_mixed_gap": {}}
+    scenario = np.array([p.split("/")[0] for p in PAIRS])
+    same = scenario[:, None] == scenario[None, :]
+    per_seed: dict[str, dict[int, Any]] = {
+        "diagonal_gap": {}, "diagonal_best_columns": {}, "moderate_mixed_gap": {}, "same_scenario_gap": {}
+    }  # fmt: skip
     rows: dict[str, dict[int, float]] = {p: {} for p in PAIRS}
     for seed, m in by_seed.items():
         per_seed["diagonal_gap"][seed] = float(np.mean(np.diag(m)) - np.mean(m[off]))
         per_seed["diagonal_best_columns"][seed] = int(sum(m[c, c] <= m[:, c].min() + 1e-9 for c in range(len(PAIRS))))
         by_row = m.mean(axis=1)
         per_seed["moderate_mixed_gap"][seed] = float(by_row[chosen].mean() - by_row[~chosen].mean())
+        per_seed["same_scenario_gap"][seed] = float(m[same].mean() - m[~same].mean())
         for pair, value in zip(PAIRS, by_row, strict=True):
             rows[pair][seed] = float(value)
 
@@ -126,6 +133,7 @@ def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
         "diagonal_gap": summary(per_seed["diagonal_gap"]),
         "diagonal_best_columns": per_seed["diagonal_best_columns"],
         "moderate_mixed_gap": summary(per_seed["moderate_mixed_gap"]),
+        "same_scenario_gap": summary(per_seed["same_scenario_gap"]),
         "by_training_pair": {p: summary(v) for p, v in rows.items()},
     }
 
@@ -137,7 +145,7 @@ def _seed_lines(stats: dict[str, Any], metric: str) -> list[str]:
         values = " / ".join(f"{s['per_seed'][k]:.1f}" for k in seeds)
         return f"{values} | {s['mean']:.1f} [{s['low']:.1f}, {s['high']:.1f}]"
 
-    gap, mixed = stats["diagonal_gap"], stats["moderate_mixed_gap"]
+    gap, mixed, same = stats["diagonal_gap"], stats["moderate_mixed_gap"], stats["same_scenario_gap"]
     best = " / ".join(str(stats["diagonal_best_columns"][k]) for k in seeds)
     return [
         f"### {metric} over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over seeds)",
@@ -147,6 +155,8 @@ def _seed_lines(stats: dict[str, Any], metric: str) -> list[str]:
         f"- Test pairs whose best training pair is the pair itself: {best} of {len(PAIRS)} per seed.",
         f"- Mixed and moderate training rows minus the other rows (negative: they adapt better): "
         f"{cell(mixed).replace(' | ', ' per seed; mean ')} pp.",
+        f"- Trained and tested in the same scenario minus tested in the other (negative: a scenario is "
+        f"learnt for itself): {cell(same).replace(' | ', ' per seed; mean ')} pp.",
         "",
         f"| trained in | mean {metric} % per seed ({' / '.join(map(str, seeds))}) | mean over seeds [95 %] |",
         "|---|---|---|",
