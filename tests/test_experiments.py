@@ -83,6 +83,8 @@ def test_smoke_sweep_through_the_cli_writes_results_figures_report_and_resumes(
     jobs = len(sensitivity.jobs(study_budget("sensitivity", "smoke")))
     assert len(list(out.glob("jobs/*/result.json"))) == jobs
     assert (out / "jobs" / "social_n4_s0" / "train" / "final" / "model.zip").exists()
+    assert (out / "jobs" / "social_n4_s0" / "train" / "checkpoint" / "model.zip").exists()
+    assert not list(out.glob("jobs/*/*/checkpoint/replay.pkl")), "a finished job keeps no replay buffer"
     rows = json.loads((out / "sensitivity.json").read_text())["1d"]
     assert {r["agents"] for r in rows} == {2, 4} and all(np.isfinite(r["PG_safety"]) for r in rows)
     assert (out / "sensitivity_2d_PG_safety.png").stat().st_size > 1_000

@@ -218,7 +218,18 @@ def train_and_test(
     tests = {s["name"]: test_policy(str(folder / "train" / "final"), training, s, test_episodes) for s in situations}
     curve = learning_curve(folder / "train", skip_episodes, skip_steps)
     (folder / "tests.json").write_text(json.dumps(tests, indent=2))
+    _drop_replay_buffers(folder)
     return {"training": training, "tests": tests, "curve": curve, "source_episodes": skip_episodes}
+
+
+def _drop_replay_buffers(folder: Path) -> None:
+    """Delete the replay buffers of a finished job's resumable checkpoints (1.7 GB each with the
+    paper's 8,000 VelocityMap transitions): a finished job is never resumed, and a study of dozens
+    of jobs would otherwise fill the disk. The networks, logs and final policy stay."""
+    from mixedtraffic.learning.checkpoints import REPLAY
+
+    for phase in ("source", "train"):
+        (folder / phase / "checkpoint" / REPLAY).unlink(missing_ok=True)
 
 
 def save_figure(fig: Any, folder: Path, name: str) -> str:
