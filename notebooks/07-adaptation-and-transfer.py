@@ -31,7 +31,7 @@
 import os
 
 SMOKE = os.environ.get("MIXEDTRAFFIC_SMOKE") == "1"  # the test suite sets it: tiny budgets
-RESULTS = "../results"  # the committed reports (course budget, see results/README.md)
+RESULTS = "../results"  # the committed reports (see results/README.md)
 OUT = os.path.join(os.environ.get("MIXEDTRAFFIC_OUT", "runs"), "07")  # where the live sweeps write
 BUDGET = "smoke"  # live sweeps: "smoke" (seconds), "course" (about an hour per study)
 WORKERS = 2  # local processes
@@ -64,9 +64,10 @@ print("each tests in:", [s["name"] for s in jobs[0].kwargs["situations"]])
 # %% [markdown]
 # ## The committed results
 #
-# `results/` holds the reports of the comparison, sensitivity and adaptation studies, run at the
-# `course` budget on a 2-core machine. Look at the episode counts and the widths of the intervals
-# before you read anything into a difference.
+# `results/` holds the reports of the comparison and sensitivity studies at the `course` budget
+# (the first two figures; `results/full-method/` has them again at the paper's 10,000 episodes),
+# and the adaptation study with the paper's network (below). Look at the episode counts and the
+# widths of the intervals before you read anything into a difference.
 
 # %%
 table = RESULTS / "comparison" / "comparison.csv"
@@ -84,20 +85,32 @@ if figure.exists():
     display(Image(str(figure)))
 
 # %% [markdown]
-# The committed adaptation study (H2), if it is there: A_error of each training pair (rows)
-# tested in each pair (columns), on a log colour scale. The diagonal is training = test.
+# The committed adaptation study (H2): each training pair (rows) tested in each pair (columns);
+# the diagonal is training = test. It was re-run with the paper's network (VelocityMap + Conv3D,
+# double DQN with the prioritizer, 18 HVs) at 1,000 episodes per training, two seeds, 50 test
+# episodes per cell (`results/velocity-map-1000/`); the figures are the means over the seeds.
 #
 # **A_error** (paper §8) scores a policy in one test situation by its crashes and by the
 # distance it did not travel: A_error = 2/3 · C + 1/3 · 100 · (1 − DT / DT_max), in %, with C the
 # crash rate [%], DT the mean distance travelled and DT_max = speed limit × episode duration.
-# 0 is a policy that never crashes and always drives at the limit; lower is better.
+# 0 is a policy that never crashes and always drives at the limit; lower is better. It leaves the
+# mission out, so the second figure shows MF, the share of episodes whose human did not merge or
+# exit.
+#
+# What the figures show: crashes stay at 0–7 % in every cell (the mask), so A_error is set by the
+# distance, which depends on the test pair more than on the training; the diagonal is the best
+# row in none of the 8 columns, and mixed training is not the best-adapting: **H2 is not shown at
+# this budget**. The mission tells more: agents trained in the exit fail the merge more often and
+# the other way round (same-scenario minus cross-scenario MF −29.3 and −18.9 pp for the two seeds,
+# an interval over two seeds that still includes zero).
 
 # %%
-figure = RESULTS / "adaptation" / "adaptation_A_error.png"
-if figure.exists():
-    display(Image(str(figure)))
-else:
-    print("no committed adaptation results in", RESULTS)
+study = RESULTS / "velocity-map-1000" / "adaptation"
+for name in ("adaptation_A_error.png", "adaptation_MF.png"):
+    if (study / name).exists():
+        display(Image(str(study / name)))
+    else:
+        print("no committed adaptation results in", study)
 
 # %% [markdown]
 # ## A piece of the adaptation matrix, live
@@ -108,8 +121,8 @@ else:
 # What to expect at the `smoke` budget: each agent trains 2 episodes and is tested on 1 episode
 # per cell. Both agents start from the same initial network (seed 0) and have barely moved from
 # it, so the two rows come out the same: this run shows the mechanics (jobs, result files,
-# resume), not H2. At the `course` budget each pair trains long enough for the rows to differ,
-# and the committed figure above is what that gives.
+# resume), not H2. With longer training the rows differ: the committed figures above come from
+# 1,000 episodes per pair.
 
 # %%
 folder = OUT / "adaptation"
