@@ -209,14 +209,17 @@ def test_sweep_seeds_and_settings_reach_the_budget(monkeypatch: pytest.MonkeyPat
     ],
 )
 def test_bad_sweep_settings_name_the_field_and_run_nothing(
-    option: list[str], message: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    option: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    import mixedtraffic.experiments.studies as studies
     from mixedtraffic.cli import main
 
-    seen = _capture_sweep(monkeypatch)
-    assert main(["sweep", "transfer", "--out", "x", *option]) == 2
+    ran: list[object] = []
+    monkeypatch.setattr(studies, "run_jobs", lambda *args, **kwargs: ran.append(args))
+    out = tmp_path / "study"
+    assert main(["sweep", "transfer", "--out", str(out), *option]) == 2
     assert message in capsys.readouterr().err
-    assert seen == {}
+    assert ran == [] and not out.exists()  # nothing ran, no folder or card was written
 
 
 @pytest.mark.parametrize(("option", "message"), [("--seeds", "must be >= 0, got -1"), ("--set", "is not FIELD=VALUE")])

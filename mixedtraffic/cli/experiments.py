@@ -20,13 +20,12 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from mixedtraffic.cli.learning import positive_int
+from mixedtraffic.cli.learning import non_negative_int, positive_int
 from mixedtraffic.experiments.studies import (
     BUDGET_NAMES,
     STUDIES,
     run_study,
     study_budget,
-    study_module,
     write_report,
 )
 
@@ -47,7 +46,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--test-episodes", type=positive_int, default=None, help="override the budget's test episodes")
     parser.add_argument(
-        "--seeds", type=seed, nargs="+", default=None, metavar="SEED", help="override the budget's training seeds"
+        "--seeds", type=non_negative_int, nargs="+", default=None, metavar="SEED", help="override the budget's training seeds"
     )
     parser.add_argument(
         "--set", dest="settings", type=setting, action="append", default=[], metavar="FIELD=VALUE",
@@ -69,7 +68,6 @@ def sweep_command(args: argparse.Namespace) -> int:
             changes[name] = value
     changes.update(parse_settings(args.study, args.budget, args.settings))
     budget = study_budget(args.study, args.budget, **changes)
-    study_module(args.study).jobs(budget)  # a bad setting fails here, before anything runs
     outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
                         progress=not args.no_progress)  # fmt: skip
     print(f"{args.study}: {len(outcome['ran'])} jobs ran, {len(outcome['skipped'])} already done, "
@@ -77,17 +75,6 @@ def sweep_command(args: argparse.Namespace) -> int:
     for name, error in outcome["failures"].items():
         print(f"  failed {name}: {error}")
     return 1 if outcome["failures"] else 0
-
-
-def seed(text: str) -> int:
-    """An argparse ``type``: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
 
 
 def setting(text: str) -> tuple[str, str]:

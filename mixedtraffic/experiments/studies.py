@@ -47,6 +47,16 @@ def _budget_from_card(study: str, card: dict[str, Any]) -> Budget:
     return base.scaled(**values)
 
 
+def _read_card(card_path: Path) -> tuple[str, dict[str, Any]]:
+    """A study card's study name and contents; ValueError naming the file if it cannot be read."""
+    try:
+        card = json.loads(card_path.read_text())
+        study, _ = card["study"], dict(card["settings"])
+    except (ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}") from None
+    return study, card
+
+
 RESUME_MAY_CHANGE = ("seeds",)  # a resumed study may add seeds; every other setting must match
 
 
@@ -56,12 +66,8 @@ def _check_resumable(out: Path, study: str, settings: dict[str, Any]) -> None:
     card_path = out / STUDY_CARD
     if not card_path.exists():
         return
-    try:
-        card = json.loads(card_path.read_text())
-        before = dict(card["settings"])
-        before_study = card["study"]
-    except (ValueError, KeyError, TypeError) as error:
-        raise ValueError(f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}") from None
+    before_study, card = _read_card(card_path)
+    before = dict(card["settings"])
     if before_study != study:
         raise ValueError(f"out={str(out)!r} holds a study of {before_study}, not of {study}; choose another folder")
     now = json.loads(json.dumps(settings))  # tuples as lists, as in the card
@@ -91,18 +97,19 @@ def run_study(
 
     :param budget_name: the named budget ``budget`` derives from (recorded in ``study.json``)
     :return: ``{"ran", "skipped", "failures"}`` job names
-    :raise ValueError: ``out`` holds another study, or the same one with other settings
+    :raise ValueError: ``out`` holds another study, or the same one with other settings, or a
+        setting is invalid
     """
     out = Path(out)
     settings = budget.to_json()
     _check_resumable(out, study, settings)
+    module = study_module(study)
+    jobs = module.jobs(budget)  # a bad setting fails here, before the folder or its card is written
     out.mkdir(parents=True, exist_ok=True)
     named = study_budget(study, budget_name).to_json() if budget_name in BUDGET_NAMES else {}
     changed = sorted(k for k, v in settings.items() if named.get(k) != v)
     card = {"study": study, "budget": budget_name, "changed": changed, "settings": settings}
     (out / STUDY_CARD).write_text(json.dumps(card, indent=2))
-    module = study_module(study)
-    jobs = module.jobs(budget)
     report = run_jobs(jobs, out, backend=backend, workers=workers, address=address, progress=progress)  # type: ignore[arg-type]
     module.aggregate(out, budget)
     ran = [j.name for j in jobs if j.name not in report.skipped and j.name not in report.failures]
@@ -115,11 +122,7 @@ def write_report(out: str | Path) -> Path:
     card_path = out / STUDY_CARD
     if not card_path.exists():
         raise FileNotFoundError(f"{str(out)!r} is not a study folder: no {STUDY_CARD} (run `mixedtraffic sweep` first)")
-    try:
-        card = json.loads(card_path.read_text())
-        study = card["study"]
-    except (ValueError, KeyError, TypeError) as error:
-        raise ValueError(f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}") from None
+    study, card = _read_card(card_path)
     budget = _budget_from_card(study, card)
     section = study_module(study).aggregate(out, budget)
     finished = len(list(out.glob("jobs/*/result.json")))
