@@ -141,9 +141,11 @@ def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
 def _seed_lines(stats: dict[str, Any], metric: str) -> list[str]:
     seeds = stats["seeds"]
 
-    def cell(s: dict[str, Any]) -> str:
-        values = " / ".join(f"{s['per_seed'][k]:.1f}" for k in seeds)
-        return f"{values} | {s['mean']:.1f} [{s['low']:.1f}, {s['high']:.1f}]"
+    def values(s: dict[str, Any]) -> str:
+        return " / ".join(f"{s['per_seed'][k]:.1f}" for k in seeds)
+
+    def mean(s: dict[str, Any]) -> str:
+        return f"{s['mean']:.1f} [{s['low']:.1f}, {s['high']:.1f}]"
 
     gap, mixed, same = stats["diagonal_gap"], stats["moderate_mixed_gap"], stats["same_scenario_gap"]
     best = " / ".join(str(stats["diagonal_best_columns"][k]) for k in seeds)
@@ -151,16 +153,16 @@ def _seed_lines(stats: dict[str, Any], metric: str) -> list[str]:
         f"### {metric} over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over seeds)",
         "",
         f"- Diagonal minus off-diagonal mean {metric} (negative: trained-in pairs are tested best): "
-        f"{cell(gap).replace(' | ', ' per seed; mean ')} pp.",
+        f"{values(gap)} per seed; mean {mean(gap)} pp.",
         f"- Test pairs whose best training pair is the pair itself: {best} of {len(PAIRS)} per seed.",
         f"- Mixed and moderate training rows minus the other rows (negative: they adapt better): "
-        f"{cell(mixed).replace(' | ', ' per seed; mean ')} pp.",
+        f"{values(mixed)} per seed; mean {mean(mixed)} pp.",
         f"- Trained and tested in the same scenario minus tested in the other (negative: a scenario is "
-        f"learnt for itself): {cell(same).replace(' | ', ' per seed; mean ')} pp.",
+        f"learnt for itself): {values(same)} per seed; mean {mean(same)} pp.",
         "",
         f"| trained in | mean {metric} % per seed ({' / '.join(map(str, seeds))}) | mean over seeds [95 %] |",
         "|---|---|---|",
-        *(f"| {p} | {cell(s)} |" for p, s in stats["by_training_pair"].items()),
+        *(f"| {p} | {values(s)} | {mean(s)} |" for p, s in stats["by_training_pair"].items()),
         "",
     ]
 

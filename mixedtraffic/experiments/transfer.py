@@ -119,6 +119,7 @@ def aggregate(out: Path, budget: TransferBudget) -> str:
     """Write ``transfer.json``, ``transfer.csv`` and the learning-curve figures; return markdown."""
     import matplotlib.pyplot as plt
 
+    from mixedtraffic.evaluation.metrics import mean_interval
     from mixedtraffic.viz import plots
 
     curves: dict[str, list[dict[str, list[float]]]] = {}
@@ -133,8 +134,6 @@ def aggregate(out: Path, budget: TransferBudget) -> str:
     for scenario, task in SCRATCH.items():
         finals = [moving_average(c["return"], budget.window)[-1] for c in curves.get(task, []) if c["return"]]
         targets[scenario] = float(np.mean(finals)) if finals else math.nan
-    from mixedtraffic.evaluation.metrics import mean_interval
-
     rows = []
     for task, (source, target) in TASKS.items():
         runs, summaries = curves.get(task, []), tests.get(task, [])
