@@ -18,6 +18,7 @@ from mixedtraffic.observations.registry import observation_from_config
 from mixedtraffic.safety.mask import SafetyMask
 from mixedtraffic.traffic.behaviours import DriverBehaviour, resolve_behaviour
 from mixedtraffic.traffic.road import NEIGHBOUR_SEARCHES
+from mixedtraffic.traffic.scenarios.base import MISSION_LANE_ENDS
 from mixedtraffic.validation import increasing_speeds, is_finite_number
 
 __all__ = [
@@ -70,6 +71,9 @@ def default_config() -> dict[str, Any]:
             # the mission HV's own driver: a preset name | DriverBehaviour | graded level, or
             # "traffic" (drawn like every other HV's behaviour)
             "mission_behaviour": "moderate",
+            # "wait": the mission HV holds MOBIL's safety test until it is over the line and
+            # waits at the merge lane's end for a gap | "force": highway-env's MOBIL as it is
+            "mission_lane_end": "wait",
             "lanes_count": 2,  # highway lanes: 2..6 (1 also allowed in merge)
             "human_lane_changes": True,  # False: MOBIL off for every HV but the mission HV
             # "all" | "longitudinal": LANE_LEFT / LANE_RIGHT act as IDLE (still Discrete(5))
@@ -179,6 +183,7 @@ def validate(config: dict[str, Any]) -> None:
     _choice(config, "terminate_on", TERMINATE_ON)
     resolve_behaviour(config["behaviour"])
     mission_behaviour(config)
+    _choice(config, "mission_lane_end", MISSION_LANE_ENDS)
     _choice(config, "neighbour_search", NEIGHBOUR_SEARCHES)
     _boolean(config, "fast")
     try:
@@ -263,7 +268,8 @@ def paper_setup(scenario: str, behaviour: Any = "paper_aggressive") -> dict[str,
       exits) and all start behind the AVs (``spawn="avs_ahead"``: AVs 30 m apart, everyone at
       30 m/s);
     - AVs with longitudinal actions only and three speed set-points, 20, 25 and 30 m/s;
-    - one fixed mission driver (moderate) and aggressive HVs with a comfort acceleration of
+    - one fixed mission driver (moderate) with highway-env's own MOBIL (``mission_lane_end="force"``)
+      and aggressive HVs with a comfort acceleration of
       9 m/s² and every command clipped at ±6 m/s² (:data:`~mixedtraffic.traffic.behaviours.PAPER_AGGRESSIVE`);
     - a shorter ramp (100 m straight, 120 m converging, 110 m merge lane) and exit lane (35 m);
     - 18 s episodes, ended by any crash.
@@ -283,6 +289,7 @@ def paper_setup(scenario: str, behaviour: Any = "paper_aggressive") -> dict[str,
         "lanes_count": 1 if scenario == "merge" else 2,
         "behaviour": behaviour,
         "mission_behaviour": "moderate",
+        "mission_lane_end": "force",
         "human_lane_changes": False,
         "av_actions": "longitudinal",
         "av_target_speeds": [20.0, 25.0, 30.0],

@@ -198,6 +198,7 @@ class MixedTrafficEnv(AbstractEnv):
         for i, human in enumerate(humans):
             human.vid = f"hv_{i}"
         mission.vid = "mission"
+        mission.lane_end = config["mission_lane_end"]
         self.controlled_vehicles = list(avs)
         self.agents_vehicles = list(avs)
         self.mission_vehicle = mission

@@ -60,6 +60,8 @@ def vehicle_params(vehicles: list[Any], is_idm: np.ndarray) -> dict[str, Any]:
         "politeness": attr("POLITENESS"),
         "min_acc_gain": attr("LANE_CHANGE_MIN_ACC_GAIN"),
         "max_braking_imposed": attr("LANE_CHANGE_MAX_BRAKING_IMPOSED"),
+        "object_gap": attr("OBJECT_GAP"),
+        "turn_in": attr("TURN_IN"),
     }
     constants = np.zeros((len(vehicles), len(VEHICLE_COLUMNS)))
     for k, name in enumerate(VEHICLE_COLUMNS):

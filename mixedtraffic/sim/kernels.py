@@ -103,6 +103,8 @@ VEHICLE_COLUMNS = (
     "politeness",  # MOBIL
     "min_acc_gain",  # [m/s²] MOBIL LANE_CHANGE_MIN_ACC_GAIN
     "max_braking_imposed",  # [m/s²] MOBIL LANE_CHANGE_MAX_BRAKING_IMPOSED
+    "object_gap",  # [m] OBJECT_GAP: extra standstill gap behind a road object (a lane's end)
+    "turn_in",  # TURN_IN: 1 = while changing lane, an object ahead in the current lane is not followed
 )
 """The columns of a vehicle constants row, in order."""
 
@@ -114,7 +116,7 @@ VEHICLE_COLUMNS = (
 (
     _KP_A, _MINUS_KP_LATERAL, _KP_HEADING, _TAU_PURSUIT, _HALF_LENGTH, _MAX_STEERING, _MAX_SPEED,
     _MIN_SPEED, _ACC_COMFORT, _DELTA, _DISTANCE_WANTED, _TIME_WANTED, _TWO_SQRT_AB, _ACC_MAX,
-    _POLITENESS, _MIN_ACC_GAIN, _MAX_BRAKING_IMPOSED,
+    _POLITENESS, _MIN_ACC_GAIN, _MAX_BRAKING_IMPOSED, _OBJECT_GAP, _TURN_IN,
 ) = range(len(VEHICLE_COLUMNS))  # fmt: skip
 _CURRENT, _OWN = 0, 1  # rows of ``lanes``
 _SPEED, _TARGET_SPEED, _COS, _SIN, _HEADING_ROW = 0, 1, 2, 3, 4  # rows of ``motion``
@@ -301,10 +303,14 @@ def closest(s: np.ndarray, r: np.ndarray, heading: np.ndarray, geometry: np.ndar
 
 
 @_jit
-def _idm(s: np.ndarray, geometry: np.ndarray, row: np.ndarray, lanes: np.ndarray, motion: np.ndarray, e: int, f: int) -> float:
+def _idm(
+    s: np.ndarray, geometry: np.ndarray, row: np.ndarray, lanes: np.ndarray, motion: np.ndarray, e: int, f: int,
+    extra: float = 0.0,
+) -> float:
     """IDMVehicle.acceleration of column e behind column f (-1: none) [m/s²], on e's own lane.
 
     :param row: the constants of the vehicle that evaluates it (MOBIL evaluates its neighbours)
+    :param extra: added to the desired gap d* [m]
     """
     lane = lanes[_OWN, e]
     wanted = motion[_TARGET_SPEED, e]
@@ -323,7 +329,7 @@ def _idm(s: np.ndarray, geometry: np.ndarray, row: np.ndarray, lanes: np.ndarray
         gap = _not_zero(s[lane, f] - s[lane, e])
         ce, se, vf = motion[_COS, e], motion[_SIN, e], motion[_SPEED, f]
         dv = (v * ce - vf * motion[_COS, f]) * ce + (v * se - vf * motion[_SIN, f]) * se  # np.dot(v_e - v_f, d_e)
-        d_star = row[_DISTANCE_WANTED] + v * row[_TIME_WANTED] + v * dv / row[_TWO_SQRT_AB]
+        d_star = row[_DISTANCE_WANTED] + extra + v * row[_TIME_WANTED] + v * dv / row[_TWO_SQRT_AB]
         ratio = d_star / gap
         acceleration = acceleration - comfort * (ratio * ratio)
     return acceleration
@@ -350,6 +356,10 @@ def controls(
     ``MAX_STEERING_ANGLE``. Acceleration: for ``is_idm`` vehicles not ``crashed``, ``IDMVehicle.act``'s (IDM
     behind the front vehicle of the current lane, the smaller with the target lane's while
     changing lane, clipped to ``ACC_MAX``); for the others ``KP_A (target_speed - speed)``.
+    Behind a road object (a column past the vehicles: a lane's end) the desired gap grows by the
+    vehicle's ``object_gap``, and with ``turn_in`` set a vehicle changing lane follows only the
+    target lane's front vehicle when its current lane's is an object (the waiting mission driver,
+    :class:`~mixedtraffic.traffic.scenarios.MissionDriver`; 0 for every other vehicle).
 
     :param target: (n,) lane ids of ``target_lane_index``
     :param lanes: (2, n) rows: lane ids of ``lane_index``, and of the ``lane`` objects (IDM's gaps
@@ -381,10 +391,12 @@ def controls(
             acceleration[k] = row[_KP_A] * (motion[_TARGET_SPEED, k] - v)
             continue
         lane = lanes[_CURRENT, k]
-        a = _idm(s, geometry, row, lanes, motion, k, _front(bounds, keys, who, lane, s[lane, k], k))
+        front = _front(bounds, keys, who, lane, s[lane, k], k)
+        a = _idm(s, geometry, row, lanes, motion, k, front, row[_OBJECT_GAP] if front >= n else 0.0)
         if lane != t:
-            on_target = _idm(s, geometry, row, lanes, motion, k, _front(bounds, keys, who, t, s[t, k], k))
-            if on_target < a:
+            target_front = _front(bounds, keys, who, t, s[t, k], k)
+            on_target = _idm(s, geometry, row, lanes, motion, k, target_front, row[_OBJECT_GAP] if target_front >= n else 0.0)
+            if on_target < a or (front >= n and row[_TURN_IN] > 0):  # turning out: the object is left behind
                 a = on_target
         limit = row[_ACC_MAX]
         if -limit > a:

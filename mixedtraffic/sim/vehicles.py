@@ -214,6 +214,11 @@ class FastHumanDriver(_FastIDM, HumanDriver):
 class FastMissionDriver(_FastIDM, MissionDriver):
     """:class:`~mixedtraffic.traffic.scenarios.MissionDriver` whose IDM :class:`FastRoad` batches."""
 
+    def change_lane_policy(self) -> None:
+        """MissionDriver.change_lane_policy: its waiting policy first, then the batched one."""
+        if not self.waiting_policy():
+            _FastIDM.change_lane_policy(self)
+
 
 _BATCHED = {FastAutonomousVehicle: False, FastHumanDriver: True, FastMissionDriver: True}
 """The vehicle classes FastRoad batches, and whether each drives with IDM/MOBIL."""

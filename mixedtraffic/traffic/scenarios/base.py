@@ -44,9 +44,11 @@ if TYPE_CHECKING:
     from mixedtraffic.env.core import MixedTrafficEnv
 
 __all__ = [
+    "MISSION_LANE_ENDS",
     "AutonomousVehicle",
     "HighwayScenario",
     "MissionDriver",
+    "MissionLaneEnd",
     "MissionStatus",
     "Scenario",
     "SimulationClasses",
@@ -90,18 +92,159 @@ class AutonomousVehicle(MDPVehicle):
         super().act(action)
 
 
+MissionLaneEnd = Literal["wait", "force"]
+MISSION_LANE_ENDS: tuple[MissionLaneEnd, ...] = ("wait", "force")  # the env's ``mission_lane_end``
+
+
 class MissionDriver(HumanDriver):
     """The HV with a mission (merge onto, or exit, the highway).
 
     It drives with its :class:`DriverBehaviour` like every HV, but its route names the lane it
     must reach, which turns MOBIL's incentive test off: toward that lane it changes lane as soon
     as the safety test passes (new follower's braking and its own below b_safe).
+
+    ``lane_end`` (the env's ``mission_lane_end``) says what it does when the gap it needs does
+    not come:
+
+    - ``"wait"`` (the default): a driver who waits. MOBIL's safety test is taken on bumper gaps
+      (:meth:`gap_accepted`: no car alongside in the target lane), and it is not only passed
+      once, when the lane change starts, but holds until the driver is over the line: while its centre
+      is still in its own lane, it aborts the change (steers back) as soon as the new follower
+      would have to brake harder than b_safe behind it, or it would have to brake harder than
+      b_safe behind the new leader (a car that accelerated into the gap, or one that moved into
+      it from the far lane). At the end of the merge lane its IDM stops it before the lane's
+      end (the obstacle there is its leader), and standing there it keeps looking for a gap
+      that passes the safety test (highway-env's MOBIL never changes lane below 1 m/s; a waiting
+      driver does; nor does it roll backwards: its ``MIN_SPEED`` is 0). It stops ``STOP_ROOM``
+      (8 m) further back from the lane's end than from a car, room to steer out from standstill,
+      and once it has started to change lane it no longer brakes for that lane's end. Standing still is not a
+      failure: the mission is pending until it merges, crashes or the episode ends.
+    - ``"force"``: highway-env's MOBIL as it is. The safety test is passed once, when the lane
+      change starts, and the change is never aborted for the follower that then closes in; the
+      driver never changes lane below 1 m/s, so in merge it has failed once it halts on the
+      merge lane. Near the end of the merge lane it forces its way into slow, tailgating traffic
+      (environment.md, "The mission driver at the end of its lane").
     """
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    STOP_ROOM = 8.0
+    """[m] a waiting driver stands this much further back from a lane's end than from a car."""
+
+    def __init__(self, *args: Any, lane_end: MissionLaneEnd = "wait", **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.missed_route: list[LaneIndex] | None = None
         self.failed_lanes: set[LaneIndex] = set()
+        self.lane_end = lane_end
+
+    @property
+    def lane_end(self) -> MissionLaneEnd:
+        """"wait" or "force" (see the class docstring)."""
+        return self._lane_end
+
+    @lane_end.setter
+    def lane_end(self, value: MissionLaneEnd) -> None:
+        if value not in MISSION_LANE_ENDS:
+            raise ValueError(f"lane_end={value!r} is unknown; choose one of {list(MISSION_LANE_ENDS)}")
+        self._lane_end: MissionLaneEnd = value
+        waits = value == "wait"
+        # a waiting driver stands still; highway-env's IDM would back it away from the lane's end
+        self.MIN_SPEED = 0.0 if waits else Vehicle.MIN_SPEED
+        # ... room enough before the lane's end to steer out of it from standstill, then it turns out
+        self.OBJECT_GAP = self.STOP_ROOM if waits else 0.0
+        self.TURN_IN = 1.0 if waits else 0.0
+        invalidate = getattr(getattr(self, "road", None), "invalidate_params", None)
+        if callable(invalidate):  # a FastRoad re-reads the speed bounds at its next frame
+            invalidate()
+
+    @property
+    def waits(self) -> bool:
+        """Whether this driver waits for a gap (``lane_end == "wait"``)."""
+        return self.lane_end == "wait"
+
+    def change_lane_policy(self) -> None:
+        """highway-env's lane-change policy, after :meth:`waiting_policy` (``lane_end="wait"``)."""
+        if not self.waiting_policy():
+            super().change_lane_policy()
+
+    def waiting_policy(self) -> bool:
+        """The waiting driver's part of the lane-change decision; True when it has decided.
+
+        - during a lane change within one road segment, abort it when :meth:`gap_accepted`
+          fails for the target lane;
+        - standing (below 1 m/s, where highway-env never changes lane), every
+          ``LANE_CHANGE_DELAY`` seconds, start a lane change that MOBIL accepts.
+        """
+        if not self.waits:
+            return False
+        me: Any = self  # highway-env's attributes are untyped
+        lane, target = me.lane_index, me.target_lane_index
+        if lane != target:
+            if lane[:2] == target[:2] and not self.gap_accepted(target):
+                me.target_lane_index = lane  # steer back: the gap has closed
+                return True
+            return False
+        if abs(self.speed) >= 1:
+            return False
+        if not me.timer > self.LANE_CHANGE_DELAY:  # utils.do_every
+            return True
+        me.timer = 0
+        network = self.road.network
+        for side in network.side_lanes(lane):
+            if network.get_lane(side).is_reachable_from(self.position) and self.mobil(side):
+                me.target_lane_index = side
+        return True
+
+    def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:
+        """IDM's desired gap; ``OBJECT_GAP`` more for itself behind a road object (a lane's end)."""
+        gap = super().desired_gap(ego_vehicle, front_vehicle, projected)
+        if ego_vehicle is self and front_vehicle is not None and not isinstance(front_vehicle, Vehicle):
+            gap += self.OBJECT_GAP
+        return gap
+
+    def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
+        """IDM's acceleration; with ``TURN_IN``, while it changes lane, the object ending its
+        current lane is not followed (it steers out past it; only the target lane's leader counts)."""
+        if (
+            self.TURN_IN
+            and ego_vehicle is self
+            and front_vehicle is not None
+            and not isinstance(front_vehicle, Vehicle)
+            and self.lane_index != self.target_lane_index
+            and getattr(front_vehicle, "lane_index", None) == self.lane_index
+        ):
+            front_vehicle = None
+        return super().acceleration(ego_vehicle, front_vehicle, rear_vehicle)
+
+    def mobil(self, lane_index: LaneIndex) -> bool:
+        """HumanDriver.mobil; a waiting driver also needs :meth:`gap_accepted`."""
+        if self.waits and not self.gap_accepted(lane_index):
+            return False
+        return super().mobil(lane_index)
+
+    def gap_accepted(self, lane_index: LaneIndex) -> bool:
+        """MOBIL's safety test for ``lane_index`` now, on bumper gaps.
+
+        The gap is accepted when the bumper gaps to the new leader and to the new follower
+        (along ``lane_index``) both exceed the driver's minimum gap d0, and neither the new
+        follower behind this vehicle nor this vehicle behind the new leader brakes harder than
+        b_safe [m/s²] (highway-env's IDM, as MOBIL computes it). highway-env's MOBIL has no gap
+        test of its own: its IDM's desired gap turns negative behind a leader that pulls away,
+        so it accepts a lane change into a car alongside that is faster.
+        """
+        leader, follower = self.road.neighbour_vehicles(self, lane_index)
+        lane = self.road.network.get_lane(lane_index)
+        s_self = lane.local_coordinates(self.position)[0]
+        for other, sign in ((leader, 1.0), (follower, -1.0)):
+            if other is None:
+                continue
+            bumper_gap = sign * (lane.local_coordinates(other.position)[0] - s_self) - 0.5 * (
+                self.LENGTH + getattr(other, "LENGTH", self.LENGTH)
+            )
+            if bumper_gap <= self.behaviour.min_gap:
+                return False
+        limit = -self.LANE_CHANGE_MAX_BRAKING_IMPOSED
+        if follower is not None and self.acceleration(ego_vehicle=follower, front_vehicle=self) < limit:
+            return False
+        return bool(self.acceleration(ego_vehicle=self, front_vehicle=leader) >= limit)
 
     def follow_road(self) -> None:
         """At the end of a lane from which the mission can no longer succeed, drive on."""
