@@ -110,6 +110,18 @@ def test_resume_continues_to_the_budget(tmp_path: Path) -> None:
         assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2, 3, 4, 5]
 
 
+def test_evaluate_offers_every_scripted_policy_of_by_name() -> None:
+    from mixedtraffic.cli.learning import SCRIPTED
+    from mixedtraffic.policies import BY_NAME
+
+    assert sorted(SCRIPTED) == sorted(BY_NAME)
+    parser = argparse.ArgumentParser()
+    add_evaluate_parser(parser.add_subparsers(dest="command"))
+    assert parser.parse_args(["evaluate", "--scripted", "gap-opening"]).scripted == "gap-opening"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["evaluate", "--scripted", "gap-opening", "--seed", "-1"])
+
+
 def test_evaluate_command_runs_a_scripted_policy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", "--scripted", "blocking", "--smoke", "--no-progress"]) == 0
     assert "3 episodes: C" in capsys.readouterr().out

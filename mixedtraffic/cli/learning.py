@@ -23,7 +23,7 @@ from mixedtraffic.learning.config import SMOKE, TrainingConfig
 
 __all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "positive_int"]
 
-SCRIPTED = ("keep-headway", "yielding", "blocking")
+SCRIPTED = ("gap-opening", "yielding", "keep-headway", "blocking")  # policies.BY_NAME (not imported here)
 
 
 def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True) -> None:
@@ -223,7 +223,7 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--scripted", choices=SCRIPTED, help="evaluate a scripted policy instead")
     _environment_options(parser, defaults=False)
     parser.add_argument("--episodes", type=int, default=200, help="test episodes")
-    parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
+    parser.add_argument("--seed", type=non_negative_int, default=100_000, help="seed of the first test episode")
     parser.add_argument("--no-mask", action="store_true", help="do not apply the safety mask at test time")
     parser.add_argument(
         "--force",

@@ -130,6 +130,7 @@ class EpisodeRecord:
         "mission")
     :param mean_speed: mean speed over vehicles and steps [m/s], by class as ``distance``
     :param interventions: actions the safety mask replaced
+    :param no_safe_action: decisions at which the mask left some AV with no safe action
     :param returns: each AV's undiscounted return
     :param discounted: each AV's discounted return (γ of :func:`run_episode`) of every reward term
         the env decomposes (``info["reward_terms"]``: ``"ego"``, ``"social"``, ``"svo"``, ...), by
@@ -148,6 +149,7 @@ class EpisodeRecord:
     distance: dict[str, float]
     mean_speed: dict[str, float]
     interventions: int
+    no_safe_action: int = 0
     returns: tuple[float, ...] = field(default=())
     discounted: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
@@ -234,6 +236,7 @@ def episode_record(rollout: Rollout, episode: int = 0, gamma: float = 0.95) -> E
         distance=_by_class(distance, kinds),
         mean_speed=_by_class(speed_sum / max(steps, 1), kinds),
         interventions=sum(len(record.interventions) for record in rollout.steps),
+        no_safe_action=sum(bool(record.no_safe_action) for record in rollout.steps),
         returns=tuple(float(r) for r in returns),
         discounted={name: tuple(float(v) for v in values) for name, values in discounted.items()},
     )
@@ -292,6 +295,11 @@ class EvaluationReport:
         return mean_interval((r.distance[kind] for r in self.records), "m")
 
     @property
+    def no_safe_action(self) -> Estimate:
+        """Episodes in which the mask left some AV with no safe action at some decision (%)."""
+        return wilson_interval(sum(r.no_safe_action > 0 for r in self.records), self.episodes)
+
+    @property
     def interventions(self) -> float:
         """Mean mask interventions per episode."""
         return float(np.mean([r.interventions for r in self.records])) if self.records else math.nan
@@ -305,6 +313,7 @@ class EvaluationReport:
             ("MF", self.mission_failure),
             ("DT", self.distance),
             ("DT_av", self.distance_of("av")),
+            ("no_safe_action", self.no_safe_action),
         ):
             out.update({name: estimate.value, f"{name}_low": estimate.low, f"{name}_high": estimate.high})
         out["interventions_per_episode"] = self.interventions

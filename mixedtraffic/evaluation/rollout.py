@@ -103,6 +103,8 @@ class StepRecord:
     :param executed: the actions executed (differ where the mask intervened)
     :param interventions: the mask's replacements
     :param safety_scores: (N, 5) TTC per action at decision time [s] (inf = no conflict), or None
+    :param no_safe_action: the agents (indices) the mask left with no safe action at decision
+        time (Algorithm 3's fallback then picks the highest score); empty without a mask
     :param rewards: (N,) rewards earned in the step
     :param reward_terms: per AV, the decomposition of its reward
     :param mission: ``info["mission"]`` after the step
@@ -122,6 +124,7 @@ class StepRecord:
     mission: dict[str, Any]
     crashed: tuple[str, ...]
     new_crashes: tuple[str, ...]
+    no_safe_action: tuple[int, ...] = ()
 
 
 @dataclass(eq=False)
@@ -319,6 +322,9 @@ def run_rollout(
                     mission=dict(info["mission"]),
                     crashed=crashed,
                     new_crashes=tuple(c for c in crashed if c not in crashed_before),
+                    no_safe_action=()
+                    if assessment is None
+                    else tuple(int(i) for i in np.flatnonzero(assessment.all_unsafe)),
                 )
             )
             crashed_before = crashed
