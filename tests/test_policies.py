@@ -34,12 +34,17 @@ def test_gap_opening_av_behind_slows_and_av_ahead_speeds_up() -> None:
     assert actions[1] == KeepHeadway()(merge_scene([280.0, 220.0, 320.0]))[1]  # others: headway
 
 
-def test_gap_opening_holds_an_open_gap_and_respects_min_speed() -> None:
+def test_gap_opening_holds_an_open_gap_and_does_not_close_in() -> None:
     # 45 m behind: the gap (40 m) exceeds 22 m/s · 1 s + 5 m, at the mission's speed: hold it
     assert GapOpening()(merge_scene([255.0], [22.0]))[0] == IDLE
     # open, but 6 m/s faster than the mission car: slow down to keep it open
     assert GapOpening()(merge_scene([255.0], [28.0]))[0] == SLOWER
-    # gap too small, but already at 15 m/s: SLOWER would go below min_speed
+    # open but short of twice the wanted gap, 8 m/s slower: it may not catch up above v_m
+    assert GapOpening()(merge_scene([255.0], [14.0]))[0] == FASTER
+    assert GapOpening()(merge_scene([255.0], [21.0]))[0] == IDLE
+    # far behind (100 m): it catches up, faster than the mission car
+    assert GapOpening()(merge_scene([195.0], [24.0]))[0] == FASTER
+    # too short (10 m), 15 m/s: v_want = 22 + (10 - 27) / 2 = 13.5 m/s, within the band: IDLE
     assert GapOpening()(merge_scene([285.0], [15.0]))[0] == IDLE
 
 
@@ -102,14 +107,21 @@ def test_gap_opening_merge_blocked_av_beside_drops_back() -> None:
     assert GapOpening()(blocked_merge_scene(320.0, 8.0))[0] == IDLE
 
 
-def test_gap_opening_passes_a_braking_mission_car_at_min_speed() -> None:
-    # 8 m behind at 15 m/s (cannot slow further), the mission car braking at 10 m/s: pass it
-    assert GapOpening()(merge_scene([292.0], [15.0]))[0] == IDLE  # mission car faster (22 m/s)
-    scene = make_scene(
-        [[292.0, 4.0], [300.0, 8.0], [900.0, 4.0]], [15.0, 10.0, 25.0], [AV, MISSION, HV],
-        lane=[1, 2, 1], lanes_count=2,
+def waiting_mission_scene(av_x: float, av_speed: float) -> Scene:
+    """Merge: the mission car standing on the merge lane at x = 300 m; an AV behind it."""
+    return make_scene(
+        [[av_x, 4.0], [300.0, 8.0], [900.0, 4.0]], [av_speed, 0.0, 25.0], [AV, MISSION, HV],
+        lane=[1, 2, 1], lanes_count=2, target_speed=[av_speed, 0.0, 25.0],
     )
-    assert GapOpening()(scene)[0] == FASTER
+
+
+def test_gap_opening_stops_behind_a_mission_car_that_waits() -> None:
+    # 20 m behind it (bumper gap 15 m) at 10 m/s: v_want = (15 - 5) / 2 = 5 m/s, so SLOWER
+    assert GapOpening()(waiting_mission_scene(280.0, 10.0))[0] == SLOWER
+    # standing open_margin behind it: stay
+    assert GapOpening()(waiting_mission_scene(290.0, 0.0))[0] == IDLE
+    # standing 40 m behind it (bumper gap 35 m, beyond twice the wanted 5 m): it closes in
+    assert GapOpening()(waiting_mission_scene(260.0, 0.0))[0] == FASTER
 
 
 def test_escorting_matches_the_mission_cars_position() -> None:
@@ -140,7 +152,7 @@ def mission_status(policy: object, seed: int, scenario: str) -> str:
     return record.mission
 
 
-@pytest.mark.parametrize(("scenario", "seed"), [("merge", 0), ("merge", 1), ("exit", 0), ("exit", 2)])
+@pytest.mark.parametrize(("scenario", "seed"), [("merge", 2), ("merge", 3), ("exit", 0), ("exit", 2)])
 def test_gap_opening_accomplishes_the_mission_where_blocking_fails(scenario: str, seed: int) -> None:
     assert mission_status(GapOpening(), seed, scenario) == "accomplished"
     assert mission_status(Blocking(), seed, scenario) == "failed"

@@ -367,5 +367,67 @@ def test_compiled_scores_equal_the_numpy_path(others: str) -> None:
     assert any(not m.all() for m in masked) and any(m.any() for m in masked)  # both verdicts occur
 
 
+FLOOR_10 = (10.0, 15.0, 20.0, 25.0, 30.0)  # set-points that cannot stop the AV
+TO_STANDSTILL = (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
+
+
+def stopped_traffic(gap: float, speed: float) -> Scene:
+    """An AV at ``speed`` [m/s] ``gap`` metres (bumper to bumper) behind a standing HV, on a
+    one-lane road (no way round it)."""
+    return make_scene(
+        [[0.0, 0.0], [gap + 5.0, 0.0]], [speed, 0.0], [AV, HV], target_speed=[speed, 0.0], lanes_count=1
+    )
+
+
+def test_an_action_into_a_dead_end_is_unsafe() -> None:
+    # 10 m/s, 50 m behind standing traffic, lowest set-point 10 m/s: IDLE's own TTC stays 2 s over
+    # the 3 s horizon, but a second later the AV is 40 m behind it at 10 m/s with no action left
+    scene = stopped_traffic(50.0, 10.0)
+    one_step = SafetyMask(target_speeds=FLOOR_10, look_ahead=0.0).evaluate(scene)
+    assert one_step.mask[0, IDLE] and one_step.scores[0, IDLE] == pytest.approx(2.0, abs=0.01)
+    ruled = SafetyMask(target_speeds=FLOOR_10).evaluate(scene)
+    assert not ruled.mask[0, IDLE] and not ruled.mask[0, SLOWER] and ruled.all_unsafe[0]
+    assert ruled.scores[0, IDLE] == pytest.approx(1.0, abs=0.05)  # the best of the next decision
+    # with set-points down to standstill, braking in time is possible, so IDLE is no dead end
+    braking = SafetyMask(target_speeds=TO_STANDSTILL).evaluate(scene)
+    assert braking.mask[0, IDLE] and braking.mask[0, SLOWER] and not braking.mask[0, FASTER]
+
+
+def test_braking_early_stays_safe_and_keeping_speed_into_stopped_traffic_does_not() -> None:
+    # 20 m/s, 90.2 m behind standing traffic: IDLE's own TTC is just above 1.5 s, but after one
+    # more second at 20 m/s even SLOWER (to 15 m/s) closes to a TTC below 1.5 s
+    scene = stopped_traffic(90.2, 20.0)
+    one_step = SafetyMask(target_speeds=TO_STANDSTILL, look_ahead=0.0).evaluate(scene)
+    assert one_step.mask[0, IDLE]
+    ruled = SafetyMask(target_speeds=TO_STANDSTILL).evaluate(scene)
+    assert not ruled.mask[0, IDLE] and not ruled.mask[0, FASTER]
+    assert ruled.mask[0, SLOWER]  # braking now stays safe
+    # the rule only ever lowers a score
+    assert np.all(ruled.scores <= one_step.scores + 1e-12)
+
+
+def test_the_env_looks_ahead_to_its_next_decision() -> None:
+    env = MixedTrafficEnv("merge", config={"policy_frequency": 2, "simulation_frequency": 16})
+    assert env._safety is not None and env._safety.look_ahead == 0.5
+    env = MixedTrafficEnv("merge", config={"safety": {"look_ahead": 0.0}})
+    assert env._safety is not None and env._safety.look_ahead == 0.0
+
+
+def test_look_ahead_is_validated() -> None:
+    for bad in (-1.0, float("nan"), "1"):
+        with pytest.raises(ValueError, match="look_ahead"):
+            SafetyMask(look_ahead=bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("look_ahead", [0.0, 1.0])
+def test_dead_end_rule_agrees_between_the_compiled_and_numpy_paths(look_ahead: float) -> None:
+    scenes = [stopped_traffic(50.0, 10.0), stopped_traffic(90.2, 20.0), *traffic_scenes()[::4]]
+    for others in ("reactive", "constant"):
+        compiled = SafetyMask(others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL)
+        plain = SafetyMask(others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL, compiled=False)
+        for scene in scenes:
+            np.testing.assert_allclose(compiled.evaluate(scene).scores, plain.evaluate(scene).scores, rtol=1e-9)
+
+
 def test_module_doctests() -> None:
     assert doctest.testmod(safety_module).failed == 0

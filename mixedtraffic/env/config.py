@@ -74,6 +74,9 @@ def default_config() -> dict[str, Any]:
             # "wait": the mission HV holds MOBIL's safety test until it is over the line and
             # waits at the merge lane's end for a gap | "force": highway-env's MOBIL as it is
             "mission_lane_end": "wait",
+            # True: HVs' MOBIL needs a bumper gap of d0 to the new leader and follower (no lane
+            # change into a car alongside); False: highway-env's MOBIL (the authors' set-up)
+            "hv_gap_check": True,
             "lanes_count": 2,  # highway lanes: 2..6 (1 also allowed in merge)
             "human_lane_changes": True,  # False: MOBIL off for every HV but the mission HV
             # "all" | "longitudinal": LANE_LEFT / LANE_RIGHT act as IDLE (still Discrete(5))
@@ -186,6 +189,7 @@ def validate(config: dict[str, Any]) -> None:
     _choice(config, "mission_lane_end", MISSION_LANE_ENDS)
     _choice(config, "neighbour_search", NEIGHBOUR_SEARCHES)
     _boolean(config, "fast")
+    _boolean(config, "hv_gap_check")
     try:
         observation_from_config(config["observation"])
     except ValueError as error:
@@ -250,6 +254,7 @@ def safety_from_config(config: dict[str, Any]) -> SafetyMask | None:
     unknown = sorted(set(spec) - allowed)
     if unknown:
         raise ValueError(f"safety got unknown keys {unknown}; allowed: {sorted(allowed)}")
+    spec = {"look_ahead": 1.0 / config["policy_frequency"], **spec}  # the next decision
     try:
         return SafetyMask(**spec, target_speeds=speeds)
     except ValueError as error:
@@ -290,6 +295,7 @@ def paper_setup(scenario: str, behaviour: Any = "paper_aggressive") -> dict[str,
         "behaviour": behaviour,
         "mission_behaviour": "moderate",
         "mission_lane_end": "force",
+        "hv_gap_check": False,
         "human_lane_changes": False,
         "av_actions": "longitudinal",
         "av_target_speeds": [20.0, 25.0, 30.0],

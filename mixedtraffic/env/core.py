@@ -197,7 +197,9 @@ class MixedTrafficEnv(AbstractEnv):
             av.vid = f"av_{i}"
         for i, human in enumerate(humans):
             human.vid = f"hv_{i}"
+            human.GAP_CHECK = 1.0 if config["hv_gap_check"] else 0.0
         mission.vid = "mission"
+        mission.GAP_CHECK = 0.0  # its gap test is its lane_end's (MissionDriver.gap_accepted)
         mission.lane_end = config["mission_lane_end"]
         self.controlled_vehicles = list(avs)
         self.agents_vehicles = list(avs)

@@ -43,7 +43,6 @@ __all__ = [
     "leader_gaps",
 ]
 
-SPEED_STEP = 5.0  # [m/s] between the AVs' speed set-points
 
 
 def leader_gaps(scene: Scene) -> np.ndarray:
@@ -139,8 +138,10 @@ def _lanes_to_cross(scene: Scene, slot: int) -> tuple[int, ...]:
     return tuple(range(lane + 1, lanes_count + 1))  # exit: each lane to its right, the exit lane
 
 
-def _guard(actions: np.ndarray, gaps: np.ndarray, speed: np.ndarray, headway: float) -> np.ndarray:
-    """The headway guard: SLOWER below ``v h``, and no FASTER below ``2 v h``."""
+def _guard(actions: np.ndarray, scene: Scene, headway: float) -> np.ndarray:
+    """The headway guard: SLOWER below a bumper gap of ``v h`` to the leader, and no FASTER below
+    ``2 v h``."""
+    gaps, speed = _gaps_and_speeds(scene)
     guarded = actions.copy()
     guarded[(guarded == FASTER) & (gaps < 2 * speed * headway)] = IDLE
     guarded[gaps < speed * headway] = SLOWER
@@ -156,14 +157,15 @@ class GapOpening:
     then the exit lane, which AVs cannot enter), the AVs of that lane act on their position
     ``s = x_AV - x_mission`` [m]:
 
-    - the AV nearest behind it (largest ``s < 0``) opens the gap: with ``gap = -s - length`` its
-      bumper gap to the mission vehicle and ``wanted = v_m · open_headway + open_margin`` (v_m
-      the mission vehicle's speed), it takes SLOWER while ``gap < wanted``; once SLOWER would
-      set it below ``min_speed`` it takes FASTER if it is faster than the mission vehicle (which
-      is then braking, e.g. toward the end of the merge lane: it passes instead of staying
-      alongside), else IDLE; once the gap is open it holds it: SLOWER when more than
-      ``speed_band`` faster than the mission vehicle, FASTER when more than ``speed_band`` slower
-      and ``gap > catch_up · wanted``, else IDLE;
+    - the AV nearest behind it (largest ``s < 0``) opens the gap and holds it: with
+      ``gap = -s - length`` its bumper gap to the mission vehicle and ``wanted = v_m ·
+      open_headway + open_margin`` (v_m the mission vehicle's speed), it steers its speed to
+      ``v_want = clip(v_m + (gap - wanted) / time_constant, 0, max_speed)``, at most v_m while
+      ``gap < catch_up · wanted``: SLOWER when more than ``speed_band`` above it, FASTER when
+      more than ``speed_band`` below, else IDLE. It
+      drops back while the gap is short, keeps pace once it is open (an HV that pulls into a gap
+      left too wide is the commonest way the gap is lost), and behind a mission car that waits
+      at the end of its lane it stops ``open_margin`` behind it, as far as its lowest set-point allows;
     - the AVs ahead of it (``0 <= s < window``) clear the way: FASTER, except those that let it
       in behind them instead (SLOWER):
 
@@ -188,10 +190,10 @@ class GapOpening:
         mission vehicle's speed [s]
     :param open_margin: extra bumper gap to open [m]
     :param window: how far ahead of the mission vehicle AVs clear the way [m]
-    :param min_speed: the gap-opening AV slows no further below this speed [m/s]
-    :param speed_band: speed difference to the mission vehicle tolerated once the gap is open
-        [m/s]
-    :param catch_up: the gap-opening AV catches up only beyond ``catch_up · wanted`` [-]
+    :param time_constant: τ, the time in which the gap-opening AV closes its gap error [s]
+    :param catch_up: below ``catch_up · wanted`` it never steers above v_m [-]
+    :param max_speed: the highest speed it steers to [m/s]
+    :param speed_band: speed error tolerated by the gap-opening AV [m/s]
     :param beside: exit: how far ahead an AV that cannot clear the way drops back [m]
     :param slower_beside: exit: how far ahead an AV slower than the mission vehicle drops back
         [m]
@@ -205,9 +207,10 @@ class GapOpening:
     open_headway: float = 1.0  # [s]
     open_margin: float = 5.0  # [m]
     window: float = 60.0  # [m]
-    min_speed: float = 15.0  # [m/s]
-    speed_band: float = 2.0  # [m/s]
+    time_constant: float = 2.0  # [s]
     catch_up: float = 2.0  # [-]
+    max_speed: float = 30.0  # [m/s]
+    speed_band: float = 2.0  # [m/s]
     beside: float = 30.0  # [m]
     slower_beside: float = 20.0  # [m]
     merge_beside: float = 15.0  # [m]
@@ -239,20 +242,14 @@ class GapOpening:
                 if behind.size:
                     i = behind[np.argmax(s[behind])]
                     gap = -s[i] - (scene.length[slot] + scene.length[scene.agents[i]]) / 2
-                    wanted = max(v_m, 1.0) * self.open_headway + self.open_margin
-                    v_i = v_av[i]
-                    if gap < wanted:  # drop back, but not below min_speed; there, pass if faster
-                        if v_i - SPEED_STEP >= self.min_speed - 0.5:
-                            actions[i] = SLOWER
-                        else:
-                            actions[i] = FASTER if v_i > v_m else IDLE
-                    elif v_i > v_m + self.speed_band:  # the gap is open: hold it
-                        actions[i] = SLOWER
-                    elif v_i < v_m - self.speed_band and gap > self.catch_up * wanted:
-                        actions[i] = FASTER
-                    else:
-                        actions[i] = IDLE
-        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
+                    wanted = max(v_m, 0.0) * self.open_headway + self.open_margin
+                    v_want = v_m + (gap - wanted) / self.time_constant
+                    if gap < self.catch_up * wanted:  # never close in on it while the gap is short
+                        v_want = min(v_want, v_m)
+                    v_want = min(max(v_want, 0.0), self.max_speed)
+                    error = v_av[i] - v_want
+                    actions[i] = SLOWER if error > self.speed_band else FASTER if error < -self.speed_band else IDLE
+        return tuple(int(a) for a in _guard(actions, scene, self.guard_headway))
 
 
 @dataclass(frozen=True)
@@ -290,8 +287,7 @@ class Escorting:
                 wanted = scene.speed[slot] - s[i] / self.time_constant
                 dv = scene.speed[scene.agents[i]] - wanted
                 actions[i] = SLOWER if dv > self.speed_band else FASTER if dv < -self.speed_band else IDLE
-        gaps, speed = _gaps_and_speeds(scene)
-        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
+        return tuple(int(a) for a in _guard(actions, scene, self.guard_headway))
 
 
 @dataclass(frozen=True)
@@ -306,8 +302,7 @@ class DrivingFast:
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = np.full(scene.agents.size, FASTER)
-        gaps, speed = _gaps_and_speeds(scene)
-        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
+        return tuple(int(a) for a in _guard(actions, scene, self.guard_headway))
 
 
 BY_NAME: dict[str, type] = {

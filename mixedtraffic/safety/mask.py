@@ -39,6 +39,11 @@ other: ``|y_i(t_k) - y_j(t_k)| < (lane_width + (w_i + w_j) / 2) / 2``. For such 
 
 and the safety score of (i, a) is ``min over k and j of TTC_k`` [s], inf when nothing conflicts.
 A lane change into a car alongside (longitudinal overlap now, in the target lane) scores 0.
+
+No dead ends (``look_ahead`` > 0): the AV holds a for ``look_ahead`` (the time to its next
+decision), then each action b from the state predicted there, for ``horizon``; with s(a, b) the
+smallest TTC over that second part, the score of a becomes ``min(score(a), max_b s(a, b))``. An
+action after which no action is safe is unsafe itself.
 The action is unsafe when its score is below ``threshold``; ``threshold = 0`` means no
 prioritizer.
 
@@ -154,6 +159,10 @@ class SafetyMask:
         a positive number [m/s²]
     :param speed_time_constant: τ_a of the AVs' speed controller [s]
     :param lateral_time_constant: τ_lat of the lane-change lateral response [s]
+    :param look_ahead: the dead-end rule's first step, the time to the AV's next decision [s]
+        (the env's ``1 / policy_frequency``): an action is also unsafe when, after it has been
+        held that long, no action scores ``threshold`` over the next ``horizon``; 0 turns the
+        rule off (the paper's one-step test)
     :param compiled: score the "reactive" and "constant" predictions with the compiled kernel of
         :mod:`~mixedtraffic.safety.kernel`: the same scores as the numpy path, about 4 times
         faster, compiled on first use (about 2 s, once: it is cached on disk). False: numpy only
@@ -175,6 +184,7 @@ class SafetyMask:
     follower_braking: float = 3.5
     speed_time_constant: float = ControlledVehicle.TAU_ACC
     lateral_time_constant: float = ControlledVehicle.TAU_LATERAL
+    look_ahead: float = 1.0
     compiled: bool = True
 
     def __post_init__(self) -> None:
@@ -196,6 +206,13 @@ class SafetyMask:
         if not isinstance(self.others, str) or self.others not in OTHERS:
             raise ValueError(
                 f"others={self.others!r} must be one of {', '.join(repr(o) for o in OTHERS)}"
+            )
+        if not is_finite_number(self.look_ahead) or not self.look_ahead >= 0:
+            raise ValueError(f"look_ahead={self.look_ahead!r} must be a finite number >= 0 [s]")
+        if self.look_ahead > MAX_HORIZON or (self.look_ahead + self.horizon) / self.step > MAX_PLANNING_STEPS:
+            raise ValueError(
+                f"look_ahead={self.look_ahead!r} and horizon={self.horizon!r} must give at most "
+                f"{MAX_PLANNING_STEPS} planning steps of step={self.step!r} over at most {MAX_HORIZON:g} s"
             )
         if not is_finite_number(self.follower_delay) or not self.follower_delay >= 0:
             raise ValueError(
@@ -233,15 +250,96 @@ class SafetyMask:
         lateral = _lateral_coordinate(scene, lane_width)  # (n,) [m]
         new_lane = self._action_lanes(scene, ego)  # (N, 5) target lane slot per action
         ego_x, ego_v, ego_y = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t)
-        oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
-        if self.compiled and self.others != "idm":
-            scores = self._compiled_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
-        else:
-            scores = self._scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+        scores = self._plan_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, t, lane_width)
         scores[self._alongside(scene, ego, new_lane)] = 0.0
+        if self.look_ahead > 0:  # no dead ends: some action must stay safe at the next decision
+            scores = np.minimum(scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width))
         mask = scores >= self.threshold
         mask[scene.crashed[ego]] = True  # a crashed AV's action changes nothing
         return SafetyAssessment(scores=scores, mask=mask, threshold=self.threshold)
+
+    def _plan_scores(
+        self,
+        scene: Scene,
+        ego: np.ndarray,
+        new_lane: np.ndarray,
+        ego_x: np.ndarray,
+        ego_v: np.ndarray,
+        ego_y: np.ndarray,
+        t: np.ndarray,
+        lane_width: float,
+    ) -> np.ndarray:
+        """(N, A) smallest TTC [s] of A planned paths per AV (target lanes ``new_lane`` (N, A),
+        paths (N, A, K) at the times ``t`` (K,)) against the others' prediction."""
+        lateral = _lateral_coordinate(scene, lane_width)
+        oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
+        if self.compiled and self.others != "idm":
+            return self._compiled_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+        return self._scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+
+    def _next_decision_scores(
+        self, scene: Scene, ego: np.ndarray, lateral: np.ndarray, new_lane: np.ndarray, lane_width: float
+    ) -> np.ndarray:
+        """(N, 5) the dead-end rule: for each action a, the best score of the next decision.
+
+        Each AV holds a for ``look_ahead`` (rounded to planning steps), then takes each action b
+        from the state it predicts there (b's target speed from that speed, as MDPVehicle.act;
+        its lane from a's target lane: a lane change back is always allowed, another one only
+        where a kept the lane and the scene allows it) and holds b for ``horizon``. The result
+        for a is the largest, over b, of the smallest TTC over that second part of the path.
+        """
+        first = max(1, int(round(self.look_ahead / self.step)))
+        t1 = self.step * np.arange(1, first + 1)
+        x1, v1, y1 = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t1)  # (N, 5, k1)
+        n_agents = ego.size
+        # b's target speed from the predicted speed at the decision (MDPVehicle.act) ...
+        speeds = np.asarray(self.target_speeds, dtype=float)
+        top = speeds.size - 1
+        v_next = v1[:, :, -1]  # (N, 5)
+        index = np.clip(np.rint((v_next - speeds[0]) / (speeds[-1] - speeds[0]) * top), 0, top).astype(int)
+        kept = self._action_speeds(scene, ego)  # a's target speed, which IDLE and lane changes keep
+        v_target = np.repeat(kept[:, :, None], ACTIONS_COUNT, axis=2)  # (N, a, b)
+        v_target[:, :, FASTER] = speeds[np.minimum(index + 1, top)]
+        v_target[:, :, SLOWER] = speeds[np.maximum(index - 1, 0)]
+        # ... and b's target lane from a's
+        lane_a = new_lane  # (N, 5)
+        current = scene.target_lane[ego].astype(int)[:, None]
+        keeps = lane_a == current
+        last_slot = scene.road.lanes_count if scene.road is not None else int(scene.lane.max()) + 1
+        lanes_b = np.repeat(lane_a[:, :, None], ACTIONS_COUNT, axis=2)  # (N, a, b)
+        left_ok = ((keeps & scene.can_change_left[ego][:, None]) | (lane_a > current)) & (lane_a - 1 >= 0)
+        right_ok = ((keeps & scene.can_change_right[ego][:, None]) | (lane_a < current)) & (lane_a + 1 <= last_slot)
+        lanes_b[:, :, LANE_LEFT] = np.where(left_ok, lane_a - 1, lane_a)
+        lanes_b[:, :, LANE_RIGHT] = np.where(right_ok, lane_a + 1, lane_a)
+        # the second part of each path, from the predicted state at the decision
+        t2 = self.step * np.arange(1, self.steps + 1)
+        tau = self.speed_time_constant
+        decay = np.exp(-t2 / tau)
+        v0 = v_next[:, :, None, None]
+        vt = v_target[..., None]
+        v2 = vt + (v0 - vt) * decay  # (N, a, b, K)
+        x2 = x1[:, :, -1][:, :, None, None] + vt * t2 + (v0 - vt) * tau * (1 - decay)
+        y2 = _first_order(y1[:, :, -1][:, :, None], lanes_b * lane_width, t2, self.lateral_time_constant)
+        plans = ACTIONS_COUNT * ACTIONS_COUNT
+        steps = first + t2.size
+
+        def joined(part1: np.ndarray, part2: np.ndarray) -> np.ndarray:
+            head = np.broadcast_to(part1[:, :, None, :], (n_agents, ACTIONS_COUNT, ACTIONS_COUNT, first))
+            return np.concatenate([head, part2], axis=3).reshape(n_agents, plans, steps)
+
+        t = np.concatenate([t1, t1[-1] + t2])
+        path_scores = self._plan_scores(
+            scene,
+            ego,
+            lanes_b.reshape(n_agents, plans),
+            joined(x1, x2),
+            joined(v1, v2),
+            joined(y1, y2),
+            t,
+            lane_width,
+        )
+        best: np.ndarray = path_scores.reshape(n_agents, ACTIONS_COUNT, ACTIONS_COUNT).max(axis=2)
+        return best
 
     def _scores(
         self,
@@ -257,7 +355,7 @@ class SafetyMask:
     ) -> np.ndarray:
         """(N, 5) smallest TTC [s] over the other vehicles and planning steps, in numpy."""
         if self.others == "idm":
-            oth_x, oth_v = self._predict_idm(scene, ego, ego_x, ego_v, ego_y, oth_y, lane_width)
+            oth_x, oth_v = self._predict_idm(scene, ego, ego_x, ego_v, ego_y, oth_y, lane_width, t)
         elif self.others == "reactive":
             oth_x, oth_v = self._predict_reactive(scene, ego, new_lane, ego_v, t)
         else:
@@ -297,7 +395,7 @@ class SafetyMask:
         if self.others == "reactive":
             follower = self._followers(scene, ego, new_lane)
         else:
-            follower = np.zeros((ego.size, ACTIONS_COUNT, scene.count), dtype=bool)
+            follower = np.zeros((ego.size, new_lane.shape[1], scene.count), dtype=bool)
 
         def floats(array: np.ndarray) -> np.ndarray:
             return np.ascontiguousarray(array, dtype=float)
@@ -397,14 +495,14 @@ class SafetyMask:
         the trapezoid rule (exact for the constant-speed part).
         """
         x_c, v_c = _predict_constant(scene, t)  # (n, K)
-        n_agents, n, steps = ego.size, scene.count, t.size
+        n_agents, plans, n, steps = ego.size, new_lane.shape[1], scene.count, t.size
         follower = self._followers(scene, ego, new_lane)
         if not follower.any():
-            shape = (n_agents, ACTIONS_COUNT, n, steps)
+            shape = (n_agents, plans, n, steps)
             return np.broadcast_to(x_c, shape), np.broadcast_to(v_c, shape)
-        x = np.broadcast_to(scene.position[:, 0], (n_agents, ACTIONS_COUNT, n)).astype(float)
-        v = np.broadcast_to(scene.velocity[:, 0], (n_agents, ACTIONS_COUNT, n)).astype(float)
-        xs, vs = np.empty((2, n_agents, ACTIONS_COUNT, n, steps))
+        x = np.broadcast_to(scene.position[:, 0], (n_agents, plans, n)).astype(float)
+        v = np.broadcast_to(scene.velocity[:, 0], (n_agents, plans, n)).astype(float)
+        xs, vs = np.empty((2, n_agents, plans, n, steps))
         previous_t = 0.0
         for k in range(steps):
             dt = t[k] - previous_t
@@ -436,23 +534,25 @@ class SafetyMask:
         ego_y: np.ndarray,
         oth_y: np.ndarray,
         lane_width: float,
+        t: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """IDM prediction of the HVs in each (agent, action) world: x [m], v [m/s], (N, 5, n, K).
+        """IDM prediction of the HVs in each (agent, plan) world: x [m], v [m/s], (N, A, n, K).
 
-        Other AVs keep their speed; crashed vehicles brake as in highway-env (dv/dt = -v).
+        Other AVs keep their speed; crashed vehicles brake as in highway-env (dv/dt = -v). The
+        planning times ``t`` are ``step`` apart.
         """
-        n_agents, n, steps = ego.size, scene.count, self.steps
+        n_agents, plans, n, steps = ego.size, ego_x.shape[1], scene.count, t.size
         worlds = np.arange(n_agents)
         b = self.idm
-        x = np.broadcast_to(scene.position[:, 0], (n_agents, ACTIONS_COUNT, n)).copy()
-        v = np.broadcast_to(scene.velocity[:, 0], (n_agents, ACTIONS_COUNT, n)).copy()
-        ys = np.broadcast_to(oth_y, (n_agents, ACTIONS_COUNT, n, steps)).copy()
+        x = np.broadcast_to(scene.position[:, 0], (n_agents, plans, n)).copy()
+        v = np.broadcast_to(scene.velocity[:, 0], (n_agents, plans, n)).copy()
+        ys = np.broadcast_to(oth_y, (n_agents, plans, n, steps)).copy()
         ys[worlds, :, ego, :] = ego_y
         follows_idm = (scene.kind != AV) & ~scene.crashed
         desired = np.maximum(scene.target_speed, 1e-3)
         half = 0.5 * (scene.length[:, None] + scene.length[None, :])
         band = 0.5 * (lane_width + 0.5 * (scene.width[:, None] + scene.width[None, :]))
-        xs, vs = np.empty((2, n_agents, ACTIONS_COUNT, n, steps))
+        xs, vs = np.empty((2, n_agents, plans, n, steps))
         for k in range(steps):
             y = ys[..., max(k - 1, 0)]
             ahead = x[..., None, :] - x[..., :, None]  # [.., j, m] = x_m - x_j

@@ -62,6 +62,7 @@ def vehicle_params(vehicles: list[Any], is_idm: np.ndarray) -> dict[str, Any]:
         "max_braking_imposed": attr("LANE_CHANGE_MAX_BRAKING_IMPOSED"),
         "object_gap": attr("OBJECT_GAP"),
         "turn_in": attr("TURN_IN"),
+        "gap_check": attr("GAP_CHECK"),
     }
     constants = np.zeros((len(vehicles), len(VEHICLE_COLUMNS)))
     for k, name in enumerate(VEHICLE_COLUMNS):

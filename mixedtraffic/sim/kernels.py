@@ -105,6 +105,7 @@ VEHICLE_COLUMNS = (
     "max_braking_imposed",  # [m/s²] MOBIL LANE_CHANGE_MAX_BRAKING_IMPOSED
     "object_gap",  # [m] OBJECT_GAP: extra standstill gap behind a road object (a lane's end)
     "turn_in",  # TURN_IN: 1 = while changing lane, an object ahead in the current lane is not followed
+    "gap_check",  # GAP_CHECK: 1 = MOBIL needs centre distances above distance_wanted to both new neighbours
 )
 """The columns of a vehicle constants row, in order."""
 
@@ -117,6 +118,7 @@ VEHICLE_COLUMNS = (
     _KP_A, _MINUS_KP_LATERAL, _KP_HEADING, _TAU_PURSUIT, _HALF_LENGTH, _MAX_STEERING, _MAX_SPEED,
     _MIN_SPEED, _ACC_COMFORT, _DELTA, _DISTANCE_WANTED, _TIME_WANTED, _TWO_SQRT_AB, _ACC_MAX,
     _POLITENESS, _MIN_ACC_GAIN, _MAX_BRAKING_IMPOSED, _OBJECT_GAP, _TURN_IN,
+    _GAP_CHECK,
 ) = range(len(VEHICLE_COLUMNS))  # fmt: skip
 _CURRENT, _OWN = 0, 1  # rows of ``lanes``
 _SPEED, _TARGET_SPEED, _COS, _SIN, _HEADING_ROW = 0, 1, 2, 3, 4  # rows of ``motion``
@@ -437,7 +439,10 @@ def mobil(
 ) -> bool:
     """IDMVehicle.mobil of vehicle e towards lane ``side``, its route's direction already checked.
 
-    The new follower must not brake harder than ``LANE_CHANGE_MAX_BRAKING_IMPOSED``; then, on a
+    With ``gap_check`` set, the centre distances to the new leader and follower along ``side``
+    must exceed ``distance_wanted``, and e's own braking behind the new leader must stay within
+    ``LANE_CHANGE_MAX_BRAKING_IMPOSED`` (HumanDriver.gaps_clear). The new follower must not brake
+    harder than ``LANE_CHANGE_MAX_BRAKING_IMPOSED``; then, on a
     route, neither must e itself; else the acceleration gain of e plus ``POLITENESS`` times its
     old and new followers' must reach ``LANE_CHANGE_MIN_ACC_GAIN``. Every acceleration is IDM with
     e's constants; a follower that is not a vehicle (none, or an object) accelerates by 0.
@@ -447,6 +452,11 @@ def mobil(
     n, row = lanes.shape[1], constants[e]
     at, current = s[side, e], lanes[_CURRENT, e]
     new_preceding, new_following = _front(bounds, keys, who, side, at, e), _rear(bounds, keys, who, side, at)
+    if row[_GAP_CHECK] > 0:  # HumanDriver.gaps_clear
+        if new_preceding >= 0 and not s[side, new_preceding] - at > row[_DISTANCE_WANTED]:
+            return False
+        if new_following >= 0 and not at - s[side, new_following] > row[_DISTANCE_WANTED]:
+            return False
     new_following_a = new_following_pred_a = 0.0
     if 0 <= new_following < n:
         new_following_a = _idm(s, geometry, row, lanes, motion, new_following, new_preceding)
@@ -456,6 +466,8 @@ def mobil(
     at = s[current, e]
     old_preceding, old_following = _front(bounds, keys, who, current, at, e), _rear(bounds, keys, who, current, at)
     self_pred_a = _idm(s, geometry, row, lanes, motion, e, new_preceding)
+    if row[_GAP_CHECK] > 0 and self_pred_a < -row[_MAX_BRAKING_IMPOSED]:  # HumanDriver.gaps_clear
+        return False
     if on_route:
         return not self_pred_a < -row[_MAX_BRAKING_IMPOSED]
     self_a = _idm(s, geometry, row, lanes, motion, e, old_preceding)

@@ -259,7 +259,18 @@ class HumanDriver(IDMVehicle):
 
     Lanes listed in ``road.restricted_lanes`` (an on-ramp's merge lane, an off-ramp's exit lane)
     are never chosen by MOBIL unless the driver's mission needs them (see ``mission_lanes``).
+
+    With ``GAP_CHECK`` set (the env's ``hv_gap_check``, default on), MOBIL also needs the centre
+    distances to the new leader and the new follower to exceed ``DISTANCE_WANTED`` (a bumper gap
+    above d0 between 5 m cars), and its own IDM braking behind the new leader to stay within
+    ``LANE_CHANGE_MAX_BRAKING_IMPOSED`` (b_safe): highway-env's MOBIL tests the new follower's
+    braking only (its own enters the incentive, which an aggressive driver's zero politeness and
+    threshold let through), and behind a faster leader IDM's desired gap turns negative, so it
+    changes lane into a car alongside, or into a short gap behind a much slower car.
     """
+
+    GAP_CHECK = 0.0
+    """1.0: MOBIL refuses a lane change without a bumper gap of d0 to both new neighbours."""
 
     def __init__(
         self,
@@ -292,7 +303,21 @@ class HumanDriver(IDMVehicle):
         restricted = getattr(self.road, "restricted_lanes", ())
         if lane_index in restricted and lane_index not in self.mission_lanes:
             return False
+        if self.GAP_CHECK and not self.gaps_clear(lane_index):
+            return False
         return bool(super().mobil(lane_index))
+
+    def gaps_clear(self, lane_index: Any) -> bool:
+        """Whether the centre distances to the new leader and follower in ``lane_index``, along
+        that lane, both exceed ``DISTANCE_WANTED`` (no neighbour: clear), and its own IDM
+        acceleration behind the new leader is at least ``-LANE_CHANGE_MAX_BRAKING_IMPOSED``."""
+        leader, follower = self.road.neighbour_vehicles(self, lane_index)
+        lane = self.road.network.get_lane(lane_index)
+        s_self = lane.local_coordinates(self.position)[0]
+        for other, sign in ((leader, 1.0), (follower, -1.0)):
+            if other is not None and sign * (lane.local_coordinates(other.position)[0] - s_self) <= self.DISTANCE_WANTED:
+                return False
+        return bool(self.acceleration(ego_vehicle=self, front_vehicle=leader) >= -self.LANE_CHANGE_MAX_BRAKING_IMPOSED)
 
 
 def behaviour_fields() -> tuple[str, ...]:
