@@ -91,7 +91,7 @@ mixedtraffic_cli(["replay", str(path), "--dry-run"])
 # %% [markdown]
 # ## Exercises
 #
-# 1. Record the `Blocking` policy on seed 6 beside the yielding AVs and open both files: where does the mission fail, and why?
+# 1. Record the `Blocking` policy on the same seed and open both files: where does the mission fail?
 # 2. Find the first intervention in the event log, then the `safety/av_*` plots at that time:
 #    which action's TTC fell below the threshold?
 # 3. Record with `substeps=False`. How much smaller is the file, and what do you lose when scrubbing?

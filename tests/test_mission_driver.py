@@ -69,8 +69,8 @@ def test_a_waiting_driver_stops_before_the_lane_end_and_does_not_roll_back(fast:
         speeds.append(mission.speed)
         xs.append(mission.position[0])
         assert not mission.crashed
-        assert info["mission"]["status"] == "pending"  # standing still is not a failure
         assert mission.lane_index[2] == unwrapped.config["lanes_count"]  # still on the merge lane
+    assert info["mission"]["status"] == "failed"  # it had to stop: the AVs did not let it in
     # never backwards (highway-env bounds the speed softly, through the acceleration, so it can
     # undershoot 0 by a few cm/s for a frame; with highway-env's MIN_SPEED it backs away at -0.7 m/s)
     assert min(speeds) > -0.1
@@ -80,10 +80,10 @@ def test_a_waiting_driver_stops_before_the_lane_end_and_does_not_roll_back(fast:
     place(unwrapped.road, hv, ("c", "d", 0), 1500.0, 30.0)
     unwrapped._scene_cache = None
     for _ in range(10):
-        _, _, terminated, truncated, info = env.step((IDLE,) * len(unwrapped.agents_vehicles))
-        if info["mission"]["status"] != "pending":
+        env.step((IDLE,) * len(unwrapped.agents_vehicles))
+        if mission.lane_index[2] < unwrapped.config["lanes_count"]:
             break
-    assert info["mission"]["status"] == "accomplished"
+    assert mission.lane_index[2] == unwrapped.config["lanes_count"] - 1 and not mission.crashed
 
 
 @pytest.mark.parametrize("fast", [True, False])

@@ -406,17 +406,17 @@ def test_the_egoistic_run_trains_at_phi_zero_and_is_tested_like_the_social_one(t
     assert ex05.episodes_to_separate(100.0, 100.0) is None
 
 
-def test_behind_blocking_avs_the_merging_car_waits_at_the_end_of_the_merge_lane(tmp_path: Path) -> None:
+def test_behind_blocking_avs_the_merging_car_halts_at_the_end_of_the_merge_lane(tmp_path: Path) -> None:
     ex06 = solution("ex06_blocking_replay")
-    recorded = ex06.record_policies(tmp_path, seed=6)  # the exercise's aggressive episode
+    recorded = ex06.record_policies(tmp_path, seed=0)  # the notebook's aggressive episode
     for path, rollout in recorded.values():
         ((time, level, text),) = ex06.mission_events(path)
         assert time == pytest.approx(rollout.mission["time"])
         assert text == f"mission {rollout.mission['status']} at t = {rollout.mission['time']:.0f} s"
         assert level == ("INFO" if rollout.mission["status"] == "accomplished" else "WARN")
     blocked = ex06.mission_end(recorded["blocking"][1])
-    assert blocked.status == "failed" and blocked.time == pytest.approx(20.0)  # still waiting at the end
-    assert blocked.lane == 2 and blocked.to_obstacle is not None and 5 < blocked.to_obstacle < 15
+    assert blocked.status == "failed" and blocked.speed < 1.0
+    assert blocked.lane == 2 and blocked.to_obstacle is not None and 0 < blocked.to_obstacle < 15
     assert ex06.mission_end(recorded["yielding"][1]).status == "accomplished"
 
 

@@ -5,13 +5,14 @@ with the notebook's target speeds) into two ``.rrd`` files. The event log of eac
 ``mission ...`` line (INFO when accomplished, WARN when failed); the rollout gives where the
 mission vehicle was at that moment.
 
-Seed 6: the yielding AVs let the merging car in at t = 13 s (it is in highway lane 1 at
-x = 594 m, 17.8 m/s). Behind the blocking AVs the mission fails when the episode ends at
-t = 20 s: the merging car has waited on the merge lane (lane 2) near its end, at x = 620 m,
-about 10 m (centre to centre) short of the obstacle that ends the lane at 630 m, for a gap its
-MOBIL safety test would accept, and the blocking AVs alongside never left one. (On the
-notebook's seed 0 it merges behind them too, but only in the last second, once their platoon
-has passed.) Open both files (``mixedtraffic replay FILE``) and scrub to those times to see it.
+Seed 0: the yielding AVs let the merging car in at t = 13 s (it is in highway lane 1 at
+x = 596 m, 19.4 m/s). Behind the blocking AVs the mission fails at t = 17 s: the merging car
+has stopped (speed about 0 m/s) on the merge lane (lane 2) at x = 619 m, 11 m (centre to
+centre) short of the obstacle that ends the lane at 630 m: the failure rule "halts on the
+merge lane", since the blocking AVs alongside never left it a gap. (The default, waiting,
+driver stops with room to steer out and waits there for a gap; the mission has failed all the
+same: a car that had to stop was not let in.) Open both files (``mixedtraffic replay FILE``)
+and scrub to those times to see it.
 """
 
 from __future__ import annotations

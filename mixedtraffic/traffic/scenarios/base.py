@@ -104,7 +104,8 @@ class MissionDriver(HumanDriver):
     as the safety test passes (new follower's braking and its own below b_safe).
 
     ``lane_end`` (the env's ``mission_lane_end``) says what it does when the gap it needs does
-    not come:
+    not come (with either, a merge mission has failed once the car halts on the merge lane: the
+    AVs did not let it in):
 
     - ``"wait"`` (the default): a driver who waits. MOBIL's safety test is taken on bumper gaps
       (:meth:`gap_accepted`: no car alongside in the target lane), and it is not only passed
@@ -117,12 +118,10 @@ class MissionDriver(HumanDriver):
       that passes the safety test (highway-env's MOBIL never changes lane below 1 m/s; a waiting
       driver does; nor does it roll backwards: its ``MIN_SPEED`` is 0). It stops ``STOP_ROOM``
       (8 m) further back from the lane's end than from a car, room to steer out from standstill,
-      and once it has started to change lane it no longer brakes for that lane's end. Standing still is not a
-      failure: the mission is pending until it merges, crashes or the episode ends.
+      and once it has started to change lane it no longer brakes for that lane's end.
     - ``"force"``: highway-env's MOBIL as it is. The safety test is passed once, when the lane
       change starts, and the change is never aborted for the follower that then closes in; the
-      driver never changes lane below 1 m/s, so in merge it has failed once it halts on the
-      merge lane. Near the end of the merge lane it forces its way into slow, tailgating traffic
+      driver never changes lane below 1 m/s, so once halted on the merge lane it is stuck. Near the end of the merge lane it forces its way into slow, tailgating traffic
       (environment.md, "The mission driver at the end of its lane").
     """
 

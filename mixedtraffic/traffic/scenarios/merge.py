@@ -26,11 +26,12 @@ ramp's limit v_ramp), in which the highway traffic covers ``initial_speed`` time
 Left alone, the mission HV then meets the last AV and the HV platoon right behind it; one AV that
 drops back (holding back the HVs behind it) opens the gap it needs.
 
-Mission: *accomplished* once its current lane is a highway lane; *failed* if it crashes, or if the
-episode ends first. With ``mission_lane_end="force"`` it has also failed once it halts on the
-merge lane (speed < 1 m/s: highway-env's MOBIL never changes lane that slowly, so it is stuck
-before the ramp's end); the default waiting driver stops before the lane's end and merges from
-standstill when a gap its MOBIL safety test accepts comes (:class:`MissionDriver`).
+Mission: *accomplished* once its current lane is a highway lane; *failed* if it crashes, if it
+halts on the merge lane (speed < 1 m/s: the AVs did not let it in while it drove), or if the
+episode ends first. The forcing driver (``mission_lane_end="force"``) is stuck then (highway-env's
+MOBIL never changes lane that slowly); the default waiting driver still merges from standstill
+once a gap its MOBIL safety test accepts comes (:class:`MissionDriver`), but the mission stays
+failed: a car that had to stop and wait was not let in.
 """
 
 from __future__ import annotations
@@ -200,6 +201,6 @@ class MergeScenario(HighwayScenario):
             mission.lane_index[:2] == ("b", "c") and mission.lane_index[2] < self.lanes_count
         ):
             return "accomplished"
-        if not mission.waits and mission.lane_index == self.merge_lane and mission.speed < 1.0:
-            return "failed"  # a forcing driver never changes lane this slowly
+        if mission.lane_index == self.merge_lane and mission.speed < 1.0:
+            return "failed"  # halted: not let in (a forcing driver is stuck; a waiting one waits on)
         return "pending"
