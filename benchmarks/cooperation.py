@@ -21,11 +21,15 @@ safety and cooperation on fresh seeds: gap-opening AV-involved C ≤ 0.5 %, MF �
 ≤ 0.5 %; random AVs with the mask AV-involved C ≤ 1 %; blocking MF ≥ 60 % under aggressive HVs;
 and the reward ordering at φ = 45° and φ = 0°.
 
-Each cell is written to ``--out`` (one JSON file) as soon as it is done; a rerun skips the cells
-already there, so an interrupted run resumes. Run::
+``--safety`` replaces the mask's parameters (a JSON dict of :class:`SafetyMask` fields), to
+compare predictions on the same episodes. Each cell is written to ``--out`` (one JSON file) as
+soon as it is done; a rerun skips the cells already there with the same episodes and
+``--safety``, so an interrupted run resumes. Run::
 
     python benchmarks/cooperation.py                      # 200 episodes per cell, 2 blocks, 2 processes
     python benchmarks/cooperation.py --episodes 20 --seed 710000 --scenarios merge --behaviours aggressive
+    python benchmarks/cooperation.py --episodes 100 --seed 900000 --behaviours aggressive \
+        --policies gap-opening random --safety '{"others": "constant"}' --out benchmark-output/coop-constant
 """
 
 from __future__ import annotations
@@ -77,10 +81,17 @@ def make_policy(name: str, seed: int) -> Any:
     return getattr(policies, scripted[name])()
 
 
-def run_cell(scenario: str, behaviour: str, policy: str, episodes: int, seed: int) -> dict[str, Any]:
-    """Evaluate one (scenario, behaviour, policy) cell; a JSON-friendly dict of its figures."""
+def run_cell(
+    scenario: str, behaviour: str, policy: str, episodes: int, seed: int, safety: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Evaluate one (scenario, behaviour, policy) cell; a JSON-friendly dict of its figures.
+
+    :param safety: SafetyMask parameters that replace the env's defaults (``--safety``)
+    """
     masked = not policy.endswith("no-mask")
     config: dict[str, Any] = {"behaviour": behaviour}
+    if safety:
+        config["safety"] = dict(safety)
     if not masked:
         config["safety"] = None
     report = evaluate(
@@ -93,6 +104,7 @@ def run_cell(scenario: str, behaviour: str, policy: str, episodes: int, seed: in
         "policy": policy,
         "episodes": episodes,
         "seed": seed,
+        "safety": safety or {},
         "crashes": sum(r.crashed for r in report.records),
         "av_crashes": sum(r.av_crashed for r in report.records),
         "no_safe_action": sum(r.no_safe_action > 0 for r in report.records),
@@ -187,6 +199,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     parser.add_argument("--behaviours", nargs="+", default=list(BEHAVIOURS), choices=BEHAVIOURS)
     parser.add_argument("--policies", nargs="+", default=list(POLICIES), choices=POLICIES)
+    parser.add_argument(
+        "--safety", type=json.loads, default={},
+        help='SafetyMask parameters for the masked cells, JSON (e.g. \'{"others": "constant"}\')',
+    )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--out", type=Path, default=Path("benchmark-output/cooperation"), help="folder of the per-cell JSON files")
     args = parser.parse_args(argv)
@@ -207,13 +223,13 @@ def main(argv: list[str] | None = None) -> int:
         path = cell_path(args.out, *key)
         if path.exists():
             cell = json.loads(path.read_text())
-            if cell["episodes"] == args.episodes and "av_crashes" in cell:
+            if cell["episodes"] == args.episodes and cell.get("safety", {}) == args.safety:
                 cells[key] = cell
                 continue
         todo.append(key)
     print(f"{len(wanted)} cells, {len(cells)} already in {args.out}, {len(todo)} to run", flush=True)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(run_cell, *key[:3], args.episodes, key[3]): key for key in todo}
+        futures = {pool.submit(run_cell, *key[:3], args.episodes, key[3], args.safety): key for key in todo}
         for done, future in enumerate(as_completed(futures), start=1):
             key = futures[future]
             cell = future.result()
