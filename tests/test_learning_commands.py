@@ -510,3 +510,18 @@ def test_snapshots_keep_each_checkpoints_policy_and_change_nothing_learned(tmp_p
         assert th.allclose(a, b, rtol=0, atol=1e-6)
     with pytest.raises(ValueError, match="keep_snapshots"):
         TrainingConfig(keep_snapshots="yes")  # type: ignore[arg-type]
+
+
+def test_a_folder_that_holds_a_run_is_never_silently_replaced(tmp_path: Path) -> None:
+    run_training(TrainingConfig(episodes=2, **SMALL, dqn=DQN), tmp_path, progress=False)
+    lines = (tmp_path / "episodes.csv").read_text().splitlines()
+    with pytest.raises(FileExistsError, match="already holds a run.*--resume.*--overwrite"):
+        run_training(TrainingConfig(episodes=1, **SMALL, dqn=DQN), tmp_path, progress=False)
+    assert (tmp_path / "episodes.csv").read_text().splitlines() == lines  # untouched
+    with pytest.raises(SystemExit, match="already holds a run"):
+        main(["train", "--smoke", "--no-progress", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="not both"):
+        main(["train", "--smoke", "--no-progress", "--out", str(tmp_path), "--resume", "--overwrite"])
+    trainer = run_training(TrainingConfig(episodes=1, **SMALL, dqn=DQN), tmp_path, overwrite=True, progress=False)
+    assert trainer.model.completed_episodes == 1
+    assert len((tmp_path / "episodes.csv").read_text().splitlines()) == 2  # header and the new episode

@@ -105,6 +105,9 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", type=Path, required=True, help="run folder")
     parser.add_argument("--resume", action="store_true", help="continue from <out>/checkpoint")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the run <out> holds (without it or --resume, refused)"
+    )
     parser.add_argument("--smoke", action="store_true", help="a tiny budget (seconds), for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=train_command)
@@ -199,7 +202,14 @@ def train_command(args: argparse.Namespace) -> int:
     chosen = args.smoke or args.episodes is not None or args.steps is not None
     default = "" if chosen else " (the paper's budget; --episodes N for fewer)"
     print(f"training {budget}{default} into {args.out}", flush=True)
-    trainer = run_training(config, args.out, resume=args.resume, progress=not args.no_progress)
+    if args.resume and args.overwrite:
+        raise SystemExit("train: give --resume or --overwrite, not both")
+    try:
+        trainer = run_training(
+            config, args.out, resume=args.resume, overwrite=args.overwrite, progress=not args.no_progress
+        )
+    except FileExistsError as error:
+        raise SystemExit(f"train: {error}") from None
     model = trainer.model
     print(
         f"trained {model.completed_episodes} episodes ({model.num_timesteps} env steps, "

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import math
+import shutil
 import sys
 import time
 import warnings
@@ -146,11 +147,21 @@ class TrainingMonitor(BaseCallback):
             self.bar.close()
 
 
+RUN_FILES = ("config.json", "episodes.csv", "checkpoint", "checkpoint.old", "checkpoint.partial", "final", "snapshots")
+"""What a run folder holds (``run_training`` refuses to train over them unless told)."""
+
+
+def _holds(path: Path) -> bool:
+    """Whether ``path`` is part of a run: a folder, or a file with something in it."""
+    return path.is_dir() or (path.is_file() and path.stat().st_size > 0)
+
+
 def run_training(
     config: TrainingConfig,
     out: str | Path,
     *,
     resume: bool = False,
+    overwrite: bool = False,
     progress: bool = True,
     torch_threads: int | None = 1,
 ) -> SemiSequentialTrainer:
@@ -159,11 +170,24 @@ def run_training(
     :param config: the run configuration
     :param out: the run folder (created)
     :param resume: continue from ``<out>/checkpoint`` if it exists
+    :param overwrite: replace the run ``out`` holds (its log, card, checkpoints and snapshots);
+        without it or ``resume``, a folder that holds a run is refused
+    :raises FileExistsError: ``out`` holds a run and neither ``resume`` nor ``overwrite`` is set
     :param progress: show the progress bar
     :param torch_threads: torch CPU threads (1: the small networks gain nothing from more, and
         the simulator needs the cores); None leaves torch's default
     """
     out = Path(out)
+    held = [name for name in RUN_FILES if _holds(out / name)]
+    if held and not resume:
+        if not overwrite:
+            raise FileExistsError(
+                f"out={str(out)!r} already holds a run ({', '.join(held)}); pass resume=True "
+                "(--resume) to continue it or overwrite=True (--overwrite) to replace it"
+            )
+        for name in held:
+            path = out / name
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
     out.mkdir(parents=True, exist_ok=True)
     if torch_threads is not None:
         th.set_num_threads(torch_threads)
