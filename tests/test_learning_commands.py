@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -525,3 +526,26 @@ def test_a_folder_that_holds_a_run_is_never_silently_replaced(tmp_path: Path) ->
     trainer = run_training(TrainingConfig(episodes=1, **SMALL, dqn=DQN), tmp_path, overwrite=True, progress=False)
     assert trainer.model.completed_episodes == 1
     assert len((tmp_path / "episodes.csv").read_text().splitlines()) == 2  # header and the new episode
+
+
+def test_a_run_locks_its_folder_and_a_stale_lock_is_taken_over(tmp_path: Path) -> None:
+    import socket
+    import subprocess
+    import sys
+
+    from mixedtraffic.learning.training import LOCK, run_lock
+
+    config = TrainingConfig(episodes=1, **SMALL, dqn=DQN)
+    tmp_path.mkdir(exist_ok=True)
+    (tmp_path / LOCK).write_text(f"{os.getpid()} {socket.gethostname()}")  # a live run: this process
+    with pytest.raises(RuntimeError, match="in use by another training run"):
+        run_training(config, tmp_path, progress=False)
+    assert not (tmp_path / "config.json").exists()  # nothing was written
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    (tmp_path / LOCK).write_text(f"{int(dead.stdout)} {socket.gethostname()}")  # a killed run's lock
+    trainer = run_training(config, tmp_path, progress=False)
+    assert trainer.model.completed_episodes == 1
+    assert not (tmp_path / LOCK).exists()  # released at the end
+    with run_lock(tmp_path), pytest.raises(RuntimeError, match="in use"):  # a second run while one trains
+        run_training(config, tmp_path, resume=True, progress=False)
+    assert not (tmp_path / LOCK).exists()

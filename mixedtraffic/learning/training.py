@@ -17,11 +17,15 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import shutil
+import socket
 import sys
 import time
 import warnings
 from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -172,23 +176,85 @@ def run_training(
     :param resume: continue from ``<out>/checkpoint`` if it exists
     :param overwrite: replace the run ``out`` holds (its log, card, checkpoints and snapshots);
         without it or ``resume``, a folder that holds a run is refused
-    :raises FileExistsError: ``out`` holds a run and neither ``resume`` nor ``overwrite`` is set
     :param progress: show the progress bar
     :param torch_threads: torch CPU threads (1: the small networks gain nothing from more, and
         the simulator needs the cores); None leaves torch's default
+    :raises FileExistsError: ``out`` holds a run and neither ``resume`` nor ``overwrite`` is set
+    :raises RuntimeError: another training run holds ``out`` (:func:`run_lock`)
     """
     out = Path(out)
-    held = [name for name in RUN_FILES if _holds(out / name)]
-    if held and not resume:
-        if not overwrite:
-            raise FileExistsError(
-                f"out={str(out)!r} already holds a run ({', '.join(held)}); pass resume=True "
-                "(--resume) to continue it or overwrite=True (--overwrite) to replace it"
-            )
-        for name in held:
-            path = out / name
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
     out.mkdir(parents=True, exist_ok=True)
+    with run_lock(out):
+        held = [name for name in RUN_FILES if _holds(out / name)]
+        if held and not resume:
+            if not overwrite:
+                raise FileExistsError(
+                    f"out={str(out)!r} already holds a run ({', '.join(held)}); pass resume=True "
+                    "(--resume) to continue it or overwrite=True (--overwrite) to replace it"
+                )
+            for name in held:
+                path = out / name
+                shutil.rmtree(path) if path.is_dir() else path.unlink()
+        return _train(config, out, resume, progress, torch_threads)
+
+
+LOCK = ".lock"
+"""The file a training run holds in its folder while it trains (its pid and host)."""
+
+
+@contextmanager
+def run_lock(out: Path) -> Iterator[None]:
+    """Hold ``out/.lock`` while the block runs; a second run on ``out`` gets a named error.
+
+    A lock whose process is gone (a killed run, same host) is taken over; one held by a live
+    process, or by another host, raises.
+
+    :raises RuntimeError: another run trains into ``out``
+    """
+    path = out / LOCK
+    mine = f"{os.getpid()} {socket.gethostname()}"
+    for _ in range(2):
+        try:
+            with open(path, "x") as handle:  # atomic: exactly one process creates it
+                handle.write(mine)
+            break
+        except FileExistsError:
+            owner = path.read_text().split() if path.exists() else []
+            pid = int(owner[0]) if owner and owner[0].isdigit() else -1
+            host = owner[1] if len(owner) > 1 else ""
+            if host == socket.gethostname() and not _alive(pid):
+                path.unlink(missing_ok=True)  # left by a killed run: take it over
+                continue
+            raise RuntimeError(
+                f"out={str(out)!r} is in use by another training run (process {pid} on {host or '?'}; "
+                f"lock file {str(path)!r}); wait for it, or delete the lock if that run is gone"
+            ) from None
+    else:  # pragma: no cover  (another process took the lock over between our two tries)
+        raise RuntimeError(f"out={str(out)!r}: could not take the lock {str(path)!r}")
+    try:
+        yield
+    finally:
+        if path.exists() and path.read_text() == mine:
+            path.unlink()
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists on this host."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, under another user
+        return True
+    return True
+
+
+def _train(
+    config: TrainingConfig, out: Path, resume: bool, progress: bool, torch_threads: int | None
+) -> SemiSequentialTrainer:
+    """:func:`run_training`'s work, its folder checked and locked."""
     if torch_threads is not None:
         th.set_num_threads(torch_threads)
     trainer = SemiSequentialTrainer(
