@@ -138,10 +138,8 @@ def _lanes_to_cross(scene: Scene, slot: int) -> tuple[int, ...]:
     return tuple(range(lane + 1, lanes_count + 1))  # exit: each lane to its right, the exit lane
 
 
-def _guard(actions: np.ndarray, scene: Scene, headway: float) -> np.ndarray:
-    """The headway guard: SLOWER below a bumper gap of ``v h`` to the leader, and no FASTER below
-    ``2 v h``."""
-    gaps, speed = _gaps_and_speeds(scene)
+def _guard(actions: np.ndarray, gaps: np.ndarray, speed: np.ndarray, headway: float) -> np.ndarray:
+    """The headway guard: SLOWER below ``v h``, and no FASTER below ``2 v h``."""
     guarded = actions.copy()
     guarded[(guarded == FASTER) & (gaps < 2 * speed * headway)] = IDLE
     guarded[gaps < speed * headway] = SLOWER
@@ -249,7 +247,7 @@ class GapOpening:
                     v_want = min(max(v_want, 0.0), self.max_speed)
                     error = v_av[i] - v_want
                     actions[i] = SLOWER if error > self.speed_band else FASTER if error < -self.speed_band else IDLE
-        return tuple(int(a) for a in _guard(actions, scene, self.guard_headway))
+        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 
 
 @dataclass(frozen=True)
@@ -287,7 +285,8 @@ class Escorting:
                 wanted = scene.speed[slot] - s[i] / self.time_constant
                 dv = scene.speed[scene.agents[i]] - wanted
                 actions[i] = SLOWER if dv > self.speed_band else FASTER if dv < -self.speed_band else IDLE
-        return tuple(int(a) for a in _guard(actions, scene, self.guard_headway))
+        gaps, speed = _gaps_and_speeds(scene)
+        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 
 
 @dataclass(frozen=True)
@@ -302,7 +301,8 @@ class DrivingFast:
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = np.full(scene.agents.size, FASTER)
-        return tuple(int(a) for a in _guard(actions, scene, self.guard_headway))
+        gaps, speed = _gaps_and_speeds(scene)
+        return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 
 
 BY_NAME: dict[str, type] = {
