@@ -250,7 +250,7 @@ class SafetyMask:
         lateral = _lateral_coordinate(scene, lane_width)  # (n,) [m]
         new_lane = self._action_lanes(scene, ego)  # (N, 5) target lane slot per action
         ego_x, ego_v, ego_y = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t)
-        scores = self._plan_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, t, lane_width)
+        scores = self._plan_scores(scene, ego, lateral, new_lane, ego_x, ego_v, ego_y, t, lane_width)
         scores[self._alongside(scene, ego, new_lane)] = 0.0
         if self.look_ahead > 0:  # no dead ends: some action must stay safe at the next decision
             scores = np.minimum(scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width))
@@ -262,6 +262,7 @@ class SafetyMask:
         self,
         scene: Scene,
         ego: np.ndarray,
+        lateral: np.ndarray,
         new_lane: np.ndarray,
         ego_x: np.ndarray,
         ego_v: np.ndarray,
@@ -270,8 +271,8 @@ class SafetyMask:
         lane_width: float,
     ) -> np.ndarray:
         """(N, A) smallest TTC [s] of A planned paths per AV (target lanes ``new_lane`` (N, A),
-        paths (N, A, K) at the times ``t`` (K,)) against the others' prediction."""
-        lateral = _lateral_coordinate(scene, lane_width)
+        paths (N, A, K) at the times ``t`` (K,)) against the others' prediction (``lateral``:
+        every vehicle's :func:`_lateral_coordinate`)."""
         oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
         if self.compiled and self.others != "idm":
             return self._compiled_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
@@ -292,15 +293,10 @@ class SafetyMask:
         t1 = self.step * np.arange(1, first + 1)
         x1, v1, y1 = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t1)  # (N, 5, k1)
         n_agents = ego.size
-        # b's target speed from the predicted speed at the decision (MDPVehicle.act) ...
-        speeds = np.asarray(self.target_speeds, dtype=float)
-        top = speeds.size - 1
+        # b's target speed from the predicted speed at the decision (IDLE and lane changes keep
+        # a's set-point) ...
         v_next = v1[:, :, -1]  # (N, 5)
-        index = np.clip(np.rint((v_next - speeds[0]) / (speeds[-1] - speeds[0]) * top), 0, top).astype(int)
-        kept = self._action_speeds(scene, ego)  # a's target speed, which IDLE and lane changes keep
-        v_target = np.repeat(kept[:, :, None], ACTIONS_COUNT, axis=2)  # (N, a, b)
-        v_target[:, :, FASTER] = speeds[np.minimum(index + 1, top)]
-        v_target[:, :, SLOWER] = speeds[np.maximum(index - 1, 0)]
+        v_target = self._speed_targets(v_next, self._action_speeds(scene, ego))  # (N, a, b)
         # ... and b's target lane from a's
         lane_a = new_lane  # (N, 5)
         current = scene.target_lane[ego].astype(int)[:, None]
@@ -313,12 +309,9 @@ class SafetyMask:
         lanes_b[:, :, LANE_RIGHT] = np.where(right_ok, lane_a + 1, lane_a)
         # the second part of each path, from the predicted state at the decision
         t2 = self.step * np.arange(1, self.steps + 1)
-        tau = self.speed_time_constant
-        decay = np.exp(-t2 / tau)
-        v0 = v_next[:, :, None, None]
-        vt = v_target[..., None]
-        v2 = vt + (v0 - vt) * decay  # (N, a, b, K)
-        x2 = x1[:, :, -1][:, :, None, None] + vt * t2 + (v0 - vt) * tau * (1 - decay)
+        x2, v2 = self._speed_response(  # (N, a, b, K)
+            x1[:, :, -1][:, :, None, None], v_next[:, :, None, None], v_target[..., None], t2
+        )
         y2 = _first_order(y1[:, :, -1][:, :, None], lanes_b * lane_width, t2, self.lateral_time_constant)
         plans = ACTIONS_COUNT * ACTIONS_COUNT
         steps = first + t2.size
@@ -331,6 +324,7 @@ class SafetyMask:
         path_scores = self._plan_scores(
             scene,
             ego,
+            lateral,
             lanes_b.reshape(n_agents, plans),
             joined(x1, x2),
             joined(v1, v2),
@@ -433,16 +427,31 @@ class SafetyMask:
 
     def _action_speeds(self, scene: Scene, ego: np.ndarray) -> np.ndarray:
         """(N, 5) target speed of each action [m/s], as MDPVehicle.act sets it."""
+        return self._speed_targets(scene.speed[ego], scene.target_speed[ego].astype(float))
+
+    def _speed_targets(self, speed: np.ndarray, kept: np.ndarray) -> np.ndarray:
+        """(..., 5) target speed of each action [m/s] for an AV at ``speed`` with set-point
+        ``kept`` (both of shape (...)): FASTER and SLOWER step from ``speed_to_index(speed)``, as
+        MDPVehicle.act does; the other actions keep ``kept``."""
         speeds = np.asarray(self.target_speeds, dtype=float)
         top = speeds.size - 1
-        index = np.clip(
-            np.rint((scene.speed[ego] - speeds[0]) / (speeds[-1] - speeds[0]) * top), 0, top
-        )
+        index = np.clip(np.rint((speed - speeds[0]) / (speeds[-1] - speeds[0]) * top), 0, top)
         index = index.astype(int)
-        targets = np.repeat(scene.target_speed[ego][:, None].astype(float), ACTIONS_COUNT, axis=1)
-        targets[:, FASTER] = speeds[np.minimum(index + 1, top)]
-        targets[:, SLOWER] = speeds[np.maximum(index - 1, 0)]
+        targets = np.repeat(np.asarray(kept, dtype=float)[..., None], ACTIONS_COUNT, axis=-1)
+        targets[..., FASTER] = speeds[np.minimum(index + 1, top)]
+        targets[..., SLOWER] = speeds[np.maximum(index - 1, 0)]
         return targets
+
+    def _speed_response(
+        self, x0: np.ndarray, v0: np.ndarray, v_target: np.ndarray, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """x [m] and speed [m/s] at the times ``t`` (last axis) of the AVs' first-order speed
+        controller from x0, v0 toward v_target (broadcast against each other)."""
+        tau = self.speed_time_constant
+        decay = np.exp(-t / tau)
+        speed = v_target + (v0 - v_target) * decay
+        x = x0 + v_target * t + (v0 - v_target) * tau * (1 - decay)
+        return x, speed
 
     def _plan_agents(
         self,
@@ -455,14 +464,7 @@ class SafetyMask:
         """Predicted x [m], speed [m/s] and lateral y [m] of each AV under each action: (N, 5, K)."""
         v0 = scene.speed[ego][:, None, None]
         v_target = self._action_speeds(scene, ego)[:, :, None]
-        tau = self.speed_time_constant
-        decay = np.exp(-t / tau)
-        speed = v_target + (v0 - v_target) * decay
-        x = (
-            scene.position[ego, 0][:, None, None]
-            + v_target * t
-            + (v0 - v_target) * tau * (1 - decay)
-        )
+        x, speed = self._speed_response(scene.position[ego, 0][:, None, None], v0, v_target, t)
         y = _first_order(lateral[ego][:, None], target_y, t, self.lateral_time_constant)
         return x, speed, y
 
