@@ -307,17 +307,25 @@ class HumanDriver(IDMVehicle):
             return False
         return bool(super().mobil(lane_index))
 
-    def gaps_clear(self, lane_index: Any) -> bool:
+    def gaps_clear(self, lane_index: Any, new_follower: bool = False) -> bool:
         """Whether the centre distances to the new leader and follower in ``lane_index``, along
-        that lane, both exceed ``DISTANCE_WANTED`` (no neighbour: clear), and its own IDM
-        acceleration behind the new leader is at least ``-LANE_CHANGE_MAX_BRAKING_IMPOSED``."""
+        that lane, both exceed ``DISTANCE_WANTED`` (a bumper gap above d0 between 5 m cars; no
+        neighbour: clear), and its own IDM acceleration behind the new leader is at least
+        ``-LANE_CHANGE_MAX_BRAKING_IMPOSED``.
+
+        :param new_follower: also the new follower's IDM acceleration behind it (MOBIL's own
+            safety test, for a check made outside MOBIL)
+        """
         leader, follower = self.road.neighbour_vehicles(self, lane_index)
         lane = self.road.network.get_lane(lane_index)
         s_self = lane.local_coordinates(self.position)[0]
         for other, sign in ((leader, 1.0), (follower, -1.0)):
             if other is not None and sign * (lane.local_coordinates(other.position)[0] - s_self) <= self.DISTANCE_WANTED:
                 return False
-        return bool(self.acceleration(ego_vehicle=self, front_vehicle=leader) >= -self.LANE_CHANGE_MAX_BRAKING_IMPOSED)
+        limit = -self.LANE_CHANGE_MAX_BRAKING_IMPOSED
+        if new_follower and follower is not None and self.acceleration(ego_vehicle=follower, front_vehicle=self) < limit:
+            return False
+        return bool(self.acceleration(ego_vehicle=self, front_vehicle=leader) >= limit)
 
 
 def behaviour_fields() -> tuple[str, ...]:

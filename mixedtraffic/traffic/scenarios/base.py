@@ -220,30 +220,17 @@ class MissionDriver(HumanDriver):
         return super().mobil(lane_index)
 
     def gap_accepted(self, lane_index: LaneIndex) -> bool:
-        """MOBIL's safety test for ``lane_index`` now, on bumper gaps.
+        """MOBIL's safety test for ``lane_index`` now, on gaps: :meth:`HumanDriver.gaps_clear`
+        with the new follower's braking.
 
-        The gap is accepted when the bumper gaps to the new leader and to the new follower
-        (along ``lane_index``) both exceed the driver's minimum gap d0, and neither the new
-        follower behind this vehicle nor this vehicle behind the new leader brakes harder than
-        b_safe [m/s²] (highway-env's IDM, as MOBIL computes it). highway-env's MOBIL has no gap
-        test of its own: its IDM's desired gap turns negative behind a leader that pulls away,
-        so it accepts a lane change into a car alongside that is faster.
+        The gap is accepted when the gaps to the new leader and to the new follower (along
+        ``lane_index``) both exceed the driver's minimum gap d0, and neither the new follower
+        behind this vehicle nor this vehicle behind the new leader brakes harder than b_safe
+        [m/s²] (highway-env's IDM, as MOBIL computes it). highway-env's MOBIL has no gap test of
+        its own: its IDM's desired gap turns negative behind a leader that pulls away, so it
+        accepts a lane change into a car alongside that is faster.
         """
-        leader, follower = self.road.neighbour_vehicles(self, lane_index)
-        lane = self.road.network.get_lane(lane_index)
-        s_self = lane.local_coordinates(self.position)[0]
-        for other, sign in ((leader, 1.0), (follower, -1.0)):
-            if other is None:
-                continue
-            bumper_gap = sign * (lane.local_coordinates(other.position)[0] - s_self) - 0.5 * (
-                self.LENGTH + getattr(other, "LENGTH", self.LENGTH)
-            )
-            if bumper_gap <= self.behaviour.min_gap:
-                return False
-        limit = -self.LANE_CHANGE_MAX_BRAKING_IMPOSED
-        if follower is not None and self.acceleration(ego_vehicle=follower, front_vehicle=self) < limit:
-            return False
-        return bool(self.acceleration(ego_vehicle=self, front_vehicle=leader) >= limit)
+        return self.gaps_clear(lane_index, new_follower=True)
 
     def follow_road(self) -> None:
         """At the end of a lane from which the mission can no longer succeed, drive on."""
