@@ -199,8 +199,7 @@ class MixedTrafficEnv(AbstractEnv):
             human.vid = f"hv_{i}"
             human.GAP_CHECK = 1.0 if config["hv_gap_check"] else 0.0
         mission.vid = "mission"
-        mission.GAP_CHECK = 0.0  # its gap test is its lane_end's (MissionDriver.gap_accepted)
-        mission.lane_end = config["mission_lane_end"]
+        mission.lane_end = config["mission_lane_end"]  # sets its own GAP_CHECK: a waiting driver's
         self.controlled_vehicles = list(avs)
         self.agents_vehicles = list(avs)
         self.mission_vehicle = mission

@@ -107,8 +107,8 @@ class MissionDriver(HumanDriver):
     not come (with either, a merge mission has failed once the car halts on the merge lane: the
     AVs did not let it in):
 
-    - ``"wait"`` (the default): a driver who waits. MOBIL's safety test is taken on bumper gaps
-      (:meth:`gap_accepted`: no car alongside in the target lane), and it is not only passed
+    - ``"wait"`` (the default): a driver who waits. MOBIL's safety test is taken on gaps too
+      (``GAP_CHECK``, :meth:`gap_accepted`: no car alongside in the target lane), and it is not only passed
       once, when the lane change starts, but holds until the driver is over the line: while its centre
       is still in its own lane, it aborts the change (steers back) as soon as the new follower
       would have to brake harder than b_safe behind it, or it would have to brake harder than
@@ -150,6 +150,8 @@ class MissionDriver(HumanDriver):
         # ... room enough before the lane's end to steer out of it from standstill, then it turns out
         self.OBJECT_GAP = self.STOP_ROOM if waits else 0.0
         self.TURN_IN = 1.0 if waits else 0.0
+        # ... and MOBIL's gap test (HumanDriver.gaps_clear); the forcing driver is highway-env's
+        self.GAP_CHECK = 1.0 if waits else 0.0
         invalidate = getattr(getattr(self, "road", None), "invalidate_params", None)
         if callable(invalidate):  # a FastRoad re-reads the speed bounds at its next frame
             invalidate()
@@ -212,12 +214,6 @@ class MissionDriver(HumanDriver):
         ):
             front_vehicle = None
         return super().acceleration(ego_vehicle, front_vehicle, rear_vehicle)
-
-    def mobil(self, lane_index: LaneIndex) -> bool:
-        """HumanDriver.mobil; a waiting driver also needs :meth:`gap_accepted`."""
-        if self.waits and not self.gap_accepted(lane_index):
-            return False
-        return super().mobil(lane_index)
 
     def gap_accepted(self, lane_index: LaneIndex) -> bool:
         """MOBIL's safety test for ``lane_index`` now, on gaps: :meth:`HumanDriver.gaps_clear`
