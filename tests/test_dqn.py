@@ -315,3 +315,83 @@ def test_replay_dtype_auto_stores_image_observations_in_float16(
 def test_replay_dtype_must_be_known() -> None:
     with pytest.raises(ValueError, match="replay_dtype"):
         corridor_model(replay_dtype="half")
+
+
+def test_kept_partition_holds_unsafe_pairs_past_the_fifo() -> None:
+    space = spaces.Box(0.0, 1.0, (2,), np.float32)
+    buffer = BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu", rare_fraction=0.0, kept_size=3)
+    zero = np.zeros(2, np.float32)
+    for _ in range(2):
+        buffer.add_transition(zero, zero, 4, -5.0, True, kept=True)
+    for _ in range(40):  # four times the FIFO's capacity: every ordinary row is overwritten
+        buffer.add_transition(zero, zero, 1, 1.0, False)
+    assert buffer.kept is not None and buffer.kept.size() == 2 and buffer.kept_count == 2
+    sample = buffer.sample(12)  # 12 * 2 / (10 + 2) = 2 rows from the kept partition
+    assert sorted(sample.rewards.flatten().tolist()) == [-5.0, -5.0] + [1.0] * 10
+    assert (sample.dones.flatten()[sample.rewards.flatten() == -5.0] == 1.0).all()
+    for _ in range(3):  # the partition fills at 3; the next pair goes to the FIFO and is counted
+        buffer.add_transition(zero, zero, 4, -5.0, True, kept=True)
+    assert buffer.kept.size() == 3 and buffer.kept_overflow == 2
+    assert (buffer.rewards[:, 0] == -5.0).sum() == 2
+    fifo = BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu")  # kept_size 0: ordinary rows
+    fifo.add_transition(zero, zero, 4, -5.0, True, kept=True)
+    assert fifo.kept is None and fifo.size() == 1
+    with pytest.raises(ValueError, match="kept_size"):
+        BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu", kept_size=-1)
+
+
+def test_unsafe_buffer_size_keeps_every_unsafe_pair() -> None:
+    model = corridor_model(unsafe_reward=-7.0, unsafe_buffer_size=1_000, buffer_size=20)
+    model.learn(total_timesteps=120)
+    buffer = model.replay_buffer
+    assert isinstance(buffer, BalancedReplayBuffer) and buffer.kept is not None
+    assert model.unsafe_stored_count > 20  # more than the FIFO holds
+    assert buffer.kept.size() == model.unsafe_stored_count == buffer.kept_count
+    assert (buffer.kept.rewards[: buffer.kept.size(), 0] == -7.0).all()
+    assert not (buffer.rewards[:, 0] == -7.0).any()  # none in the FIFO
+    with pytest.raises(ValueError, match="unsafe_buffer_size"):
+        corridor_model(unsafe_buffer_size=-1)
+
+
+@pytest.mark.parametrize("loss", ["huber", "mse"])
+def test_loss_is_the_named_one(loss: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    import torch.nn.functional as F
+
+    called: list[str] = []
+    for name in ("smooth_l1_loss", "mse_loss"):
+        original = getattr(F, name)
+
+        def spy(*args: Any, _name: str = name, _original: Any = original, **kwargs: Any) -> Any:
+            called.append(_name)
+            return _original(*args, **kwargs)
+
+        monkeypatch.setattr(F, name, spy)
+    model = corridor_model(loss=loss)
+    model.learn(total_timesteps=30)
+    assert model._n_updates > 0
+    assert set(called) == {"mse_loss" if loss == "mse" else "smooth_l1_loss"}
+    stats = model.take_train_stats()
+    assert stats["updates"] == model._n_updates and np.isfinite(stats["q_mean"]) and stats["grad_norm"] > 0
+    assert model.take_train_stats()["updates"] == 0  # read once
+    with pytest.raises(ValueError, match="loss"):
+        corridor_model(loss="l1")
+
+
+def test_mse_estimates_the_mean_of_a_bimodal_target() -> None:
+    """One state, one action, a target of 100 with probability 0.3 and 0 otherwise: the squared
+    error's minimiser is the mean (30); the Huber loss's (δ = 1) is near the median (0)."""
+    rng = np.random.default_rng(0)
+    targets = th.tensor(np.where(rng.random(4_000) < 0.3, 100.0, 0.0), dtype=th.float32)
+    import torch.nn.functional as F
+
+    fits = {}
+    for name, function in (("mse", F.mse_loss), ("huber", F.smooth_l1_loss)):
+        q = th.zeros(1, requires_grad=True)
+        optimizer = th.optim.Adam([q], lr=0.5)
+        for _ in range(1_500):
+            optimizer.zero_grad()
+            function(q.expand_as(targets), targets).backward()
+            optimizer.step()
+        fits[name] = float(q.item())
+    assert abs(fits["mse"] - float(targets.mean())) < 2.0
+    assert abs(fits["huber"]) < 2.0

@@ -21,6 +21,7 @@ from mixedtraffic.cli.learning import (
     training_config,
 )
 from mixedtraffic.evaluation.metrics import evaluate
+from mixedtraffic.learning import training
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
@@ -109,6 +110,15 @@ def test_resume_continues_to_the_budget(tmp_path: Path) -> None:
     assert trainer.model.replay_buffer.size() >= first["timesteps"]  # type: ignore[union-attr]
     with (tmp_path / "episodes.csv").open() as handle:
         assert [int(r["episode"]) for r in csv.DictReader(handle)] == [1, 2, 3, 4, 5]
+    with (tmp_path / "learning.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4, 5]  # one row per episode, none twice
+    assert list(rows[0]) == list(training.LEARNING_COLUMNS)
+    learned = [r for r in rows if int(r["updates"]) > 0]
+    assert learned, "no episode had gradient steps"
+    assert all(float(r["grad_norm"]) > 0 and np.isfinite(float(r["q_mean"])) for r in learned)
+    assert 0 < sum(int(r["updates"]) for r in rows) <= trainer.model._n_updates  # the last steps: no row yet
+    assert int(rows[-1]["unsafe_stored"]) == trainer.model.unsafe_stored_count
 
 
 def test_evaluate_offers_every_scripted_policy_of_by_name() -> None:

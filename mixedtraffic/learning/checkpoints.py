@@ -250,7 +250,7 @@ def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
     try:
         view = LearnerView(env.unwrapped)
         check_compatible(card, view.observation_space, view.action_space, str(folder))
-        inference_only = {"buffer_size": 1, "rare_buffer_size": 1, "prefill_episodes": 0}
+        inference_only = {"buffer_size": 1, "rare_buffer_size": 1, "unsafe_buffer_size": 0, "prefill_episodes": 0}
         model = SafeDQN(env=view, seed=config.seed, **{**config.agent_kwargs(), **inference_only})
     finally:
         env.close()

@@ -111,6 +111,12 @@ class SafeDQN(DQN):
     :param reward_scale: factor applied to every stored reward (r_unsafe included). It leaves the
         optimal policy unchanged but keeps the TD errors of a large, sparse reward (such as the
         social sum's mission bonus) in the Huber loss's quadratic range
+    :param loss: "huber" (SB3's smooth L1 with δ = 1, the paper's DQN) or "mse". Past δ the Huber
+        loss is linear, so Q estimates the median of a bimodal target (an ordinary step against a
+        rare mission bonus); the squared error estimates its mean
+    :param unsafe_buffer_size: capacity [transitions] of a replay partition that is never
+        overwritten, holding the unsafe pairs (paper §7); 0: they are ordinary rows of the FIFO
+        buffer and age out with it
     :param balanced_replay: mix rare events into each batch
     :param rare_fraction: share of each batch drawn from the rare buffer
     :param rare_buffer_size: capacity of the rare buffer [transitions]
@@ -148,6 +154,8 @@ class SafeDQN(DQN):
         safety: bool = True,
         unsafe_reward: float = -5.0,
         reward_scale: float = 1.0,
+        loss: str = "huber",
+        unsafe_buffer_size: int = 0,
         balanced_replay: bool = True,
         rare_fraction: float = 0.25,
         rare_buffer_size: int = 1_000,
@@ -168,6 +176,14 @@ class SafeDQN(DQN):
             raise ValueError("learning_starts is set by prefill_episodes; pass prefill_episodes instead")
         if isinstance(reward_scale, bool) or not isinstance(reward_scale, int | float) or not reward_scale > 0:
             raise ValueError(f"reward_scale={reward_scale!r} must be a number > 0")
+        if loss not in ("huber", "mse"):
+            raise ValueError(f"loss={loss!r} must be 'huber' or 'mse'")
+        if (
+            isinstance(unsafe_buffer_size, bool)
+            or not isinstance(unsafe_buffer_size, int)
+            or unsafe_buffer_size < 0
+        ):
+            raise ValueError(f"unsafe_buffer_size={unsafe_buffer_size!r} must be an integer >= 0")
         if replay_dtype not in ("auto", "float16", "float32"):
             raise ValueError(f"replay_dtype={replay_dtype!r} must be 'auto', 'float16' or 'float32'")
         super().__init__(
@@ -188,6 +204,7 @@ class SafeDQN(DQN):
             replay_buffer_kwargs={
                 "rare_size": rare_buffer_size,
                 "rare_fraction": rare_fraction if balanced_replay else 0.0,
+                "kept_size": unsafe_buffer_size,
             },
             policy_kwargs=dict(policy_kwargs or {}),
             device=device,
@@ -198,6 +215,8 @@ class SafeDQN(DQN):
         self.safety = safety
         self.unsafe_reward = float(unsafe_reward)
         self.reward_scale = float(reward_scale)
+        self.loss = loss
+        self.unsafe_buffer_size = unsafe_buffer_size
         self.prefill_episodes = prefill_episodes
         self.share_experience = share_experience
         self.replay_dtype = replay_dtype
@@ -211,6 +230,8 @@ class SafeDQN(DQN):
         self.completed_episodes = 0
         self._rng = np.random.default_rng(kwargs.get("seed"))
         self._pending_unsafe: list[tuple[int, int]] = []
+        # sums over gradient steps since the last read (see `take_train_stats`)
+        self.train_stats: dict[str, float] = dict.fromkeys(("updates", "loss", "q_mean", "grad_norm"), 0.0)
         self.episode_end_hook: Callable[[], None] | None = None  # called at episode boundaries
         self._at_episode_boundary = False
         self.observation_config: dict[str, Any] | None = observation_config_of(env)
@@ -272,13 +293,16 @@ class SafeDQN(DQN):
             return rewards + (1.0 - dones) * self.gamma * next_values
 
     def train(self, gradient_steps: int, batch_size: int = 32) -> None:
-        """Gradient steps on Huber(Q(s, a; w), y) with y from :meth:`td_target`."""
+        """Gradient steps on Huber or squared error (``loss``) of Q(s, a; w) against y from
+        :meth:`td_target`; logs the loss, the mean Q of the batch and the gradient norm before
+        clipping."""
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         buffer = self.replay_buffer
         if not isinstance(buffer, BalancedReplayBuffer):
             raise TypeError(f"SafeDQN needs a BalancedReplayBuffer; got {type(buffer).__name__}")
-        losses = []
+        losses, q_means, norms = [], [], []
+        loss_function = F.mse_loss if self.loss == "mse" else F.smooth_l1_loss
         for _ in range(gradient_steps):
             batch, stacked = buffer.sample_stacked(batch_size, env=self._vec_normalize_env)
             if self.double_q:  # one forward pass of w over s and s' (stacked: s, then s')
@@ -288,15 +312,24 @@ class SafeDQN(DQN):
                 q_values, next_online = self.q_net(batch.observations), None
             target = self.td_target(batch.rewards, batch.dones, batch.next_observations, next_online)
             predicted = q_values.gather(1, batch.actions.long())
-            loss = F.smooth_l1_loss(predicted, target)
+            loss = loss_function(predicted, target)
             self.policy.optimizer.zero_grad()
             loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            norm = th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
             self.policy.optimizer.step()
             losses.append(loss.item())
+            q_means.append(predicted.detach().mean().item())
+            norms.append(float(norm))
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", float(np.mean(losses)))
+        self.logger.record("train/q_mean", float(np.mean(q_means)))
+        self.logger.record("train/grad_norm", float(np.mean(norms)))
+        stats = self.train_stats
+        stats["updates"] += gradient_steps
+        stats["loss"] += float(np.sum(losses))
+        stats["q_mean"] += float(np.sum(q_means))
+        stats["grad_norm"] += float(np.sum(norms))
 
     # ------------------------------------------------------------------ acting (Algorithm 3)
 
@@ -440,8 +473,20 @@ class SafeDQN(DQN):
 
     def _store_unsafe(self, buffer: BalancedReplayBuffer, observation: np.ndarray, action: int) -> None:
         """Store ``(s, a_unsafe, r_unsafe, done=True)`` (paper §7)."""
-        buffer.add_transition(observation, observation, action, self.unsafe_reward * self.reward_scale, True)
+        buffer.add_transition(
+            observation, observation, action, self.unsafe_reward * self.reward_scale, True, kept=True
+        )
         self.unsafe_stored_count += 1
+
+    def take_train_stats(self) -> dict[str, float]:
+        """Mean loss, mean Q of the sampled actions and mean gradient norm (before clipping) over
+        the gradient steps since the last call (NaN when there were none), and their number;
+        resets the sums."""
+        stats = getattr(self, "train_stats", None) or dict.fromkeys(("updates", "loss", "q_mean", "grad_norm"), 0.0)
+        count = stats["updates"]
+        means = {key: (stats[key] / count if count else float("nan")) for key in ("loss", "q_mean", "grad_norm")}
+        self.train_stats = dict.fromkeys(stats, 0.0)
+        return {"updates": count, **means}
 
     def _count_episodes(self, finished: int) -> None:
         """Count finished episodes; learning starts once ``prefill_episodes`` are in."""

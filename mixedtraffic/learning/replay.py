@@ -16,6 +16,12 @@ rather than by the time limit.
 The buffer stores every transition on its own row (it keeps one column whatever the number of
 envs), so that the learner can add single transitions: the unsafe pairs of paper §7 and the
 partners' experience of semi-sequential training (:meth:`add_transition`).
+
+With ``kept_size > 0`` the unsafe pairs (``add_transition(..., kept=True)``) go to a third
+buffer that is never overwritten (paper §7: the labels of unsafe actions are never dropped).
+Its rows are drawn as if they stood in the main buffer: of the ``(1 - f) · B`` main draws, a
+share ``kept / (main + kept)`` comes from it. Once it is full, further unsafe pairs go to the
+main buffer (and age out there); ``kept_overflow`` counts them.
 """
 
 from __future__ import annotations
@@ -54,6 +60,8 @@ class BalancedReplayBuffer(ReplayBuffer):
     :param optimize_memory_usage: not supported (single transitions break its layout)
     :param handle_timeout_termination: bootstrap through time-limit ends (SB3's convention)
     :param rare_size: capacity of the rare buffer [transitions]
+    :param kept_size: capacity of the never-overwritten buffer of unsafe pairs [transitions];
+        0: unsafe pairs are ordinary rows of the main buffer (and age out)
     :param rare_fraction: share f of each batch drawn from the rare buffer, in [0, 1); 0 turns
         balancing off
     :param observation_dtype: dtype the observations are stored in ("float16" halves the memory
@@ -65,7 +73,10 @@ class BalancedReplayBuffer(ReplayBuffer):
         VelocityMap extractors run on about 1.6 times faster (same values)
     """
 
-    channels_last = False  # the default of buffers pickled before the option existed
+    channels_last = False  # the defaults of buffers pickled before these options existed
+    kept: ReplayBuffer | None = None
+    kept_count = 0
+    kept_overflow = 0
 
     def __init__(
         self,
@@ -80,6 +91,7 @@ class BalancedReplayBuffer(ReplayBuffer):
         rare_fraction: float = 0.25,
         observation_dtype: str | None = None,
         channels_last: bool = False,
+        kept_size: int = 0,
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("optimize_memory_usage=True is not supported by BalancedReplayBuffer")
@@ -87,6 +99,8 @@ class BalancedReplayBuffer(ReplayBuffer):
             raise ValueError(f"rare_fraction={rare_fraction!r} must lie in [0, 1)")
         if isinstance(rare_size, bool) or not isinstance(rare_size, int) or rare_size < 1:
             raise ValueError(f"rare_size={rare_size!r} must be an integer >= 1")
+        if isinstance(kept_size, bool) or not isinstance(kept_size, int) or kept_size < 0:
+            raise ValueError(f"kept_size={kept_size!r} must be an integer >= 0")
         self.observation_dtype = observation_dtype
         if observation_dtype is not None:
             if not isinstance(observation_space, spaces.Box):
@@ -129,8 +143,19 @@ class BalancedReplayBuffer(ReplayBuffer):
             n_envs=1,
             handle_timeout_termination=handle_timeout_termination,
         )
+        if kept_size > 0:
+            self.kept = ReplayBuffer(
+                kept_size,
+                observation_space,
+                action_space,
+                device=device,
+                n_envs=1,
+                handle_timeout_termination=handle_timeout_termination,
+            )
         self.added_count = 0  # transitions added to the main buffer
         self.rare_count = 0  # of which also added to the rare buffer
+        self.kept_count = 0  # transitions added to the kept buffer
+        self.kept_overflow = 0  # kept transitions that found it full and went to the main buffer
 
     def add(
         self,
@@ -165,6 +190,7 @@ class BalancedReplayBuffer(ReplayBuffer):
         *,
         timeout: bool = False,
         rare: bool = False,
+        kept: bool = False,
     ) -> None:
         """Add a single transition ``(s, a, r, s', done)``.
 
@@ -175,6 +201,8 @@ class BalancedReplayBuffer(ReplayBuffer):
         :param done: whether s' is terminal (no bootstrapping)
         :param timeout: whether the episode ended by its time limit (then it bootstraps)
         :param rare: also store it in the rare buffer
+        :param kept: store it in the never-overwritten buffer instead of the main one (when the
+            buffer has one and it is not full)
         """
         observation, next_observation = self._stored(observation), self._stored(next_observation)
         args = (
@@ -185,6 +213,12 @@ class BalancedReplayBuffer(ReplayBuffer):
             np.array([done], dtype=np.float32),
             [{"TimeLimit.truncated": timeout}],
         )
+        if kept and self.kept is not None and not self.kept.full:
+            self.kept.add(*args)
+            self.kept_count += 1  # SB3 sets `full` when the last row is written
+            return
+        if kept and self.kept is not None:
+            self.kept_overflow += 1
         ReplayBuffer.add(self, *args)
         self.added_count += 1
         if rare:
@@ -227,16 +261,22 @@ class BalancedReplayBuffer(ReplayBuffer):
         column, per buffer), so a seeded run samples the same transitions as SB3's ``sample``.
         """
         rare_count = round(self.rare_fraction * batch_size) if self.rare.size() > 0 else 0
+        kept_rows = self.kept.size() if self.kept is not None else 0
+        kept_count = round((batch_size - rare_count) * kept_rows / (kept_rows + self.size())) if kept_rows else 0
+        main_count = batch_size - rare_count - kept_count
         if env is not None:  # normalised observations: SB3's own path
-            main = super().sample(batch_size - rare_count, env=env)
-            if rare_count > 0:
-                extra = self.rare.sample(rare_count, env=env)
-                main = ReplayBufferSamples(*(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True)))
+            main = super().sample(main_count, env=env)
+            for buffer, count in ((self.rare, rare_count), (self.kept, kept_count)):
+                if buffer is not None and count > 0:
+                    extra = buffer.sample(count, env=env)
+                    main = ReplayBufferSamples(*(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True)))
             both = th.cat((main.observations, main.next_observations)).float()
         else:
-            sources: list[tuple[ReplayBuffer, np.ndarray]] = [(self, _draw_rows(self, batch_size - rare_count))]
+            sources: list[tuple[ReplayBuffer, np.ndarray]] = [(self, _draw_rows(self, main_count))]
             if rare_count > 0:
                 sources.append((self.rare, _draw_rows(self.rare, rare_count)))
+            if kept_count > 0 and self.kept is not None:
+                sources.append((self.kept, _draw_rows(self.kept, kept_count)))
             stacked = np.empty((2 * batch_size, *self.obs_shape), dtype=self.observations.dtype)
             start = 0
             for buffer, rows in sources:

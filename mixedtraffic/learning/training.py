@@ -36,6 +36,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from mixedtraffic.learning.checkpoints import recover_checkpoint, restore_trainer, save_checkpoint
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
+from mixedtraffic.learning.replay import BalancedReplayBuffer
 from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
 
 __all__ = ["TrainingMonitor", "run_training", "snapshot_folder"]
@@ -70,6 +71,7 @@ class TrainingMonitor(BaseCallback):
         self.bar: Any = None
         self.progress = progress
         self.log_path = out / "episodes.csv"
+        self.learning_path = out / LEARNING_LOG
 
     def _on_training_start(self) -> None:
         self.trainer.model.episode_end_hook = self._checkpoint_if_due
@@ -80,6 +82,11 @@ class TrainingMonitor(BaseCallback):
             self.log.writerow(
                 ["episode", "timesteps", "learner", "return", "length", "crashed", "av_crashed", "mission", "epsilon"]
             )
+        new_learning = not self.learning_path.exists() or self.learning_path.stat().st_size == 0
+        self.learning_file = self.learning_path.open("a", newline="")
+        self.learning = csv.writer(self.learning_file)
+        if new_learning:
+            self.learning.writerow(LEARNING_COLUMNS)
         if self.progress:
             from tqdm.auto import tqdm
 
@@ -131,6 +138,22 @@ class TrainingMonitor(BaseCallback):
             ]
         )
         self.log_file.flush()  # a killed run keeps every finished episode
+        stats = model.take_train_stats()
+        buffer = model.replay_buffer
+        kept = getattr(buffer, "kept", None)
+        self.learning.writerow(
+            [
+                model.completed_episodes + 1,
+                int(stats["updates"]),
+                *(f"{stats[key]:.5g}" for key in ("loss", "q_mean", "grad_norm")),
+                model.interventions_count,
+                model.unsafe_stored_count,
+                buffer.size() if buffer is not None else 0,
+                buffer.rare.size() if isinstance(buffer, BalancedReplayBuffer) else 0,
+                kept.size() if kept is not None else 0,
+            ]
+        )
+        self.learning_file.flush()
         self.episode_return, self.episode_length = 0.0, 0
         if self.bar is not None:
             elapsed = max(time.perf_counter() - self.started, 1e-9)
@@ -147,11 +170,28 @@ class TrainingMonitor(BaseCallback):
     def _on_training_end(self) -> None:
         self.trainer.model.episode_end_hook = None
         self.log_file.close()
+        self.learning_file.close()
         if self.bar is not None:
             self.bar.close()
 
 
-RUN_FILES = ("config.json", "episodes.csv", "checkpoint", "checkpoint.old", "checkpoint.partial", "final", "snapshots")
+LEARNING_LOG = "learning.csv"
+"""The per-episode log of what learning does (one row per training episode)."""
+
+LEARNING_COLUMNS = (
+    "episode",  # as in episodes.csv
+    "updates",  # gradient steps during the episode
+    "loss",  # mean TD loss of those steps
+    "q_mean",  # mean Q(s, a; w) of the sampled pairs
+    "grad_norm",  # mean gradient norm before clipping
+    "interventions",  # mask interventions on the learner so far
+    "unsafe_stored",  # unsafe pairs stored so far
+    "buffer_rows",  # rows in the main replay buffer
+    "rare_rows",  # rows in the rare buffer
+    "kept_rows",  # unsafe pairs in the never-overwritten partition
+)
+
+RUN_FILES = ("config.json", "episodes.csv", LEARNING_LOG, "checkpoint", "checkpoint.old", "checkpoint.partial", "final", "snapshots")
 """What a run folder holds (``run_training`` refuses to train over them unless told)."""
 
 
@@ -280,6 +320,7 @@ def _train(
     (out / "config.json").write_text(_json(config.to_json()))
     model = trainer.model
     _truncate_log(out / "episodes.csv", model.completed_episodes)
+    _truncate_log(out / LEARNING_LOG, model.completed_episodes)
     monitor = TrainingMonitor(trainer, config, out, progress)
     try:
         if config.episodes is not None:
