@@ -2,12 +2,12 @@
 
 Each *arm* is a set of SafeDQN overrides against the paper's hyper-parameters (``paper``). Every
 arm trains the same seeds at the same budget (kinematics + MLP, merge, mixed HV behaviours, mask
-on), keeps a snapshot every ``--every`` episodes, and is measured the same way:
+on), validates every ``--every`` episodes, and is measured the same way:
 
-- validation: each snapshot from ε's floor on (and the final policy), ``--val-episodes``
+- validation: ``mixedtraffic train``'s own, every ``--every`` episodes, ``--val-episodes``
   aggressive merges from seed 300000 (disjoint from the test seeds); the *chosen* policy is the
-  one with the lowest MF + C there, and the *swing* is the mean absolute change of validation MF
-  between consecutive snapshots;
+  run's ``best/`` (lowest MF + C there), and the *swing* is the mean absolute change of
+  validation MF between consecutive validations from ε's floor on;
 - test: the final and the chosen policy on ``--test-episodes`` aggressive merges from seed
   100000, mask on; the final policy also with the mask off;
 - what the learner saw (``learning.csv``): median gradient norm, mean Q of the sampled pairs
@@ -41,7 +41,7 @@ from mixedtraffic.evaluation.metrics import evaluate, mean_interval
 from mixedtraffic.experiments.runs import situation_config
 from mixedtraffic.learning.checkpoints import load_policy, read_card
 from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training, snapshot_folder
+from mixedtraffic.learning.training import run_training, validation_rows
 
 VALIDATION_SEED = 300_000
 TEST_SEED = 100_000
@@ -76,6 +76,7 @@ def job_folder(root: Path, arm: str, phi: float, seed: int) -> Path:
 
 
 def _test(folder: Path, card: dict[str, Any], episodes: int, seed: int, safe: bool, cache: Path) -> dict[str, Any]:
+    """The test summary of a checkpoint on aggressive merges (cached in ``cache``)."""
     if cache.exists():
         return json.loads(cache.read_text())
     policy = load_policy(folder)[0]
@@ -95,7 +96,9 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         seed=seed,
         episodes=args.episodes,
         checkpoint_every=args.every,
-        keep_snapshots=True,
+        validation_episodes=args.val_episodes,
+        validation_seed=VALIDATION_SEED,
+        validation_behaviours=["aggressive"],
         dqn=dict(ARMS[arm]),
     )
     started = time.perf_counter()
@@ -103,24 +106,19 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         warnings.filterwarnings("ignore", message="resume: no checkpoint", category=UserWarning)
         run_training(config, folder, resume=True, progress=False)
     train_s = time.perf_counter() - started
-    timing = folder / "train-seconds.json"  # the first (uninterrupted) training's wall time
+    timing = folder / "train-seconds.json"  # the first (uninterrupted) training's wall time, validation included
     if not timing.exists():
         timing.write_text(json.dumps({"seconds": train_s}))
     floor = args.episodes // 2  # exploration_fraction 0.5: ε reaches its floor half-way
-    candidates = [snapshot_folder(folder, n) for n in range(args.every, args.episodes, args.every) if n >= floor]
-    candidates = [c for c in candidates if c.is_dir()] + [folder / "final"]
-    validation = {}
-    for candidate in candidates:
-        card = read_card(candidate)
-        cache = candidate / f"val-aggressive-{VALIDATION_SEED}x{args.val_episodes}.json"
-        validation[candidate.name] = _test(candidate, card, args.val_episodes, VALIDATION_SEED, True, cache)
-    chosen = min(validation, key=lambda name: validation[name]["MF"] + validation[name]["C"])
+    validation = {int(row["episode"]): {"MF": float(row["MF"]), "C": float(row["C"])}
+                  for row in validation_rows(folder)}
+    chosen = int(json.loads((folder / "best" / "validation.json").read_text())["episode"])
     final_card = read_card(folder / "final")
     final = _test(folder / "final", final_card, args.test_episodes, TEST_SEED, True,
                   folder / f"test-final-{TEST_SEED}x{args.test_episodes}.json")
-    chosen_folder = next(c for c in candidates if c.name == chosen)
-    best = _test(chosen_folder, read_card(chosen_folder), args.test_episodes, TEST_SEED, True,
-                 chosen_folder / f"test-{TEST_SEED}x{args.test_episodes}.json")
+    best = final if chosen == args.episodes else _test(
+        folder / "best", read_card(folder / "best"), args.test_episodes, TEST_SEED, True,
+        folder / f"test-best-{TEST_SEED}x{args.test_episodes}.json")
     unmasked = _test(folder / "final", final_card, args.off_episodes, TEST_SEED, False,
                      folder / f"test-final-off-{TEST_SEED}x{args.off_episodes}.json")
     with (folder / "learning.csv").open(newline="") as file:
@@ -131,7 +129,7 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         return float(np.median(values)) if values else math.nan
 
     last = rows[-1] if rows else {}
-    mf_series = [validation[c.name]["MF"] for c in candidates]
+    mf_series = [validation[n]["MF"] for n in sorted(validation) if n >= floor]
     result = {
         "arm": arm,
         "phi": phi,
@@ -139,7 +137,7 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         "dqn": ARMS[arm],
         "episodes": args.episodes,
         "train_seconds": json.loads(timing.read_text())["seconds"],
-        "validation": {name: {k: v[k] for k in ("MF", "C")} for name, v in validation.items()},
+        "validation": validation,
         "swing": float(np.mean(np.abs(np.diff(mf_series)))) if len(mf_series) > 1 else math.nan,
         "chosen": chosen,
         "final": final,
@@ -152,7 +150,7 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         "kept_rows": int(last.get("kept_rows", 0)),
     }
     (folder / "result.json").write_text(json.dumps(result, indent=2))
-    print(f"{folder.name}: final MF {final['MF']:.1f} C {final['C']:.1f} | chosen {chosen} MF {best['MF']:.1f} "
+    print(f"{folder.name}: final MF {final['MF']:.1f} C {final['C']:.1f} | chosen at {chosen} MF {best['MF']:.1f} "
           f"C {best['C']:.1f} | mask off C {unmasked['C']:.1f} | {result['train_seconds']:.0f} s", flush=True)
 
 
@@ -216,7 +214,7 @@ def main() -> None:
     r.add_argument("--seeds", nargs="+", type=int, default=[7, 8, 9])
     r.add_argument("--episodes", type=int, default=1_000)
     r.add_argument("--every", type=int, default=125)
-    r.add_argument("--val-episodes", type=int, default=100)
+    r.add_argument("--val-episodes", type=int, default=60)
     r.add_argument("--test-episodes", type=int, default=300)
     r.add_argument("--off-episodes", type=int, default=100)
     r.set_defaults(func=run)

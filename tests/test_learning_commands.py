@@ -27,7 +27,7 @@ from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.training import run_training
 from mixedtraffic.rewards import default_social, social_sum
 
-SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3}
+SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3, "validation_episodes": 0}
 DQN = {"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8}
 
 
@@ -559,3 +559,45 @@ def test_a_run_locks_its_folder_and_a_stale_lock_is_taken_over(tmp_path: Path) -
     with run_lock(tmp_path), pytest.raises(RuntimeError, match="in use"):  # a second run while one trains
         run_training(config, tmp_path, resume=True, progress=False)
     assert not (tmp_path / LOCK).exists()
+
+
+def test_validation_keeps_the_best_policy_and_changes_nothing_learned(tmp_path: Path) -> None:
+    import torch as th
+
+    from mixedtraffic.learning.checkpoints import read_card
+
+    config = TrainingConfig(episodes=5, **SMALL, dqn=DQN, seed=4)  # checkpoints at 2 and 4, then the end
+    plain = run_training(config, tmp_path / "plain", progress=False)
+    validated_config = TrainingConfig(**{**config.to_json(), "validation_episodes": 2, "validation_seed": 123})
+    validated = run_training(validated_config, tmp_path / "validated", progress=False)
+    assert not (tmp_path / "plain" / "best").exists() and not (tmp_path / "plain" / "validation.csv").exists()
+    # the same episodes and the same network: validation draws nothing from the run's random state
+    assert (tmp_path / "plain" / "episodes.csv").read_text() == (tmp_path / "validated" / "episodes.csv").read_text()
+    for a, b in zip(plain.model.policy.parameters(), validated.model.policy.parameters(), strict=True):
+        assert th.equal(a, b)
+    rows = training.validation_rows(tmp_path / "validated")
+    assert [(int(r["episode"]), r["behaviour"]) for r in rows] == [
+        (n, b) for n in (2, 4, 5) for b in ("aggressive", "moderate", "conservative")
+    ]
+    assert all(int(r["episodes"]) == 2 and int(r["seed"]) == 123 for r in rows)
+    scores = {int(r["episode"]): float(r["score"]) for r in rows}
+    for r in rows:  # the score is the mean over the behaviours of MF + C
+        same = [float(x["MF"]) + float(x["C"]) for x in rows if x["episode"] == r["episode"]]
+        assert float(r["score"]) == pytest.approx(np.mean(same), abs=0.01)
+    chosen = min(scores, key=lambda n: (scores[n], n))  # the earliest of the lowest
+    best = json.loads((tmp_path / "validated" / "best" / "validation.json").read_text())
+    assert best["episode"] == chosen
+    assert read_card(tmp_path / "validated" / "best")["progress"]["episodes"] == chosen
+    marked = {int(r["episode"]) for r in rows if r["best"] == "1"}
+    assert chosen in marked and all(scores[n] <= scores[min(marked)] for n in marked)
+    # a run folder given as a checkpoint is its best policy; final/ stays the final one
+    model, card = load_policy(tmp_path / "validated")
+    assert card["progress"]["episodes"] == chosen
+    assert load_policy(tmp_path / "plain")[1]["progress"]["episodes"] == 5  # no best/: the final
+    with pytest.raises(ValueError, match="validation_behaviours"):
+        TrainingConfig(validation_behaviours=[])
+    with pytest.raises(ValueError, match=r"validation_behaviours has unknown behaviours \['reckless'\]"):
+        run_training(TrainingConfig(validation_behaviours=["reckless"]), tmp_path / "never", progress=False)
+    assert not (tmp_path / "never").exists()
+    with pytest.raises(ValueError, match="validation_episodes"):
+        TrainingConfig(validation_episodes=-1)

@@ -7,7 +7,7 @@ Examples::
 
     mixedtraffic train --scenario merge --behaviour aggressive --phi 45 --episodes 2000 --out runs/social
     mixedtraffic train --out runs/social --resume          # after an interruption
-    mixedtraffic evaluate runs/social/final --episodes 200 --seed 10000 --out runs/social/test
+    mixedtraffic evaluate runs/social --episodes 200 --out runs/social/test   # its best/
     mixedtraffic evaluate --scripted yielding --behaviour aggressive --episodes 200
 """
 
@@ -98,6 +98,19 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "to choose one on validation episodes",
     )
     parser.add_argument(
+        "--validation-episodes",
+        type=non_negative_int,
+        default=TrainingConfig(episodes=1).validation_episodes,
+        help="validation episodes per HV behaviour at every checkpoint and at the end; the best "
+        "policy is kept in <out>/best (0: no validation)",
+    )
+    parser.add_argument(
+        "--validation-seed",
+        type=non_negative_int,
+        default=TrainingConfig(episodes=1).validation_seed,
+        help="seed of the first validation episode (disjoint from evaluate's test seeds)",
+    )
+    parser.add_argument(
         "--social",
         type=json_object,
         default={},
@@ -183,6 +196,8 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "share_experience": args.share_experience,
         "checkpoint_every": args.checkpoint_every,
         "keep_snapshots": args.keep_snapshots,
+        "validation_episodes": args.validation_episodes,
+        "validation_seed": args.validation_seed,
         "dqn": dqn,
         "social": args.social,
     }
@@ -227,7 +242,8 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         "checkpoint",
         nargs="?",
         type=Path,
-        help="checkpoint folder, or the name of a shipped one (merge-social, merge-egoistic, exit-social, "
+        help="checkpoint folder (a run folder stands for its best/, the policy chosen on validation, else "
+        "its final/), or the name of a shipped one (merge-social, merge-egoistic, exit-social, "
         "exit-egoistic); or use --scripted",
     )
     parser.add_argument("--scripted", choices=SCRIPTED, help="evaluate a scripted policy instead")

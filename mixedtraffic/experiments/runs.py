@@ -79,6 +79,7 @@ class Budget:
             "rotation_steps": self.rotation_steps,
             "observation": self.observation,
             "checkpoint_every": max(1, self.train_episodes // 4),
+            "validation_episodes": 0,  # a sweep tests its final policies on its own situations
             "dqn": dict(self.dqn),
         }
         base.update(values)

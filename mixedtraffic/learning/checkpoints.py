@@ -66,12 +66,25 @@ class IncompatibleCheckpointError(ValueError):
     """The checkpoint was trained for another observation shape or action count."""
 
 
+RUN_POLICIES = ("best", "final")
+"""What a run folder given as a checkpoint stands for: its policy chosen on validation
+(``best/``), or without one its final policy."""
+
+
 def _folder(path: str | os.PathLike[str]) -> Path:
+    """The checkpoint folder ``path`` names: itself, the folder of a ``model.zip``, or for a run
+    folder its ``best/`` (else ``final/``) checkpoint."""
     path = Path(path)
     if path.suffix == ".zip":
         path = path.parent
     if not (path / MODEL).is_file():
-        raise FileNotFoundError(f"checkpoint={str(path)!r} has no {MODEL}; give a checkpoint folder")
+        for name in RUN_POLICIES:
+            if (path / name / MODEL).is_file():
+                return path / name
+        raise FileNotFoundError(
+            f"checkpoint={str(path)!r} has no {MODEL}; give a checkpoint folder "
+            f"(or a run folder holding {' or '.join(f'{n}/' for n in RUN_POLICIES)})"
+        )
     return path
 
 

@@ -14,7 +14,12 @@ from typing import Any
 from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards.svo import SVOReward, social_sum
 
-__all__ = ["SMOKE", "TrainingConfig"]
+__all__ = ["SMOKE", "VALIDATION_BEHAVIOURS", "VALIDATION_SEED", "TrainingConfig"]
+
+VALIDATION_SEED = 300_000
+"""The first validation seed (the test seeds of the benchmarks and of ``evaluate`` start at 100000)."""
+
+VALIDATION_BEHAVIOURS = ("aggressive", "moderate", "conservative")
 
 SMOKE: dict[str, Any] = {  # the --smoke budget: seconds, for tests
     "episodes": 4,
@@ -22,6 +27,7 @@ SMOKE: dict[str, Any] = {  # the --smoke budget: seconds, for tests
     "duration": 4.0,
     "humans": 6,
     "checkpoint_every": 2,
+    "validation_episodes": 1,
     "dqn": {"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
 }
 
@@ -54,6 +60,14 @@ class TrainingConfig:
     :param keep_snapshots: also keep each periodic checkpoint's policy (network and card, no
         replay buffer) in ``<out>/snapshots/episode-NNNNN``, to choose a checkpoint on
         validation episodes afterwards; it does not change what is learned
+    :param validation_episodes: episodes per behaviour of the validation run at every checkpoint
+        and at the end (0: no validation); the policy with the lowest validation score (mean
+        over the behaviours of MF + C, in %) is kept in ``<out>/best``, as SB3's
+        ``EvalCallback`` keeps its best model
+    :param validation_seed: seed of the first validation episode; the test seeds of the
+        benchmarks and of ``mixedtraffic evaluate`` (100000 on) are disjoint from the default
+    :param validation_behaviours: the HV behaviours validated on (each ``validation_episodes``);
+        the default covers every behaviour the tests use
     :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
     :param social: keyword arguments of :func:`mixedtraffic.rewards.social_sum`, the social sum
         of the reward (empty: the default social sum)
@@ -78,6 +92,9 @@ class TrainingConfig:
     share_experience: bool = False
     checkpoint_every: int = 500  # [episodes]
     keep_snapshots: bool = False
+    validation_episodes: int = 50
+    validation_seed: int = VALIDATION_SEED
+    validation_behaviours: list[str] = field(default_factory=lambda: list(VALIDATION_BEHAVIOURS))
     dqn: dict[str, Any] = field(default_factory=dict)
     social: dict[str, Any] = field(default_factory=dict)
 
@@ -95,6 +112,23 @@ class TrainingConfig:
                 isinstance(value, bool) or not isinstance(value, int) or value < 1
             ):
                 raise ValueError(f"{name}={value!r} must be a positive integer")
+        if (
+            isinstance(self.validation_episodes, bool)
+            or not isinstance(self.validation_episodes, int)
+            or self.validation_episodes < 0
+        ):
+            raise ValueError(f"validation_episodes={self.validation_episodes!r} must be an integer >= 0")
+        if isinstance(self.validation_seed, bool) or not isinstance(self.validation_seed, int) or self.validation_seed < 0:
+            raise ValueError(f"validation_seed={self.validation_seed!r} must be an integer >= 0")
+        # the names are checked against the presets when a run starts (`run_training`): the
+        # behaviours module loads highway-env, which `mixedtraffic --help` must not
+        behaviours = list(self.validation_behaviours) if isinstance(self.validation_behaviours, list | tuple) else None
+        if not behaviours or not all(isinstance(b, str) for b in behaviours):
+            raise ValueError(
+                f"validation_behaviours={self.validation_behaviours!r} must be a non-empty list of behaviour "
+                f"names (e.g. {list(VALIDATION_BEHAVIOURS)})"
+            )
+        self.validation_behaviours = behaviours
         if not isinstance(self.keep_snapshots, bool):
             raise ValueError(f"keep_snapshots={self.keep_snapshots!r} must be True or False")
         if not 0 <= self.phi_degrees <= 90:

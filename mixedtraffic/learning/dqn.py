@@ -232,7 +232,8 @@ class SafeDQN(DQN):
         self._pending_unsafe: list[tuple[int, int]] = []
         # sums over gradient steps since the last read (see `take_train_stats`)
         self.train_stats: dict[str, float] = dict.fromkeys(("updates", "loss", "q_mean", "grad_norm"), 0.0)
-        self.episode_end_hook: Callable[[], None] | None = None  # called at episode boundaries
+        self.episode_end_hook: Callable[[], None] | None = None  # called at clean episode boundaries
+        self.episode_counted_hook: Callable[[], None] | None = None  # called when an episode is counted
         self._at_episode_boundary = False
         self.observation_config: dict[str, Any] | None = observation_config_of(env)
         if _init_setup_model:
@@ -456,6 +457,8 @@ class SafeDQN(DQN):
         finished = int(np.sum(dones))
         self._count_episodes(finished)
         self._at_episode_boundary = finished > 0  # the last step stored ended an episode
+        if finished and self.episode_counted_hook is not None:
+            self.episode_counted_hook()
 
     def collect_rollouts(self, *args: Any, **kwargs: Any) -> Any:
         """SB3's collection, after calling :attr:`episode_end_hook` when the last collection ended
@@ -503,5 +506,5 @@ class SafeDQN(DQN):
             super()._update_current_progress_remaining(num_timesteps, total_timesteps)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_pending_unsafe", "episode_end_hook"]
+        return [*super()._excluded_save_params(), "_pending_unsafe", "episode_end_hook", "episode_counted_hook"]
 

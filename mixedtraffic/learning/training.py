@@ -33,11 +33,13 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from mixedtraffic.evaluation.metrics import evaluate
 from mixedtraffic.learning.checkpoints import recover_checkpoint, restore_trainer, save_checkpoint
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
 from mixedtraffic.learning.replay import BalancedReplayBuffer
 from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
+from mixedtraffic.traffic.behaviours import BEHAVIOUR_NAMES
 
 __all__ = ["TrainingMonitor", "run_training", "snapshot_folder"]
 
@@ -75,6 +77,7 @@ class TrainingMonitor(BaseCallback):
 
     def _on_training_start(self) -> None:
         self.trainer.model.episode_end_hook = self._checkpoint_if_due
+        self.trainer.model.episode_counted_hook = self._snapshot_if_due
         new_file = not self.log_path.exists() or self.log_path.stat().st_size == 0
         self.log_file = self.log_path.open("a", newline="")
         self.log = csv.writer(self.log_file)
@@ -116,9 +119,18 @@ class TrainingMonitor(BaseCallback):
         if model.completed_episodes - self.last_saved >= self.config.checkpoint_every:
             self.last_saved = model.completed_episodes
             save_checkpoint(self.out / "checkpoint", self.trainer, self.config.to_json())
+
+    def _snapshot_if_due(self) -> None:
+        """Called by SafeDQN as soon as an episode is counted: at every multiple of
+        ``checkpoint_every`` episodes, the snapshot of the policy (``keep_snapshots``) and the
+        validation. They need no clean boundary (nothing of them is resumed from), so they fall
+        on the exact episode counts, wherever the episode ended within a collection."""
+        model = self.trainer.model
+        if model.completed_episodes % self.config.checkpoint_every == 0:
             if self.config.keep_snapshots:
                 snapshot = snapshot_folder(self.out, model.completed_episodes)
                 save_checkpoint(snapshot, self.trainer, self.config.to_json(), resumable=False)
+            validate(self.trainer, self.config, self.out)
 
     def _end_episode(self, model: SafeDQN, info: dict[str, Any]) -> None:
         crashed = bool(info["crashed"])
@@ -169,10 +181,74 @@ class TrainingMonitor(BaseCallback):
 
     def _on_training_end(self) -> None:
         self.trainer.model.episode_end_hook = None
+        self.trainer.model.episode_counted_hook = None
         self.log_file.close()
         self.learning_file.close()
         if self.bar is not None:
             self.bar.close()
+
+
+VALIDATION_LOG = "validation.csv"
+"""The validation curve: one row per validation and behaviour (see :func:`validate`)."""
+
+VALIDATION_COLUMNS = ("episode", "behaviour", "episodes", "seed", "MF", "C", "C_av", "DT", "score", "best")
+
+
+def validation_rows(out: str | Path) -> list[dict[str, str]]:
+    """The rows of a run's ``validation.csv`` (none if it has none)."""
+    path = Path(out) / VALIDATION_LOG
+    if not path.exists() or path.stat().st_size == 0:
+        return []
+    with path.open(newline="") as file:
+        return list(csv.DictReader(file))
+
+
+def validate(trainer: SemiSequentialTrainer, config: TrainingConfig, out: Path) -> float | None:
+    """Validate the current policy and keep it in ``<out>/best`` if it scores best so far.
+
+    Every AV drives the current network, with the run's mask, on ``config.validation_episodes``
+    seeded episodes (from ``config.validation_seed``) of each of ``config.validation_behaviours``.
+    The score is the mean over the behaviours of MF + C [%] (lower is better); a policy that
+    ties the best keeps the earlier one. The rows go to ``validation.csv``. The random state of
+    the run (numpy's and torch's global generators, the learner's own) is restored afterwards,
+    so a run with validation learns exactly what it learns without it.
+
+    :return: the score, or None when validation is off or this episode count was validated
+    """
+    model = trainer.model
+    episodes = model.completed_episodes
+    rows = validation_rows(out)
+    if config.validation_episodes == 0 or any(int(row["episode"]) == episodes for row in rows):
+        return None
+    best = min((float(row["score"]) for row in rows), default=math.inf)
+    state = (np.random.get_state(), th.get_rng_state(), model._rng.bit_generator.state)  # noqa: NPY002  (SB3 samples with it)
+    try:
+        results = {}
+        for behaviour in config.validation_behaviours:
+            situation = TrainingConfig.from_json({**config.to_json(), "behaviour": behaviour})
+            results[behaviour] = evaluate(
+                model, situation.env_id, situation.env_config(), config.validation_episodes, config.validation_seed
+            ).summary()
+    finally:
+        np.random.set_state(state[0])  # noqa: NPY002
+        th.set_rng_state(state[1])
+        model._rng.bit_generator.state = state[2]
+    score = float(np.mean([r["MF"] + r["C"] for r in results.values()]))
+    improved = score < best
+    if improved:
+        best_folder = save_checkpoint(out / "best", trainer, config.to_json(), resumable=False)
+        (best_folder / "validation.json").write_text(_json({"episode": episodes, "score": score, "results": results}))
+    path = out / VALIDATION_LOG
+    new_file = not path.exists() or path.stat().st_size == 0
+    with path.open("a", newline="") as file:
+        writer = csv.writer(file)
+        if new_file:
+            writer.writerow(VALIDATION_COLUMNS)
+        for behaviour, r in results.items():
+            writer.writerow([episodes, behaviour, config.validation_episodes, config.validation_seed,
+                             f"{r['MF']:.2f}", f"{r['C']:.2f}", f"{r['C_av']:.2f}", f"{r['DT']:.2f}",
+                             f"{score:.2f}", int(improved)])
+    return score
 
 
 LEARNING_LOG = "learning.csv"
@@ -191,7 +267,7 @@ LEARNING_COLUMNS = (
     "kept_rows",  # unsafe pairs in the never-overwritten partition
 )
 
-RUN_FILES = ("config.json", "episodes.csv", LEARNING_LOG, "checkpoint", "checkpoint.old", "checkpoint.partial", "final", "snapshots")
+RUN_FILES = ("config.json", "episodes.csv", LEARNING_LOG, VALIDATION_LOG, "best", "checkpoint", "checkpoint.old", "checkpoint.partial", "final", "snapshots")
 """What a run folder holds (``run_training`` refuses to train over them unless told)."""
 
 
@@ -222,6 +298,11 @@ def run_training(
     :raises FileExistsError: ``out`` holds a run and neither ``resume`` nor ``overwrite`` is set
     :raises RuntimeError: another training run holds ``out`` (:func:`run_lock`)
     """
+    unknown = [b for b in config.validation_behaviours if b not in BEHAVIOUR_NAMES]
+    if unknown:  # before hours of training, not at the first validation
+        raise ValueError(
+            f"validation_behaviours has unknown behaviours {unknown}; choose among {list(BEHAVIOUR_NAMES)}"
+        )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with run_lock(out):
@@ -321,6 +402,7 @@ def _train(
     model = trainer.model
     _truncate_log(out / "episodes.csv", model.completed_episodes)
     _truncate_log(out / LEARNING_LOG, model.completed_episodes)
+    _truncate_log(out / VALIDATION_LOG, model.completed_episodes)
     monitor = TrainingMonitor(trainer, config, out, progress)
     try:
         if config.episodes is not None:
@@ -343,6 +425,7 @@ def _train(
         raise
     save_checkpoint(out / "final", trainer, config.to_json(), resumable=False)
     save_checkpoint(checkpoint, trainer, config.to_json())
+    validate(trainer, config, out)
     return trainer
 
 
