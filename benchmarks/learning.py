@@ -73,6 +73,7 @@ Run::
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import os
@@ -351,13 +352,32 @@ def _print_cpu_defaults(results: dict[str, Any]) -> None:
         )
 
 
+def _csv_columns(path: Path) -> dict[str, np.ndarray] | None:
+    """A CSV log's numeric columns (None if the run has no such log)."""
+    if not path.is_file() or path.stat().st_size == 0:
+        return None
+    with path.open(newline="") as file:
+        rows = list(csv.DictReader(file))
+    columns: dict[str, np.ndarray] = {}
+    for key in rows[0] if rows else ():
+        try:
+            columns[key] = np.array([float(row[key]) for row in rows])
+        except ValueError:
+            columns[key] = np.array([row[key] for row in rows])
+    return columns
+
+
 def curves(args: argparse.Namespace) -> None:
     """Print (and plot) the learning curves of training runs: per window of episodes, the share of
-    mission failures and crashes and the mean learner return, from each run's ``episodes.csv``."""
-    runs = {}
+    mission failures and crashes and the mean learner return (``episodes.csv``); the validation
+    curve (``validation.csv``: MF and C per behaviour at each validation, the kept best marked);
+    and what the learner saw (``learning.csv``: TD loss, mean Q, gradient norm per window)."""
+    runs, validations, learnings = {}, {}, {}
     for folder in args.folders:
         name, _, path = folder.rpartition("=") if "=" in folder else (Path(folder).name, "", folder)
         runs[name] = _training_log(Path(path) / "episodes.csv")
+        validations[name] = _csv_columns(Path(path) / "validation.csv")
+        learnings[name] = _csv_columns(Path(path) / "learning.csv")
     window = args.window
     print(f"per {window} training episodes: MF % / crash % / mean learner return")
     for name, log in runs.items():
@@ -366,20 +386,70 @@ def curves(args: argparse.Namespace) -> None:
             part = slice(start, start + window)
             cells.append(f"{log['MF %'][part].mean():.0f}/{log['crash %'][part].mean():.0f}/{log['return'][part].mean():.1f}")
         print(f"  {name}: " + "  ".join(cells))
+    for name, learning in learnings.items():
+        if learning is None:
+            continue
+        print(f"  {name}, per {window} episodes: TD loss / mean Q / gradient norm (before clipping)")
+        cells = []
+        for start in range(0, len(learning["episode"]), window):
+            part = slice(start, start + window)
+            stepped = learning["updates"][part] > 0
+            if stepped.any():
+                values = [float(np.nanmean(learning[key][part][stepped])) for key in ("loss", "q_mean", "grad_norm")]
+                cells.append("/".join(f"{v:.3g}" for v in values))
+        print("    " + "  ".join(cells))
+    for name, validation in validations.items():
+        if validation is None:
+            continue
+        print(f"  {name}, validation (MF % / C %, * = kept in best/):")
+        for behaviour in dict.fromkeys(validation["behaviour"]):
+            rows = validation["behaviour"] == behaviour
+            cells = [f"{int(e)}: {mf:.0f}/{c:.0f}{'*' if b else ''}" for e, mf, c, b in zip(
+                validation["episode"][rows], validation["MF"][rows], validation["C"][rows], validation["best"][rows],
+                strict=True)]
+            print(f"    {behaviour:12s} " + "  ".join(cells))
     if args.png:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), sharex=True)
+        panels = 2 + any(v is not None for v in validations.values()) + any(v is not None for v in learnings.values())
+        fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 3.5), sharex=True)
         for name, log in runs.items():
             episodes = np.arange(1, len(log["return"]) + 1)
-            for ax, key in zip(axes, ("MF %", "crash %"), strict=True):
+            for ax, key in zip(axes, ("MF %", "crash %"), strict=False):
                 smooth = np.convolve(log[key], np.ones(window) / window, mode="valid")
                 ax.plot(episodes[window - 1 :], smooth, label=name)
-        for ax, title in zip(axes, ("mission failed [% of training episodes]", "crash [% of training episodes]"), strict=True):
-            ax.set_title(f"{title}, mean of {window}")
+        for ax, title in zip(axes, ("mission failed [% of training episodes]", "crash [% of training episodes]"), strict=False):
+            ax.set_title(f"{title}, mean of {window}", fontsize=9)
+        index = 2
+        if any(v is not None for v in validations.values()):
+            ax = axes[index]
+            for name, validation in validations.items():
+                if validation is None:
+                    continue
+                for behaviour in dict.fromkeys(validation["behaviour"]):
+                    rows = validation["behaviour"] == behaviour
+                    ax.plot(validation["episode"][rows], validation["MF"][rows], marker="o", label=f"{name}, {behaviour}")
+                    kept = rows & (validation["best"] == 1)
+                    ax.plot(validation["episode"][kept], validation["MF"][kept], "k*", markersize=9)
+            ax.set_title("validation MF [%] (★: kept in best/)", fontsize=9)
+            ax.legend(fontsize=7)
+            index += 1
+        if any(v is not None for v in learnings.values()):
+            ax = axes[index]
+            for name, learning in learnings.items():
+                if learning is None:
+                    continue
+                stepped = learning["updates"] > 0
+                q = np.convolve(np.nan_to_num(learning["q_mean"]), np.ones(window) / window, mode="valid")
+                ax.plot(learning["episode"][window - 1 :], q, label=f"{name}: mean Q")
+                ax.plot(learning["episode"][stepped], learning["grad_norm"][stepped], alpha=0.3, label=f"{name}: gradient norm")
+            ax.set_yscale("symlog")
+            ax.set_title("what the learner saw", fontsize=9)
+            ax.legend(fontsize=7)
+        for ax in axes:
             ax.set_xlabel("training episode")
             ax.grid(alpha=0.3)
         axes[0].legend()
