@@ -548,7 +548,7 @@ def test_a_run_locks_its_folder_and_a_stale_lock_is_taken_over(tmp_path: Path) -
     config = TrainingConfig(episodes=1, **SMALL, dqn=DQN)
     tmp_path.mkdir(exist_ok=True)
     (tmp_path / LOCK).write_text(f"{os.getpid()} {socket.gethostname()}")  # a live run: this process
-    with pytest.raises(RuntimeError, match="in use by another training run"):
+    with pytest.raises(RuntimeError, match="in use by another run"):
         run_training(config, tmp_path, progress=False)
     assert not (tmp_path / "config.json").exists()  # nothing was written
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
@@ -601,3 +601,36 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(tmp_path: 
     assert not (tmp_path / "never").exists()
     with pytest.raises(ValueError, match="validation_episodes"):
         TrainingConfig(validation_episodes=-1)
+
+
+def test_evaluate_out_refuses_to_replace_results_and_locks_its_folder(tmp_path: Path) -> None:
+    import socket
+
+    from mixedtraffic.learning.training import LOCK
+
+    out = tmp_path / "test"
+    command = ["evaluate", "--scripted", "blocking", "--smoke", "--no-progress", "--out", str(out)]
+    assert main(command) == 0
+    first = (out / "summary.json").read_text()
+    with pytest.raises(FileExistsError, match=r"already holds results \(summary.json, episodes.csv\).*--overwrite"):
+        main(["--debug", *command])
+    assert (out / "summary.json").read_text() == first  # untouched
+    (out / LOCK).write_text(f"{os.getpid()} {socket.gethostname()}")  # another live run holds it
+    with pytest.raises(RuntimeError, match="in use by another run"):
+        main(["--debug", *command, "--overwrite"])
+    (out / LOCK).unlink()
+    assert main([*command, "--seed", "7", "--overwrite"]) == 0
+    assert json.loads((out / "summary.json").read_text())["seed"] == 7
+    assert not (out / LOCK).exists()
+
+
+def test_a_sweep_locks_its_study_folder(tmp_path: Path) -> None:
+    import socket
+
+    from mixedtraffic.learning.training import LOCK
+
+    tmp_path.mkdir(exist_ok=True)
+    (tmp_path / LOCK).write_text(f"{os.getpid()} {socket.gethostname()}")  # a sweep already runs here
+    with pytest.raises(RuntimeError, match="in use by another run"):
+        main(["--debug", "sweep", "comparison", "--budget", "smoke", "--out", str(tmp_path), "--no-progress"])
+    assert [p.name for p in tmp_path.iterdir()] == [LOCK]  # nothing was started

@@ -68,8 +68,12 @@ def sweep_command(args: argparse.Namespace) -> int:
             changes[name] = value
     changes.update(parse_settings(args.study, args.budget, args.settings))
     budget = study_budget(args.study, args.budget, **changes)
-    outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
-                        progress=not args.no_progress)  # fmt: skip
+    from mixedtraffic.learning.training import run_lock
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    with run_lock(args.out):  # a second sweep on the same folder gets a named error at once
+        outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
+                            progress=not args.no_progress)  # fmt: skip
     print(f"{args.study}: {len(outcome['ran'])} jobs ran, {len(outcome['skipped'])} already done, "
           f"{len(outcome['failures'])} failed; results in {args.out}")  # fmt: skip
     for name, error in outcome["failures"].items():

@@ -263,6 +263,9 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         "by default only the JSON card and the network weights are read",
     )
     parser.add_argument("--out", type=Path, help="folder for summary.json and episodes.csv")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the results --out holds (without it, refused)"
+    )
     parser.add_argument("--smoke", action="store_true", help="3 short episodes, for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=evaluate_command)
@@ -331,10 +334,31 @@ def evaluate_command(args: argparse.Namespace) -> int:
     nothing from more, and extra threads fight the simulator and other runs for the cores)."""
     import torch as th
 
-    from mixedtraffic.evaluation.metrics import evaluate
-
     th.set_num_threads(1)
     config, policy = _evaluation_config(args)
+    if args.out is None:
+        return _evaluate(args, config, policy)
+    from mixedtraffic.learning.training import run_lock
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    with run_lock(args.out):  # a second evaluate (or a training) on the same folder: a named error
+        held = [name for name in REPORT_FILES if (args.out / name).is_file()]
+        if held and not args.overwrite:
+            raise FileExistsError(
+                f"--out {str(args.out)!r} already holds results ({', '.join(held)}); pass --overwrite to replace "
+                "them, or choose another folder"
+            )
+        return _evaluate(args, config, policy)
+
+
+REPORT_FILES = ("summary.json", "episodes.csv")
+"""What ``evaluate --out`` writes (and refuses to replace without ``--overwrite``)."""
+
+
+def _evaluate(args: argparse.Namespace, config: TrainingConfig, policy: Any) -> int:
+    """``evaluate_command``'s work, its --out folder (if any) checked and locked."""
+    from mixedtraffic.evaluation.metrics import evaluate
+
     episodes = 3 if args.smoke else args.episodes
     env_config = config.env_config()
     if args.no_mask:

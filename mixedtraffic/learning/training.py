@@ -327,6 +327,8 @@ LOCK = ".lock"
 def run_lock(out: Path) -> Iterator[None]:
     """Hold ``out/.lock`` while the block runs; a second run on ``out`` gets a named error.
 
+    ``train``, ``evaluate --out`` and ``sweep`` hold it on their folders.
+
     A lock whose process is gone (a killed run, same host) is taken over; one held by a live
     process, or by another host, raises.
 
@@ -347,7 +349,7 @@ def run_lock(out: Path) -> Iterator[None]:
                 path.unlink(missing_ok=True)  # left by a killed run: take it over
                 continue
             raise RuntimeError(
-                f"out={str(out)!r} is in use by another training run (process {pid} on {host or '?'}; "
+                f"out={str(out)!r} is in use by another run (train, evaluate --out or sweep; process {pid} on {host or '?'}; "
                 f"lock file {str(path)!r}); wait for it, or delete the lock if that run is gone"
             ) from None
     else:  # pragma: no cover  (another process took the lock over between our two tries)
