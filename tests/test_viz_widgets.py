@@ -101,3 +101,24 @@ def test_each_run_says_whether_the_mask_was_on_and_what_phi_does() -> None:
     assert "mask on (TTC ≥ 1.5 s): 3 interventions" in on and "does not change what yielding does" in on
     off = widgets.settings_html(widgets.PanelSettings(policy="blocking", threshold=0.0, phi_degrees=30), {})
     assert "mask off" in off and "φ = 30° scores the reward" in off
+
+
+def test_a_failed_run_says_what_went_wrong_in_the_panel(monkeypatch: pytest.MonkeyPatch) -> None:
+    panel = widgets.RolloutPanel(widgets.PanelSettings(config=SMALL), animate=False)
+    assert panel.inputs["seed"].min == 0  # the seed box takes no negative seed
+
+    def broken(settings: widgets.PanelSettings, animate: bool = True) -> widgets.PanelResult:
+        raise ValueError("threshold=9 is out of range")
+
+    import IPython.display
+
+    shown: list[str] = []  # what the panel displays (outside a kernel the Output widget keeps nothing)
+    monkeypatch.setattr(IPython.display, "display", lambda item: shown.append(getattr(item, "data", str(item))))
+    monkeypatch.setattr(widgets, "run_panel", broken)
+    assert panel.on_run() is None
+    assert isinstance(panel.last_error, ValueError)
+    assert shown[0] == "<p>running one seeded episode…</p>"
+    assert "The run failed" in shown[-1] and "ValueError: threshold=9 is out of range" in shown[-1]
+    assert not panel.run_button.disabled
+    with pytest.raises(ValueError, match="seed=-1 must be an integer >= 0"):
+        widgets.PanelSettings(seed=-1)

@@ -156,6 +156,8 @@ class PanelSettings:
             )
         if self.threshold < 0:
             raise ValueError(f"threshold={self.threshold!r} must be >= 0 s")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed={self.seed!r} must be an integer >= 0")
 
     def behaviour_spec(self) -> str | dict[str, float]:
         """The env's ``behaviour`` config value."""
@@ -245,6 +247,15 @@ def settings_html(settings: PanelSettings, metrics: dict[str, Any]) -> str:
     return f"<p><b>{escape(settings.policy)}</b> · {escape(mask)} · {phi}</p>"
 
 
+def error_html(error: BaseException) -> str:
+    """What a panel shows when its run raised: the error's type and message, and what to do."""
+    return (
+        "<p style='color:#b00020'><b>The run failed</b>: "
+        f"{escape(type(error).__name__)}: {escape(str(error))}</p>"
+        "<p>Change the setting the message names and press Run again.</p>"
+    )
+
+
 def metrics_html(metrics: dict[str, Any]) -> str:
     """An episode's metrics as a small HTML table."""
     cells = "".join(
@@ -296,7 +307,7 @@ class RolloutPanel:
             "longitudinal": w.FloatSlider(value=base.longitudinal, min=0, max=1, step=0.1, description="longitudinal aggr."),
             "phi": w.FloatSlider(value=base.phi_degrees, min=0, max=90, step=5, description="SVO angle φ [deg]"),
             "threshold": w.FloatSlider(value=base.threshold, min=0, max=4, step=0.25, description="TTC threshold [s]"),
-            "seed": w.IntText(value=base.seed, description="seed"),
+            "seed": w.BoundedIntText(value=base.seed, min=0, max=2**31 - 1, description="seed"),
         }  # fmt: skip
         for control in self.inputs.values():
             control.style, control.layout = style, layout
@@ -329,16 +340,28 @@ class RolloutPanel:
         self.inputs["lateral"].disabled = not graded
         self.inputs["longitudinal"].disabled = not graded
 
-    def on_run(self, button: Any = None) -> PanelResult:
-        """Run one rollout with the current knobs and show it in the output area."""
+    def on_run(self, button: Any = None) -> PanelResult | None:
+        """Run one rollout with the current knobs and show it in the output area.
+
+        An error (a bad knob, a checkpoint that does not load, ...) is shown in the panel, with
+        its type and message, instead of going to JupyterLab's log only; it is kept in
+        ``last_error`` and None is returned.
+        """
         from IPython.display import HTML, display
 
         self.run_button.disabled = True
+        self.last_error: Exception | None = None
         self.output.clear_output(wait=True)
         with self.output:  # visible while the rollout runs
             display(HTML("<p>running one seeded episode…</p>"))
         try:
             result = run_panel(self.settings(), animate=self.animate)
+        except Exception as error:  # shown where the student looks, not swallowed
+            self.last_error = error
+            self.output.clear_output(wait=True)
+            with self.output:
+                display(HTML(error_html(error)))
+            return None
         finally:
             self.run_button.disabled = False
         self.last_result = result
