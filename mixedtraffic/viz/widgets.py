@@ -41,6 +41,7 @@ from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards.svo import SVOReward
 from mixedtraffic.safety.mask import SafetyMask
 from mixedtraffic.viz.plots import animate_rollout, animation_html, reward_decomposition
+from mixedtraffic.viz.traffic import RandomPolicy
 
 __all__ = [
     "BEHAVIOUR_CHOICES",
@@ -57,8 +58,9 @@ __all__ = [
     "run_panel",
 ]
 
-POLICIES: dict[str, Callable[[], Any]] = dict(BY_NAME)
-"""Policy factories by name; :func:`register_policy` adds more (shipped checkpoints)."""
+POLICIES: dict[str, Callable[[], Any]] = {**BY_NAME, "random": lambda: RandomPolicy(0)}
+"""Policy factories by name: the scripted policies, random AVs (the mask's stress test: with
+the mask off they crash), and what :func:`register_policy` adds (shipped checkpoints)."""
 
 BEHAVIOUR_CHOICES = ("aggressive", "moderate", "conservative", "mixed", "graded")
 CONTROLS = (
