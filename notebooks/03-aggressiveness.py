@@ -118,5 +118,6 @@ RolloutPanel(PanelSettings(policy=DEFAULT_LEARNED, behaviour="aggressive"),
 # 1. Which axis matters more for the merge: lateral or longitudinal aggressiveness? Compare
 #    `{"lateral": 1, "longitudinal": 0}` with `{"lateral": 0, "longitudinal": 1}`.
 # 2. Repeat the comparison in the exit scenario (`scenario="exit"`). Is the pattern the same?
-# 3. The paper's performance gain is PG = C(egoistic) − C(social). Compute a mission-failure
-#    version of it per behaviour from `share_table` and check whether it grows with aggressiveness.
+# 3. The paper's safety gain is PG_safety = C(egoistic) − C(social) (`docs/method.md`, section 7).
+#    Compute a mission-failure version of it, MF(egoistic) − MF(social), per behaviour from
+#    `share_table` and check whether it grows with aggressiveness.

@@ -123,7 +123,7 @@ plots.metric_bars(share_table(rows, "av_crash", series="mask"), ylabel="episodes
 #
 #    The network learns that the action is bad without the AV ever taking it.
 #
-# `docs/method.md` (section 6) states both rules with the test-time one.
+# `docs/method.md` (section 6, paper §7) states both rules with the test-time one.
 
 # %% [markdown]
 # ## Try it

@@ -3,7 +3,7 @@
 - :mod:`~mixedtraffic.evaluation.rollout`: :func:`run_rollout` plays one seeded episode of a
   policy, applies the safety mask where asked (the only place it is applied) and records it.
 - :mod:`~mixedtraffic.evaluation.metrics`: :func:`evaluate` runs seeded test episodes and
-  reports C, MF and DT with 95 % intervals; PG, A_error and the aggregates over training seeds.
+  reports C, MF and DT with 95 % intervals; PG_safety, PG_efficiency, A_error and the aggregates over training seeds.
 
 Evaluation takes a policy (:mod:`mixedtraffic.policies`) and never imports :mod:`mixedtraffic.learning`.
 """

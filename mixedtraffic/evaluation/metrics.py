@@ -1,4 +1,4 @@
-"""Evaluation metrics, paper §8: per-episode records and C, MF, DT, PG and A_error with 95% CIs.
+"""Evaluation metrics, paper §8: per-episode records and C, MF, DT, PG_safety, PG_efficiency and A_error with 95% CIs.
 
 ``evaluate(policy, env_id, config, episodes, seed)`` runs ``episodes`` test episodes with seeds
 ``seed, seed + 1, ...`` (one seed, one rollout), all AVs driven by ``policy``, and returns an

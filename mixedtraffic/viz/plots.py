@@ -506,7 +506,7 @@ def sensitivity_grid(
     values: np.ndarray | Sequence[Sequence[float]],
     lateral: Sequence[float],
     longitudinal: Sequence[float],
-    metric: str = "PG",
+    metric: str = "PG_safety",
     ax: Axes | None = None,
     log: bool = False,
 ) -> Figure:
