@@ -34,6 +34,7 @@ SEED = 0
 import gymnasium as gym
 import numpy as np
 
+from mixedtraffic.evaluation import mean_interval
 from mixedtraffic.policies import KeepHeadway
 from mixedtraffic.traffic import behaviours
 from mixedtraffic.viz import plots, run_rollout
@@ -87,7 +88,7 @@ for name in behaviours.PRESETS:
 
 # %%
 plots.metric_bars(
-    {name: {"time gap [s]": plots.mean_interval(g)} for name, g in gaps.items()},
+    {name: {"time gap [s]": mean_interval(g).interval()} for name, g in gaps.items()},
     ylabel="time gap to the leader [s]", title="mean HV time gap (95 % CI)",
 );
 

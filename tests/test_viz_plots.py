@@ -31,25 +31,18 @@ def teardown_function() -> None:
     plt.close("all")
 
 
-def test_wilson_interval_stays_in_unit_range_and_covers_the_share() -> None:
-    share, low, high = plots.wilson_interval(0, 10)
-    assert share == 0 and low == 0 and 0.2 < high < 0.35  # no hit is not certainty
-    share, low, high = plots.wilson_interval(5, 10)
-    assert low < 0.5 < high and np.isclose(0.5 - low, high - 0.5)
-    assert plots.wilson_interval(50, 100)[2] - plots.wilson_interval(50, 100)[1] < high - low
-    with pytest.raises(ValueError, match="trials"):
-        plots.wilson_interval(0, 0)
+def test_tables_take_their_intervals_from_the_evaluation_module() -> None:
+    """One home for the interval statistics: the comparison tables use evaluation.metrics' own."""
+    from mixedtraffic.evaluation.metrics import mean_interval, wilson_interval
+    from mixedtraffic.viz.compare import mean_table, share_table
 
-
-def test_mean_interval_narrows_with_more_values() -> None:
-    rng = np.random.default_rng(0)
-    few, many = plots.mean_interval(rng.normal(size=10)), plots.mean_interval(rng.normal(size=1000))
-    assert many[2] - many[1] < few[2] - few[1]
-    assert plots.mean_interval([3.0]) == (3.0, 3.0, 3.0)
-    # one definition: the same Student-t interval as the metrics module (2.776 for 5 values)
-    values = [1.0, 2.0, 3.0, 4.0, 5.0]
-    mean, low, high = plots.mean_interval(values)
-    assert mean == 3.0 and high - mean == pytest.approx(2.776 * np.std(values, ddof=1) / np.sqrt(5), rel=1e-3)
+    assert not hasattr(plots, "wilson_interval") and not hasattr(plots, "mean_interval")
+    rows = [{"behaviour": "b", "policy": "p", "crash": i < 3, "distance_m": float(i)} for i in range(10)]
+    share = share_table(rows, "crash")["b"]["p"]
+    assert share == wilson_interval(3, 10).interval() and share[0] == 30.0  # in %
+    assert 0 < share[1] < 30 < share[2] < 100
+    mean = mean_table(rows)["b"]["p"]
+    assert mean == mean_interval([float(i) for i in range(10)]).interval() and mean[0] == 4.5
 
 
 def test_heatmap_log_scale_and_shape_check() -> None:

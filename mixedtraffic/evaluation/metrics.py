@@ -83,6 +83,10 @@ class Estimate:
     def __str__(self) -> str:
         return f"{self.value:.1f} {self.unit} [{self.low:.1f}, {self.high:.1f}]".replace("  ", " ")
 
+    def interval(self) -> tuple[float, float, float]:
+        """(value, low, high), as the plots take it."""
+        return self.value, self.low, self.high
+
 
 def wilson_interval(successes: int, trials: int) -> Estimate:
     """Rate in % with its 95% Wilson score interval (sound near 0 % and 100 %)."""

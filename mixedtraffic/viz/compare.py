@@ -18,11 +18,12 @@ from typing import Any
 import gymnasium as gym
 
 from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.evaluation.metrics import mean_interval, wilson_interval
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.safety.mask import SafetyMask
-from mixedtraffic.viz.plots import Interval, mean_interval, wilson_interval
+from mixedtraffic.viz.plots import Interval
 
 __all__ = ["compare_policies", "mean_table", "share_table"]
 
@@ -123,8 +124,7 @@ def share_table(
                 (r["mission"] != "accomplished") if metric == "mission_failed" else bool(r[metric])
                 for r in cell
             )
-            share, low, high = wilson_interval(hits, len(cell))
-            result.setdefault(g, {})[s] = (100 * share, 100 * low, 100 * high)
+            result.setdefault(g, {})[s] = wilson_interval(hits, len(cell)).interval()  # in %
     return result
 
 
@@ -136,6 +136,6 @@ def mean_table(
 ) -> dict[str, dict[str, Interval]]:
     """Mean of ``metric`` with its 95 % interval (Student t): ``{group: {series: (mean, low, high)}}``."""
     return {
-        g: {s: mean_interval([float(r[metric]) for r in cell]) for s, cell in by_series.items()}
+        g: {s: mean_interval([float(r[metric]) for r in cell]).interval() for s, cell in by_series.items()}
         for g, by_series in _groups(rows, group, series).items()
     }

@@ -26,7 +26,6 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
-from mixedtraffic.evaluation import metrics
 from mixedtraffic.evaluation.rollout import CLASS_COLOURS, Rollout
 
 __all__ = [
@@ -35,40 +34,17 @@ __all__ = [
     "animation_html",
     "heatmap",
     "learning_curves",
-    "mean_interval",
     "metric_bars",
     "plot_frame",
     "reward_decomposition",
     "safety_scores",
     "sensitivity_grid",
     "velocity_map_channels",
-    "wilson_interval",
 ]
 
 Interval = tuple[float, float, float]
-"""(estimate, low, high)."""
-
-
-# ---------------------------------------------------------------------- intervals
-
-
-def wilson_interval(successes: int, trials: int) -> Interval:
-    """Share of ``successes`` in ``trials`` with its 95 % Wilson score interval, all in [0, 1]
-    (:func:`mixedtraffic.evaluation.metrics.wilson_interval`, as fractions)."""
-    if trials <= 0:
-        raise ValueError(f"trials={trials!r} must be positive")
-    estimate = metrics.wilson_interval(successes, trials)
-    return estimate.value / 100, estimate.low / 100, estimate.high / 100
-
-
-def mean_interval(values: Sequence[float] | np.ndarray) -> Interval:
-    """Mean of ``values`` with its 95 % interval (:func:`mixedtraffic.evaluation.metrics.mean_interval`:
-    Student t for small samples; zero width for one value)."""
-    data = np.asarray(values, dtype=float)
-    if data.size == 0:
-        raise ValueError("values must not be empty")
-    estimate = metrics.mean_interval(data)
-    return estimate.value, estimate.low, estimate.high
+"""(estimate, low, high): ``Estimate.interval()`` of :mod:`mixedtraffic.evaluation.metrics`, the one
+home of the interval statistics."""
 
 
 def _axes(ax: Axes | None, figsize: tuple[float, float]) -> tuple[Figure, Axes]:
