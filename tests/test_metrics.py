@@ -155,3 +155,20 @@ def test_policy_adapters() -> None:
         as_policy("runs/final")
     with pytest.raises(TypeError, match="policy="):
         as_policy(42)
+
+
+def test_one_av_crash_predicate_from_the_env_flags() -> None:
+    import gymnasium as gym
+
+    from mixedtraffic.env.core import av_crashed
+    from mixedtraffic.evaluation.metrics import episode_record
+    from mixedtraffic.evaluation.rollout import run_rollout
+    from mixedtraffic.viz.traffic import RandomPolicy
+
+    assert av_crashed({"agents_crashed": (False, True)}) and not av_crashed({"agents_crashed": (False, False)})
+    env = gym.make("mixedtraffic/merge-v0", config={**SMALL, "behaviour": "aggressive"})
+    rollout = run_rollout(env, RandomPolicy(0), seed=0)  # no mask: random AVs crash at once
+    last = rollout.steps[-1]
+    assert last.av_crashed and any(last.agents_crashed)
+    assert any(rollout.ids[rollout.agents[i]] in last.crashed for i in np.flatnonzero(last.agents_crashed))
+    assert rollout.metrics()["av_crash"] is True and episode_record(rollout).av_crashed is True

@@ -20,6 +20,7 @@ each AV:
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -53,7 +54,13 @@ from mixedtraffic.traffic.scenarios import (
     scenario_from_name,
 )
 
-__all__ = ["ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv"]
+__all__ = ["ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "av_crashed"]
+
+
+def av_crashed(info: Mapping[str, Any]) -> bool:
+    """Whether an AV has crashed so far in the episode: the one AV-crash predicate, read from
+    ``info["agents_crashed"]`` (the AVs' crash flags, which stay set once raised)."""
+    return any(info["agents_crashed"])
 
 class _ObservationAdapter:
     """Presents our observation model where highway-env expects an ObservationType."""

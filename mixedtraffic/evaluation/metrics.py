@@ -233,7 +233,7 @@ def episode_record(rollout: Rollout, episode: int = 0, gamma: float = 0.95) -> E
         steps=steps,
         duration=steps * rollout.policy_period,
         crashed=bool(crashed_ids),
-        av_crashed=any(vid.startswith("av_") for vid in crashed_ids),
+        av_crashed=bool(steps) and rollout.steps[-1].av_crashed,
         crash_time=None if crash_step is None else crash_step * rollout.policy_period,
         mission=str(mission["status"]),
         mission_time=mission["time"],

@@ -30,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.actions import ACTIONS_COUNT
+from mixedtraffic.env.core import av_crashed
 from mixedtraffic.observations.registry import policy_observation
 from mixedtraffic.policies.protocol import PolicyInput, as_policy
 from mixedtraffic.safety.mask import Intervention, SafetyAssessment, SafetyMask, apply_safety
@@ -110,6 +111,7 @@ class StepRecord:
     :param mission: ``info["mission"]`` after the step
     :param crashed: ids of every vehicle crashed so far, in crash order
     :param new_crashes: ids that crashed during this step
+    :param agents_crashed: (N,) ``info["agents_crashed"]`` after the step: which AVs have crashed
     """
 
     step: int
@@ -125,6 +127,12 @@ class StepRecord:
     crashed: tuple[str, ...]
     new_crashes: tuple[str, ...]
     no_safe_action: tuple[int, ...] = ()
+    agents_crashed: tuple[bool, ...] = ()
+
+    @property
+    def av_crashed(self) -> bool:
+        """Whether an AV has crashed by the end of this step (:func:`mixedtraffic.env.core.av_crashed`)."""
+        return av_crashed({"agents_crashed": self.agents_crashed})
 
 
 @dataclass(eq=False)
@@ -214,7 +222,7 @@ class Rollout:
             "mission": self.mission["status"],
             "mission_time_s": self.mission["time"],
             "crash": bool(crashed),
-            "av_crash": any(c in self.agent_ids for c in crashed),
+            "av_crash": bool(self.steps) and self.steps[-1].av_crashed,
             "distance_m": float(np.mean(distance)),
             "av_return": float(np.mean(returns)),
             "interventions": sum(len(r.interventions) for r in self.steps),
@@ -325,6 +333,7 @@ def run_rollout(
                     no_safe_action=()
                     if assessment is None
                     else tuple(int(i) for i in np.flatnonzero(assessment.all_unsafe)),
+                    agents_crashed=tuple(bool(c) for c in info["agents_crashed"]),
                 )
             )
             crashed_before = crashed

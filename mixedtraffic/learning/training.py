@@ -33,6 +33,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from mixedtraffic.env.core import av_crashed
 from mixedtraffic.evaluation.metrics import evaluate
 from mixedtraffic.learning.checkpoints import recover_checkpoint, restore_trainer, save_checkpoint
 from mixedtraffic.learning.config import TrainingConfig
@@ -144,7 +145,7 @@ class TrainingMonitor(BaseCallback):
                 f"{self.episode_return:.4f}",
                 self.episode_length,
                 int(crashed),
-                int(any(str(v).startswith("av_") for v in info["crashed"])),
+                int(av_crashed(info)),
                 info["mission"]["status"],
                 f"{model.exploration_rate:.4f}",
             ]
