@@ -39,8 +39,9 @@ THRESHOLD = 1.5  # [s]
 # %%
 import gymnasium as gym
 
+from mixedtraffic.actions import ACTIONS
 from mixedtraffic.policies import Yielding
-from mixedtraffic.safety import ACTION_NAMES, SafetyMask
+from mixedtraffic.safety import SafetyMask
 from mixedtraffic.scene import AV, HV, make_scene
 from mixedtraffic.viz import plots, run_rollout
 from mixedtraffic.viz.compare import compare_policies, share_table
@@ -56,7 +57,7 @@ from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
 # %%
 scene = make_scene([[0, 0], [25, 0], [1, 4]], speed=[25, 20, 25], kind=[AV, HV, HV], lanes_count=2)
 assessment = SafetyMask(threshold=THRESHOLD).evaluate(scene)
-for action, score, safe in zip(ACTION_NAMES, assessment.scores[0], assessment.mask[0], strict=True):
+for action, score, safe in zip(ACTIONS, assessment.scores[0], assessment.mask[0], strict=True):
     print(f"{action:10} TTC {score:6.2f} s  {'safe' if safe else 'REMOVED'}")
 
 # %% [markdown]

@@ -17,7 +17,8 @@ def test_the_ids_are_highway_envs_discrete_meta_actions() -> None:
 
 
 def test_every_module_uses_the_one_vocabulary() -> None:
-    assert mixedtraffic.ACTIONS is env.ACTIONS is safety.ACTION_NAMES is actions.ACTIONS
+    assert mixedtraffic.ACTIONS is env.ACTIONS is actions.ACTIONS
+    assert not hasattr(safety, "ACTION_NAMES")  # one name for the action names: actions.ACTIONS
     assert views.IDLE == safety.IDLE == policies.IDLE == actions.IDLE == 1
     assert policies.FASTER == safety.FASTER == actions.FASTER == 3 and policies.SLOWER == actions.SLOWER == 4
     assert rewards.LANE_CHANGE_ACTIONS is actions.LANE_CHANGES

@@ -18,9 +18,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from mixedtraffic.actions import ACTIONS
 from mixedtraffic.learning.config import SMOKE, TrainingConfig
 from mixedtraffic.policies import Blocking, GapOpening
-from mixedtraffic.safety import ACTION_NAMES, FASTER, IDLE, SLOWER
+from mixedtraffic.safety import FASTER, IDLE, SLOWER
 from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 
 SOLUTIONS = Path(__file__).parent.parent / "tutorials" / "solutions"
@@ -218,13 +219,13 @@ def test_at_35_m_keeping_the_speed_is_safe_again_but_speeding_up_is_not() -> Non
         scores = ex04.scores(ahead)
         for action in (IDLE, FASTER, SLOWER):
             by_hand = ex04.ttc_behind_slow_car(ahead, ex04.target_speed(action))
-            assert by_hand == pytest.approx(scores[ACTION_NAMES[action]])
+            assert by_hand == pytest.approx(scores[ACTIONS[action]])
     assert ex04.distance_to_be_safe(IDLE) == pytest.approx(27.5)
     assert 45.0 < ex04.distance_to_be_safe(FASTER) < 50.0
     for action in (IDLE, FASTER):
         ahead = ex04.distance_to_be_safe(action)
-        assert ACTION_NAMES[action] not in ex04.safe_actions(ahead - 0.05)
-        assert ACTION_NAMES[action] in ex04.safe_actions(ahead + 0.05)
+        assert ACTIONS[action] not in ex04.safe_actions(ahead - 0.05)
+        assert ACTIONS[action] in ex04.safe_actions(ahead + 0.05)
 
 
 def test_the_first_intervention_replaced_an_action_recorded_below_the_threshold(tmp_path: Path) -> None:
@@ -238,7 +239,7 @@ def test_the_first_intervention_replaced_an_action_recorded_below_the_threshold(
     assert first is not None
     assert (first.time, first.av, first.original, first.replacement) == (
         step.time, rollout.agent_ids[truth.agent],
-        ACTION_NAMES[truth.original], ACTION_NAMES[truth.replacement],
+        ACTIONS[truth.original], ACTIONS[truth.replacement],
     )  # fmt: skip
     recorded = ex06.safety_scores_at(path, first.av, first.time)
     assert recorded["threshold"] == 1.5

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 import mixedtraffic
+from mixedtraffic.actions import ACTIONS
 from mixedtraffic.cli import main
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.policies import PolicyInput, PredictPolicy, Yielding, as_policy
-from mixedtraffic.safety import ACTION_NAMES, SafetyMask
+from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, replay_command, show
 from mixedtraffic.viz.traffic import RandomPolicy
 
@@ -50,7 +51,7 @@ def test_entities_and_step_counts(masked_recording: tuple[Path, object]) -> None
         assert rows[f"/reward/{av}/total"] == steps
         for term in ("ego/speed", "ego/crash", "social/sympathy", "social/cooperation", "svo"):
             assert rows[f"/reward/{av}/{term}"] == steps
-        for action in ACTION_NAMES:
+        for action in ACTIONS:
             assert rows[f"/safety/{av}/{action}"] == steps
     assert "/speed/av_3" not in rows
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from mixedtraffic.safety.kernel import ttc_scores
 from mixedtraffic.safety.mask import (
-    ACTION_NAMES,
     FASTER,
     IDLE,
     LANE_LEFT,
@@ -25,4 +24,4 @@ from mixedtraffic.safety.mask import (
 )
 from mixedtraffic.safety.wrapper import SafeActions
 
-__all__ = ["ACTION_NAMES", "FASTER", "IDLE", "Intervention", "LANE_LEFT", "LANE_RIGHT", "OTHERS", "SLOWER", "SafeActions", "SafetyAssessment", "SafetyMask", "apply_safety", "select_action", "ttc_scores"]
+__all__ = ["FASTER", "IDLE", "Intervention", "LANE_LEFT", "LANE_RIGHT", "OTHERS", "SLOWER", "SafeActions", "SafetyAssessment", "SafetyMask", "apply_safety", "select_action", "ttc_scores"]

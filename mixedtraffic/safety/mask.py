@@ -61,9 +61,7 @@ import numpy as np
 from highway_env.vehicle.controller import ControlledVehicle
 
 from mixedtraffic.actions import (
-    ACTIONS as ACTION_NAMES,  # the names, under the name this module exports
-)
-from mixedtraffic.actions import (
+    ACTIONS,
     ACTIONS_COUNT,
     DEFAULT_TARGET_SPEEDS,
     FASTER,
@@ -77,7 +75,6 @@ from mixedtraffic.traffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverB
 from mixedtraffic.validation import increasing_speeds, is_finite_number
 
 __all__ = [
-    "ACTION_NAMES",
     "FASTER",
     "IDLE",
     "LANE_LEFT",
@@ -133,8 +130,8 @@ class Intervention:
 
     def __str__(self) -> str:
         return (
-            f"agent {self.agent}: {ACTION_NAMES[self.original]} (TTC {self.original_score:.2f} s)"
-            f" -> {ACTION_NAMES[self.replacement]} (TTC {self.replacement_score:.2f} s)"
+            f"agent {self.agent}: {ACTIONS[self.original]} (TTC {self.original_score:.2f} s)"
+            f" -> {ACTIONS[self.replacement]} (TTC {self.replacement_score:.2f} s)"
         )
 
 
@@ -170,7 +167,7 @@ class SafetyMask:
     >>> from mixedtraffic.scene import AV, HV, make_scene
     >>> scene = make_scene([[0, 4], [45, 4]], [30, 20], [AV, HV])  # 40 m gap, closing at 10 m/s
     >>> verdict = SafetyMask(threshold=1.5).evaluate(scene)
-    >>> [ACTION_NAMES[a] for a in np.flatnonzero(verdict.mask[0])]
+    >>> [ACTIONS[a] for a in np.flatnonzero(verdict.mask[0])]
     ['LANE_LEFT', 'LANE_RIGHT', 'SLOWER']
     """
 

@@ -294,7 +294,7 @@ def safety_scores(
 
     Scores above ``cap`` (default: the mask's horizon), inf included, are drawn at ``cap``.
     """
-    from mixedtraffic.safety.mask import ACTION_NAMES
+    from mixedtraffic.actions import ACTIONS
 
     fig, ax = _axes(ax, (8, 3))
     records = [r for r in rollout.steps if r.safety_scores is not None]
@@ -303,7 +303,7 @@ def safety_scores(
     scores = np.array(
         [np.minimum(r.safety_scores[agent], top) for r in records if r.safety_scores is not None]
     )
-    for a, name in enumerate(ACTION_NAMES):
+    for a, name in enumerate(ACTIONS):
         if scores.size:
             ax.plot(time, scores[:, a], marker=".", label=name)
     if rollout.safety_threshold is not None:

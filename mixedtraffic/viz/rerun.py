@@ -46,8 +46,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from mixedtraffic.actions import ACTIONS
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
-from mixedtraffic.safety.mask import ACTION_NAMES, SafetyMask
+from mixedtraffic.safety.mask import SafetyMask
 
 __all__ = [
     "APPLICATION_ID",
@@ -176,18 +177,18 @@ def _log_step(rec: rr.RecordingStream, rollout: Rollout, record: Any) -> None:
     for i, av in enumerate(agents):
         rec.log(f"speed/{av}", rr.Scalars(float(record.speeds[i])))
         if record.safety_scores is not None:
-            for a, name in enumerate(ACTION_NAMES):
+            for a, name in enumerate(ACTIONS):
                 rec.log(f"safety/{av}/{name}", rr.Scalars(float(min(record.safety_scores[i, a], cap))))
             if rollout.safety_threshold is not None:
                 rec.log(f"safety/{av}/threshold", rr.Scalars(rollout.safety_threshold))
-    actions = ", ".join(f"{av} {ACTION_NAMES[a]}" for av, a in zip(agents, record.executed, strict=True))
+    actions = ", ".join(f"{av} {ACTIONS[a]}" for av, a in zip(agents, record.executed, strict=True))
     rec.log("events", rr.TextLog(f"step {record.step}: {actions}", level=rr.TextLogLevel.INFO))
     for intervention in record.interventions:
         rec.log(
             "events",
             rr.TextLog(
-                f"mask: {agents[intervention.agent]} {ACTION_NAMES[intervention.original]} "
-                f"(TTC {intervention.original_score:.2f} s) → {ACTION_NAMES[intervention.replacement]} "
+                f"mask: {agents[intervention.agent]} {ACTIONS[intervention.original]} "
+                f"(TTC {intervention.original_score:.2f} s) → {ACTIONS[intervention.replacement]} "
                 f"(TTC {intervention.replacement_score:.2f} s)",
                 level=rr.TextLogLevel.WARN,
             ),

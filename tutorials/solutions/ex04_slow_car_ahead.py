@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mixedtraffic.safety import ACTION_NAMES, FASTER, IDLE, SLOWER, SafetyMask
+from mixedtraffic.actions import ACTIONS
+from mixedtraffic.safety import FASTER, IDLE, SLOWER, SafetyMask
 from mixedtraffic.scene import AV, HV, Scene, make_scene
 
 AV_SPEED = 25.0  # [m/s]
@@ -39,13 +40,13 @@ def slow_car_scene(ahead: float) -> Scene:
 def scores(ahead: float, mask: SafetyMask | None = None) -> dict[str, float]:
     """The mask's TTC score of each meta-action of the AV [s], by action name."""
     verdict = (mask or SafetyMask()).evaluate(slow_car_scene(ahead))
-    return {name: float(s) for name, s in zip(ACTION_NAMES, verdict.scores[0], strict=True)}
+    return {name: float(s) for name, s in zip(ACTIONS, verdict.scores[0], strict=True)}
 
 
 def safe_actions(ahead: float, mask: SafetyMask | None = None) -> list[str]:
     """The meta-actions the mask keeps, in action order."""
     verdict = (mask or SafetyMask()).evaluate(slow_car_scene(ahead))
-    return [ACTION_NAMES[a] for a in np.flatnonzero(verdict.mask[0])]
+    return [ACTIONS[a] for a in np.flatnonzero(verdict.mask[0])]
 
 
 def target_speed(action: int, mask: SafetyMask | None = None) -> float:
@@ -94,7 +95,7 @@ def main() -> None:
         for name, score in scores(ahead).items():
             print(f"  {name:10} TTC {score:6.2f} s  {'safe' if name in safe else 'REMOVED'}")
     for action in (IDLE, FASTER):
-        print(f"{ACTION_NAMES[action]} is safe from {distance_to_be_safe(action):.1f} m on")
+        print(f"{ACTIONS[action]} is safe from {distance_to_be_safe(action):.1f} m on")
 
 
 if __name__ == "__main__":

@@ -22,8 +22,9 @@ from typing import Any
 import gymnasium as gym
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
+from mixedtraffic.actions import ACTIONS
 from mixedtraffic.policies import Yielding
-from mixedtraffic.safety import ACTION_NAMES, SafetyMask
+from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.rerun import event_log, record_rollout
 
 AV_SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)  # [m/s] the env's av_target_speeds, as in the notebook
@@ -95,7 +96,7 @@ def safety_scores_at(path: str | Path, av: str, time: float) -> dict[str, float]
 def actions_below_threshold(path: str | Path, av: str, time: float) -> list[str]:
     """The meta-actions whose recorded TTC is below the threshold at ``time``, in action order."""
     values = safety_scores_at(path, av, time)
-    return [name for name in ACTION_NAMES if values[name] < values["threshold"]]
+    return [name for name in ACTIONS if values[name] < values["threshold"]]
 
 
 def main() -> None:
@@ -109,7 +110,7 @@ def main() -> None:
         what = f"{first.av} {first.original} → {first.replacement}"
         print(f"first intervention at t = {first.time:.1f} s: {what}")
         values = safety_scores_at(path, first.av, first.time)
-        for name in (*ACTION_NAMES, "threshold"):
+        for name in (*ACTIONS, "threshold"):
             print(f"  safety/{first.av}/{name:10} {values[name]:6.2f} s")
         print("below the threshold:", actions_below_threshold(path, first.av, first.time))
 
