@@ -431,3 +431,23 @@ def test_dead_end_rule_agrees_between_the_compiled_and_numpy_paths(look_ahead: f
 
 def test_module_doctests() -> None:
     assert doctest.testmod(safety_module).failed == 0
+
+
+def test_one_mask_factory_for_every_caller() -> None:
+    from mixedtraffic.env import safety_mask
+    from mixedtraffic.viz.widgets import PanelSettings
+
+    speeds = (12.0, 18.0, 24.0, 30.0)
+    mask = safety_mask({"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}})
+    assert mask is not None and mask.threshold == 2.0 and mask.target_speeds == speeds and mask.others == "constant"
+    assert mask.look_ahead == 1.0  # the decision period of the default 1 Hz
+    changed = safety_mask({"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}, 0.5)
+    assert changed is not None and changed.threshold == 0.5 and changed.others == "constant"  # the rest stays
+    assert safety_mask({"av_target_speeds": speeds, "safety": mask}, 3.0).threshold == 3.0  # type: ignore[union-attr]
+    assert safety_mask(None, 0.0) is None and safety_mask({"safety": None}) is None
+    assert safety_mask({"safety": None}, 1.5).threshold == 1.5  # type: ignore[union-attr]
+    with pytest.raises(ValueError, match="threshold"):
+        safety_mask(None, -1.0)
+    # the panels build theirs here, with the env's target speeds
+    panel = PanelSettings(threshold=2.5, config={"av_target_speeds": speeds}).mask()
+    assert panel is not None and panel.target_speeds == speeds and panel.threshold == 2.5

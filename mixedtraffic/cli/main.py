@@ -68,8 +68,8 @@ def demo(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     from mixedtraffic import checkpoints
+    from mixedtraffic.env.config import safety_mask
     from mixedtraffic.evaluation.metrics import evaluate
-    from mixedtraffic.safety.mask import SafetyMask
     from mixedtraffic.viz.rerun import record_rollout
 
     scripted = scripted_references()
@@ -93,8 +93,7 @@ def demo(args: argparse.Namespace) -> int:
         rows.append(_demo_row(name, report))
         summaries.append({"policy": name, **report.summary()})
         env = gym.make(config.env_id, config=env_config)
-        speeds = tuple(float(v) for v in env.unwrapped.config["av_target_speeds"])  # type: ignore[attr-defined]
-        mask = SafetyMask(threshold=args.threshold, target_speeds=speeds) if args.threshold > 0 else None
+        mask = safety_mask(env.unwrapped.config, args.threshold)  # type: ignore[attr-defined]
         path = out / f"{name}-seed{args.seed}.rrd"
         rollout = record_rollout(env, model, path, seed=args.seed, mask=mask)
         env.close()

@@ -13,6 +13,7 @@ from mixedtraffic.env.config import (
     TERMINATE_ON,
     default_config,
     paper_setup,
+    safety_mask,
     validate,
 )
 from mixedtraffic.env.core import ACTIONS, SCENARIO_IDS, MixedTrafficEnv
@@ -26,5 +27,6 @@ __all__ = [
     "TERMINATE_ON",
     "default_config",
     "paper_setup",
+    "safety_mask",
     "validate",
 ]

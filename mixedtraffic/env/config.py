@@ -8,6 +8,8 @@ explains each key.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +32,7 @@ __all__ = [
     "paper_setup",
     "ramp_lengths",
     "safety_from_config",
+    "safety_mask",
     "validate",
 ]
 
@@ -236,6 +239,32 @@ def mission_behaviour(config: dict[str, Any]) -> DriverBehaviour | None:
         raise ValueError(f"mission_behaviour: {error} (or 'traffic')") from None
     assert isinstance(behaviour, DriverBehaviour)
     return behaviour
+
+def safety_mask(config: Mapping[str, Any] | None = None, threshold: float | None = None) -> SafetyMask | None:
+    """The one safety-mask factory: the mask an env with ``config`` applies (its ``safety``, with
+    the AVs' target speeds and the decision period as look-ahead), or None without one.
+
+    Every caller that builds a mask for an env (the rollouts, the demo, the panels, the policy
+    comparisons) takes it from here, so the mask predicts the AVs' FASTER and SLOWER with the
+    env's own target speeds.
+
+    :param config: env config overrides (the defaults fill the rest)
+    :param threshold: replace the config's TTC threshold [s] (its other mask parameters stay);
+        0 means no mask
+    """
+    full = {**default_config(), **(config or {})}
+    if threshold is not None:
+        if not threshold >= 0:
+            raise ValueError(f"threshold={threshold!r} must be >= 0 [s]")
+        spec = full.get("safety")
+        if threshold == 0:
+            full["safety"] = None
+        elif isinstance(spec, SafetyMask):
+            full["safety"] = replace(spec, threshold=float(threshold))
+        else:
+            full["safety"] = {**(spec if isinstance(spec, dict) else {}), "threshold": float(threshold)}
+    return safety_from_config(full)
+
 
 def safety_from_config(config: dict[str, Any]) -> SafetyMask | None:
     """The safety mask the config asks for (``safety``), validated, or None."""

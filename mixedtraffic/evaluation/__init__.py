@@ -1,7 +1,8 @@
 """Evaluation, paper §8: the one rollout loop, episode records, statistics and metrics.
 
 - :mod:`~mixedtraffic.evaluation.rollout`: :func:`run_rollout` plays one seeded episode of a
-  policy, applies the safety mask where asked (the only place it is applied) and records it.
+  policy, applies the safety mask where asked (Algorithm 3's test rule; ``safety.SafeActions``
+  applies it for any env user, ``SafeDQN`` its training rule) and records it.
 - :mod:`~mixedtraffic.evaluation.metrics`: :func:`evaluate` runs seeded test episodes and
   reports C, MF and DT with 95 % intervals; PG_safety, PG_efficiency, A_error and the aggregates over training seeds.
 

@@ -30,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.actions import ACTIONS_COUNT
+from mixedtraffic.env.config import safety_mask
 from mixedtraffic.env.core import av_crashed
 from mixedtraffic.observations.registry import policy_observation
 from mixedtraffic.policies.protocol import PolicyInput, as_policy
@@ -255,13 +256,6 @@ def _frame(env: Any, step: int) -> Frame:
     )
 
 
-def _configured_mask(spec: Any) -> SafetyMask | None:
-    """The env's own mask from its ``safety`` config (a SafetyMask, a dict of its parameters, None)."""
-    if spec is None or isinstance(spec, SafetyMask):
-        return spec
-    return SafetyMask(**spec)
-
-
 def run_rollout(
     env: gym.Env[Any, Any],
     policy: Any,
@@ -288,7 +282,7 @@ def run_rollout(
     if callable(reset):
         reset()
     observations, info = env.reset(seed=seed)
-    env_mask = _configured_mask(unwrapped.config.get("safety"))
+    env_mask = safety_mask(unwrapped.config)  # the env's own, with its target speeds
     applied = isinstance(mask, SafetyMask) or (mask is True and env_mask is not None)
     rollout = _new_rollout(unwrapped, seed, mask if isinstance(mask, SafetyMask) else env_mask)
     step = 0

@@ -17,12 +17,11 @@ from typing import Any
 
 import gymnasium as gym
 
-from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.env.config import safety_mask
 from mixedtraffic.evaluation.metrics import mean_interval, wilson_interval
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.registry import SCENARIO_IDS
-from mixedtraffic.safety.mask import SafetyMask
 from mixedtraffic.viz.plots import Interval
 
 __all__ = ["compare_policies", "mean_table", "share_table"]
@@ -54,14 +53,7 @@ def compare_policies(
     """
     if episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be >= 1")
-    speeds = (config or {}).get(
-        "av_target_speeds", MixedTrafficEnv.default_config()["av_target_speeds"]
-    )
-    mask = (
-        SafetyMask(threshold=threshold, target_speeds=tuple(float(v) for v in speeds))
-        if threshold > 0
-        else None
-    )
+    mask = safety_mask(config, threshold)
     rows = []
     bar = None
     if progress:

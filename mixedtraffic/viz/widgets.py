@@ -33,7 +33,7 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.env.config import safety_mask
 from mixedtraffic.evaluation.rollout import Rollout, run_rollout
 from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.policies import BY_NAME
@@ -178,14 +178,7 @@ class PanelSettings:
 
     def mask(self) -> SafetyMask | None:
         """The safety mask that replaces unsafe actions (None when ``threshold`` is 0)."""
-        if self.threshold <= 0:
-            return None
-        speeds = self.config.get(
-            "av_target_speeds", MixedTrafficEnv.default_config()["av_target_speeds"]
-        )
-        return SafetyMask(
-            threshold=float(self.threshold), target_speeds=tuple(float(v) for v in speeds)
-        )
+        return safety_mask(self.config, float(self.threshold))
 
     def make_env(self, policy: Any = None) -> gym.Env[Any, Any]:
         """A fresh env with these settings (and the observation ``policy`` reads, if learned)."""
