@@ -70,10 +70,15 @@ def sweep_command(args: argparse.Namespace) -> int:
     budget = study_budget(args.study, args.budget, **changes)
     from mixedtraffic.learning.training import run_lock
 
+    created = not args.out.exists()
     args.out.mkdir(parents=True, exist_ok=True)
-    with run_lock(args.out):  # a second sweep on the same folder gets a named error at once
-        outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
-                            progress=not args.no_progress)  # fmt: skip
+    try:
+        with run_lock(args.out):  # a second sweep on the same folder gets a named error at once
+            outcome = run_study(args.study, budget, args.out, args.budget, args.backend, args.workers, args.address,
+                                progress=not args.no_progress)  # fmt: skip
+    finally:
+        if created and not any(args.out.iterdir()):  # a study refused before it wrote anything
+            args.out.rmdir()
     print(f"{args.study}: {len(outcome['ran'])} jobs ran, {len(outcome['skipped'])} already done, "
           f"{len(outcome['failures'])} failed; results in {args.out}")  # fmt: skip
     for name, error in outcome["failures"].items():
