@@ -27,6 +27,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from mixedtraffic.actions import IDLE
+from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.scene import HV, MISSION, Scene
 from mixedtraffic.traffic.behaviours import DriverBehaviour
 
@@ -154,8 +156,10 @@ def simulate_styles(
     The AVs keep IDLE; the scene is sampled at ``policy_frequency``. Returns (k, 2) feature
     rows ``[SLE_l max, SLE_o max]``, one per HV and episode.
     """
+    if scenario not in SCENARIO_IDS:
+        raise ValueError(f"scenario={scenario!r} is unknown; choose one of {sorted(SCENARIO_IDS)}")
     env = gym.make(
-        f"mixedtraffic/{scenario}-v0",
+        SCENARIO_IDS[scenario],
         config={
             "behaviour": behaviour,
             "policy_frequency": policy_frequency,
@@ -165,7 +169,7 @@ def simulate_styles(
             **(config or {}),
         },
     )
-    idle = tuple([1] * len(env.action_space))  # type: ignore[arg-type]
+    idle = tuple([IDLE] * len(env.action_space))  # type: ignore[arg-type]
     rows = []
     for episode in range(episodes):
         env.reset(seed=seed + episode)
