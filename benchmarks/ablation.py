@@ -62,7 +62,7 @@ ARMS: dict[str, dict[str, Any]] = {
         "buffer_size": 50_000,
     },
 }
-EGOISTIC_ARMS = ("paper", "combined")  # the arms also trained at φ = 0, for the paired gap
+EGOISTIC_ARMS = ("paper", "mean", "combined")  # the arms also trained at φ = 0, for the paired gap
 
 
 def jobs(arms: list[str], seeds: list[int]) -> list[tuple[str, float, int]]:
@@ -99,6 +99,7 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         validation_episodes=args.val_episodes,
         validation_seed=VALIDATION_SEED,
         validation_behaviours=["aggressive"],
+        preset="paper",  # each arm's overrides are against the paper's table
         dqn=dict(ARMS[arm]),
     )
     started = time.perf_counter()
@@ -167,7 +168,7 @@ def run(args: argparse.Namespace) -> None:
 def _over(values: list[float]) -> str:
     if not values:
         return "—"
-    mean, low, high = mean_interval(values) if len(values) > 1 else (values[0], math.nan, math.nan)
+    mean, low, high = mean_interval(values).interval() if len(values) > 1 else (values[0], math.nan, math.nan)
     sd = float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
     return f"{mean:5.1f} [{low:5.1f}, {high:5.1f}] sd {sd:4.1f}"
 

@@ -634,3 +634,22 @@ def test_a_sweep_locks_its_study_folder(tmp_path: Path) -> None:
     with pytest.raises(RuntimeError, match="in use by another run"):
         main(["--debug", "sweep", "comparison", "--budget", "smoke", "--out", str(tmp_path), "--no-progress"])
     assert [p.name for p in tmp_path.iterdir()] == [LOCK]  # nothing was started
+
+
+def test_presets_default_and_paper() -> None:
+    from mixedtraffic.learning.config import PRESETS
+
+    default, paper = TrainingConfig(), TrainingConfig(preset="paper")
+    assert default.preset == "default"
+    assert {k: default.agent_kwargs()[k] for k in PRESETS["default"]} == PRESETS["default"]
+    assert not set(PRESETS["default"]) & set(paper.agent_kwargs())  # the paper's: SafeDQN's own defaults
+    own = TrainingConfig(dqn={"reward_scale": 0.5}).agent_kwargs()
+    assert own["reward_scale"] == 0.5  # the run's dqn overrides come on top of the preset
+    old_card = {k: v for k, v in default.to_json().items() if k != "preset"}
+    assert TrainingConfig.from_json(old_card).preset == "paper"  # cards from before the presets
+    args = add_train_parser(argparse.ArgumentParser().add_subparsers()).parse_args(
+        ["--out", "x", "--preset", "paper"]
+    )
+    assert training_config(args).preset == "paper"
+    with pytest.raises(ValueError, match="preset='fast' is unknown"):
+        TrainingConfig(preset="fast")

@@ -205,7 +205,7 @@ def test_sweep_seeds_and_settings_reach_the_budget(monkeypatch: pytest.MonkeyPat
         (["--set", "seeds=1"], "--set seeds: use --seeds instead"),
         (["--set", "train_episodes=5"], "--set train_episodes: use --train-episodes instead"),
         (["--seeds", "0", "0"], "--seeds 0 0: a seed is repeated"),
-        (["--set", "phi_degrees=120"], "phi_degrees=120.0 must lie in [0, 90]"),
+        (["--set", "phi_degrees=120"], "phi_degrees=120.0 must be an angle in degrees in [0, 90]"),
     ],
 )
 def test_bad_sweep_settings_name_the_field_and_run_nothing(

@@ -19,7 +19,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from mixedtraffic.learning.config import SMOKE, TrainingConfig
+from mixedtraffic.learning.config import PRESETS, SMOKE, TrainingConfig
 
 __all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "positive_int"]
 
@@ -96,6 +96,12 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="also keep each checkpoint's policy in <out>/snapshots/episode-N (a few MB each), "
         "to choose one on validation episodes",
+    )
+    parser.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        default=TrainingConfig(episodes=1).preset,
+        help="SafeDQN hyper-parameters: default (chosen by measurement) or paper (the paper's table)",
     )
     parser.add_argument(
         "--validation-episodes",
@@ -198,6 +204,7 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "keep_snapshots": args.keep_snapshots,
         "validation_episodes": args.validation_episodes,
         "validation_seed": args.validation_seed,
+        "preset": args.preset,
         "dqn": dqn,
         "social": args.social,
     }

@@ -12,9 +12,21 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from mixedtraffic.registry import SCENARIO_IDS
-from mixedtraffic.rewards.svo import SVOReward, social_sum
+from mixedtraffic.rewards.svo import SVOReward, check_degrees, social_sum
 
-__all__ = ["SMOKE", "VALIDATION_BEHAVIOURS", "VALIDATION_SEED", "TrainingConfig"]
+__all__ = ["PRESETS", "SMOKE", "VALIDATION_BEHAVIOURS", "VALIDATION_SEED", "TrainingConfig"]
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # SafeDQN's own defaults are the paper's table (PAPER_HYPERPARAMETERS): Huber loss, rewards
+    # as paid, unsafe pairs in the FIFO buffer of 8,000, a hard target copy every 300 env steps
+    "paper": {},
+    # chosen by `benchmarks/ablation.py` (environment.md, "Choosing the learner's defaults"): the
+    # squared error, so that Q estimates the mean of the bimodal target, with the rewards scaled
+    # so that a credited mission step (about 141) is about 1.4
+    "default": {"loss": "mse", "reward_scale": 0.01},
+}
+"""SafeDQN overrides by preset name (``TrainingConfig.preset``, ``mixedtraffic train --preset``);
+the run's own ``dqn`` overrides come on top."""
 
 VALIDATION_SEED = 300_000
 """The first validation seed (the test seeds of the benchmarks and of ``evaluate`` start at 100000)."""
@@ -68,7 +80,9 @@ class TrainingConfig:
         benchmarks and of ``mixedtraffic evaluate`` (100000 on) are disjoint from the default
     :param validation_behaviours: the HV behaviours validated on (each ``validation_episodes``);
         the default covers every behaviour the tests use
-    :param dqn: SafeDQN keyword overrides (e.g. ``prefill_episodes``, ``unsafe_reward``)
+    :param preset: the SafeDQN hyper-parameters the run starts from: "default" (chosen by
+        measurement, :data:`PRESETS`) or "paper" (the paper's table, for comparison)
+    :param dqn: SafeDQN keyword overrides (on top of the preset) (e.g. ``prefill_episodes``, ``unsafe_reward``)
     :param social: keyword arguments of :func:`mixedtraffic.rewards.social_sum`, the social sum
         of the reward (empty: the default social sum)
     """
@@ -95,6 +109,7 @@ class TrainingConfig:
     validation_episodes: int = 50
     validation_seed: int = VALIDATION_SEED
     validation_behaviours: list[str] = field(default_factory=lambda: list(VALIDATION_BEHAVIOURS))
+    preset: str = "default"
     dqn: dict[str, Any] = field(default_factory=dict)
     social: dict[str, Any] = field(default_factory=dict)
 
@@ -129,10 +144,11 @@ class TrainingConfig:
                 f"names (e.g. {list(VALIDATION_BEHAVIOURS)})"
             )
         self.validation_behaviours = behaviours
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset={self.preset!r} is unknown; choose one of {list(PRESETS)}")
         if not isinstance(self.keep_snapshots, bool):
             raise ValueError(f"keep_snapshots={self.keep_snapshots!r} must be True or False")
-        if not 0 <= self.phi_degrees <= 90:
-            raise ValueError(f"phi_degrees={self.phi_degrees!r} must lie in [0, 90] [°]")
+        check_degrees(self.phi_degrees, "phi_degrees")
         if not self.safety_threshold >= 0:
             raise ValueError(f"safety_threshold={self.safety_threshold!r} must be >= 0 [s]")
         if self.observation not in ("kinematics", "velocity_map"):
@@ -170,6 +186,7 @@ class TrainingConfig:
             "extractor_kwargs": dict(self.extractor_params),
             "safety": self.safety_threshold > 0,
             "train_freq": self.train_freq,
+            **PRESETS[self.preset],
             **self.dqn,
         }
 
@@ -181,4 +198,5 @@ class TrainingConfig:
         known = {f.name for f in fields(cls)}
         values = {k: v for k, v in data.items() if k in known}
         values.setdefault("train_freq", 1)  # cards written before the field trained at 1
+        values.setdefault("preset", "paper")  # ... and before presets with the paper's table
         return cls(**values)

@@ -79,6 +79,7 @@ from mixedtraffic.rewards.terms import (
 from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION
 
 __all__ = [
+    "check_degrees",
     "DEFAULT_MISSION_WEIGHT",
     "DEFAULT_PHI",
     "LANE_CHANGE_ACTIONS",
@@ -375,6 +376,16 @@ def social_sum(
     )
 
 
+def check_degrees(degrees: float, name: str = "degrees") -> None:
+    """The one check of an SVO angle given in degrees: a number in [0, 90] (``SVOReward`` checks
+    its radians on construction).
+
+    :raises ValueError: naming ``name`` and the allowed range
+    """
+    if isinstance(degrees, bool) or not isinstance(degrees, int | float) or not 0 <= degrees <= 90:
+        raise ValueError(f"{name}={degrees!r} must be an angle in degrees in [0, 90]")
+
+
 @dataclass(frozen=True, repr=False)
 class SVOReward(RewardTerm):
     """``R_i = cos φ · ego + sin φ · social``, the social value orientation combination.
@@ -407,12 +418,7 @@ class SVOReward(RewardTerm):
         :param degrees: φ [°]
         :param terms: ``ego=``, ``social=`` (and ``name=``) as for the constructor
         """
-        if (
-            isinstance(degrees, bool)
-            or not isinstance(degrees, int | float)
-            or not 0 <= degrees <= 90
-        ):
-            raise ValueError(f"degrees={degrees!r} must be an angle in degrees in [0, 90]")
+        check_degrees(degrees)
         phi = math.pi / 2 if degrees == 90 else math.radians(degrees)
         return cls(phi, **terms)  # type: ignore[arg-type]
 
