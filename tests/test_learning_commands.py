@@ -651,5 +651,11 @@ def test_presets_default_and_paper() -> None:
         ["--out", "x", "--preset", "paper"]
     )
     assert training_config(args).preset == "paper"
+    args = add_train_parser(argparse.ArgumentParser().add_subparsers()).parse_args(
+        ["--out", "x", "--validation-episodes", "60", "--validation-behaviours", "aggressive", "--checkpoint-every", "125"]
+    )
+    config = training_config(args)
+    assert (config.validation_episodes, config.validation_behaviours, config.checkpoint_every) == (60, ["aggressive"], 125)
+    assert TrainingConfig().validation_behaviours == ["aggressive", "moderate", "conservative"]
     with pytest.raises(ValueError, match="preset='fast' is unknown"):
         TrainingConfig(preset="fast")

@@ -111,6 +111,14 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "policy is kept in <out>/best (0: no validation)",
     )
     parser.add_argument(
+        "--validation-behaviours",
+        nargs="+",
+        choices=("aggressive", "moderate", "conservative", "mixed"),
+        default=list(TrainingConfig(episodes=1).validation_behaviours),
+        metavar="BEHAVIOUR",
+        help="HV behaviours validated on, each --validation-episodes (aggressive, moderate, conservative, mixed)",
+    )
+    parser.add_argument(
         "--validation-seed",
         type=non_negative_int,
         default=TrainingConfig(episodes=1).validation_seed,
@@ -204,6 +212,7 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
         "keep_snapshots": args.keep_snapshots,
         "validation_episodes": args.validation_episodes,
         "validation_seed": args.validation_seed,
+        "validation_behaviours": list(args.validation_behaviours),
         "preset": args.preset,
         "dqn": dqn,
         "social": args.social,
