@@ -639,12 +639,13 @@ def test_a_sweep_locks_its_study_folder(tmp_path: Path) -> None:
 def test_presets_default_and_paper() -> None:
     from mixedtraffic.learning.config import PRESETS
 
-    default, paper = TrainingConfig(), TrainingConfig(preset="paper")
-    assert default.preset == "default"
-    assert {k: default.agent_kwargs()[k] for k in PRESETS["default"]} == PRESETS["default"]
-    assert not set(PRESETS["default"]) & set(paper.agent_kwargs())  # the paper's: SafeDQN's own defaults
-    own = TrainingConfig(dqn={"reward_scale": 0.5}).agent_kwargs()
-    assert own["reward_scale"] == 0.5  # the run's dqn overrides come on top of the preset
+    default, paper, mean = TrainingConfig(), TrainingConfig(preset="paper"), TrainingConfig(preset="mean")
+    assert default.preset == "default" and PRESETS["paper"] == {}  # the paper's: SafeDQN's own defaults
+    assert default.agent_kwargs() == paper.agent_kwargs()  # measured: the default is the paper's table
+    assert (mean.agent_kwargs()["loss"], mean.agent_kwargs()["reward_scale"]) == ("mse", 0.01)
+    assert "loss" not in paper.agent_kwargs()
+    own = TrainingConfig(preset="mean", dqn={"reward_scale": 0.5}).agent_kwargs()
+    assert own["reward_scale"] == 0.5 and own["loss"] == "mse"  # the run's dqn overrides come on top
     old_card = {k: v for k, v in default.to_json().items() if k != "preset"}
     assert TrainingConfig.from_json(old_card).preset == "paper"  # cards from before the presets
     args = add_train_parser(argparse.ArgumentParser().add_subparsers()).parse_args(

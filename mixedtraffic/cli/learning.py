@@ -101,7 +101,8 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--preset",
         choices=tuple(PRESETS),
         default=TrainingConfig(episodes=1).preset,
-        help="SafeDQN hyper-parameters: default (chosen by measurement) or paper (the paper's table)",
+        help="SafeDQN hyper-parameters: default (chosen by measurement: today the paper's table), paper "
+        "(the paper's table) or mean (squared error, rewards x 0.01)",
     )
     parser.add_argument(
         "--validation-episodes",

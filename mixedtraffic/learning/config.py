@@ -17,13 +17,17 @@ from mixedtraffic.rewards.svo import SVOReward, check_degrees, social_sum
 __all__ = ["PRESETS", "SMOKE", "VALIDATION_BEHAVIOURS", "VALIDATION_SEED", "TrainingConfig"]
 
 PRESETS: dict[str, dict[str, Any]] = {
+    # chosen by `benchmarks/ablation.py` (environment.md, "Choosing the learner's defaults"): no
+    # change of the paper's hyper-parameters showed the social-egoistic gap better; with the
+    # checkpoint chosen on validation (best/) the paper's table did, on 5 of 5 seeds
+    "default": {},
     # SafeDQN's own defaults are the paper's table (PAPER_HYPERPARAMETERS): Huber loss, rewards
     # as paid, unsafe pairs in the FIFO buffer of 8,000, a hard target copy every 300 env steps
     "paper": {},
-    # chosen by `benchmarks/ablation.py` (environment.md, "Choosing the learner's defaults"): the
-    # squared error, so that Q estimates the mean of the bimodal target, with the rewards scaled
-    # so that a credited mission step (about 141) is about 1.4
-    "default": {"loss": "mse", "reward_scale": 0.01},
+    # the squared error, so that Q estimates the mean of the bimodal target, with the rewards
+    # scaled so that a credited mission step (about 141) is about 1.4: the lowest social MF of
+    # the ablation, but its egoistic arm learns little and lets most humans in too
+    "mean": {"loss": "mse", "reward_scale": 0.01},
 }
 """SafeDQN overrides by preset name (``TrainingConfig.preset``, ``mixedtraffic train --preset``);
 the run's own ``dqn`` overrides come on top."""
@@ -80,8 +84,9 @@ class TrainingConfig:
         benchmarks and of ``mixedtraffic evaluate`` (100000 on) are disjoint from the default
     :param validation_behaviours: the HV behaviours validated on (each ``validation_episodes``);
         the default covers every behaviour the tests use
-    :param preset: the SafeDQN hyper-parameters the run starts from: "default" (chosen by
-        measurement, :data:`PRESETS`) or "paper" (the paper's table, for comparison)
+    :param preset: the SafeDQN hyper-parameters the run starts from (:data:`PRESETS`): "default"
+        (chosen by measurement; today the paper's table), "paper" (the paper's table, kept under
+        its name whatever the default becomes) or "mean" (squared error, scaled rewards)
     :param dqn: SafeDQN keyword overrides (on top of the preset) (e.g. ``prefill_episodes``, ``unsafe_reward``)
     :param social: keyword arguments of :func:`mixedtraffic.rewards.social_sum`, the social sum
         of the reward (empty: the default social sum)
