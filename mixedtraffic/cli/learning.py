@@ -26,6 +26,10 @@ __all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "positive_i
 SCRIPTED = ("gap-opening", "yielding", "keep-headway", "blocking")  # policies.BY_NAME (not imported here)
 
 
+BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
+"""The HV behaviours the commands offer (``--behaviour``, ``--validation-behaviours``)."""
+
+
 def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True) -> None:
     """Options shared by train and evaluate (evaluate: None = take them from the checkpoint)."""
     d = TrainingConfig(episodes=1)
@@ -36,7 +40,7 @@ def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True)
     parser.add_argument("--scenario", choices=("merge", "exit"), default=default(d.scenario), help="the human driver's mission")
     parser.add_argument(
         "--behaviour",
-        choices=("aggressive", "moderate", "conservative", "mixed"),
+        choices=BEHAVIOURS,
         default=default(d.behaviour),
         help="HV behaviour",
     )
@@ -114,7 +118,7 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--validation-behaviours",
         nargs="+",
-        choices=("aggressive", "moderate", "conservative", "mixed"),
+        choices=BEHAVIOURS,
         default=list(TrainingConfig(episodes=1).validation_behaviours),
         metavar="BEHAVIOUR",
         help="HV behaviours validated on, each --validation-episodes (aggressive, moderate, conservative, mixed)",

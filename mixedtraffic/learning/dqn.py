@@ -65,6 +65,10 @@ PAPER_HYPERPARAMETERS: dict[str, Any] = {
 }
 
 
+_TRAIN_STATS = ("updates", "loss", "q_mean", "grad_norm")
+"""What ``SafeDQN.train_stats`` sums over gradient steps: their number, then the per-step values."""
+
+
 def _storage_dtype(replay_dtype: str, space: Any) -> str | None:
     """The replay buffer's observation dtype for ``replay_dtype`` (see :class:`SafeDQN`)."""
     if replay_dtype != "auto":
@@ -231,7 +235,7 @@ class SafeDQN(DQN):
         self._rng = np.random.default_rng(kwargs.get("seed"))
         self._pending_unsafe: list[tuple[int, int]] = []
         # sums over gradient steps since the last read (see `take_train_stats`)
-        self.train_stats: dict[str, float] = dict.fromkeys(("updates", "loss", "q_mean", "grad_norm"), 0.0)
+        self.train_stats: dict[str, float] = dict.fromkeys(_TRAIN_STATS, 0.0)
         self.episode_end_hook: Callable[[], None] | None = None  # called at clean episode boundaries
         self.episode_counted_hook: Callable[[], None] | None = None  # called when an episode is counted
         self._at_episode_boundary = False
@@ -485,10 +489,9 @@ class SafeDQN(DQN):
         """Mean loss, mean Q of the sampled actions and mean gradient norm (before clipping) over
         the gradient steps since the last call (NaN when there were none), and their number;
         resets the sums."""
-        stats = getattr(self, "train_stats", None) or dict.fromkeys(("updates", "loss", "q_mean", "grad_norm"), 0.0)
+        stats, self.train_stats = self.train_stats, dict.fromkeys(_TRAIN_STATS, 0.0)
         count = stats["updates"]
-        means = {key: (stats[key] / count if count else float("nan")) for key in ("loss", "q_mean", "grad_norm")}
-        self.train_stats = dict.fromkeys(stats, 0.0)
+        means = {key: (stats[key] / count if count else float("nan")) for key in _TRAIN_STATS[1:]}
         return {"updates": count, **means}
 
     def _count_episodes(self, finished: int) -> None:
