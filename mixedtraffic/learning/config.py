@@ -132,14 +132,10 @@ class TrainingConfig:
                 isinstance(value, bool) or not isinstance(value, int) or value < 1
             ):
                 raise ValueError(f"{name}={value!r} must be a positive integer")
-        if (
-            isinstance(self.validation_episodes, bool)
-            or not isinstance(self.validation_episodes, int)
-            or self.validation_episodes < 0
-        ):
-            raise ValueError(f"validation_episodes={self.validation_episodes!r} must be an integer >= 0")
-        if isinstance(self.validation_seed, bool) or not isinstance(self.validation_seed, int) or self.validation_seed < 0:
-            raise ValueError(f"validation_seed={self.validation_seed!r} must be an integer >= 0")
+        for name in ("validation_episodes", "validation_seed"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name}={value!r} must be an integer >= 0")
         # the names are checked against the presets when a run starts (`run_training`): the
         # behaviours module loads highway-env, which `mixedtraffic --help` must not
         behaviours = list(self.validation_behaviours) if isinstance(self.validation_behaviours, list | tuple) else None
