@@ -291,6 +291,7 @@ class RolloutPanel:
         if self.base.policy in LEARNED_POLICIES:
             POLICIES[self.base.policy]()  # load the checkpoint now (cached): the first click only runs
         self.last_result: PanelResult | None = None
+        self.last_error: Exception | None = None  # what the last run raised, if it did
         style = {"description_width": "11em"}
         layout = w.Layout(width="30em")
         base = self.base
@@ -345,7 +346,7 @@ class RolloutPanel:
         from IPython.display import HTML, display
 
         self.run_button.disabled = True
-        self.last_error: Exception | None = None
+        self.last_error = None
         self.output.clear_output(wait=True)
         with self.output:  # visible while the rollout runs
             display(HTML("<p>running one seeded episode…</p>"))
