@@ -31,6 +31,7 @@ import os
 SMOKE = os.environ.get("MIXEDTRAFFIC_SMOKE") == "1"  # the test suite sets it: tiny budgets
 SEED = 0
 OUT_DIR = os.environ.get("MIXEDTRAFFIC_OUT", "rollouts")  # where the .rrd files go
+VIEWER_ASSETS = "local"  # where the browser loads the viewer from: "local", "hosted" or "inline"
 
 # %%
 from pathlib import Path
@@ -69,15 +70,19 @@ for time, level, text in event_log(path):
 # %% [markdown]
 # ## Replay in the notebook
 #
-# The viewer opens with the road on the left and the time series on the right. Drag the time
-# cursor, click a vehicle, pick another AV's tab.
+# The viewer opens with the road on the left, following the mission car over 120 m (the tab
+# beside it shows the whole road), the event log below it, and the time series on the right.
+# **Scrub** by dragging the time cursor at the bottom (or press play); **zoom** the road with
+# Ctrl + mouse wheel (pinch on a touchpad), pan by dragging, double-click to reset. Hover over a
+# box for its id; click it to select it. Pick another AV's tab for its rewards and TTC scores.
 #
-# *No internet in the room?* The viewer's web assets come from `app.rerun.io` by default. Set
-# `RERUN_NOTEBOOK_ASSET=inline` (assets embedded in the notebook) or `RERUN_NOTEBOOK_ASSET=serve-local`
-# (a local asset server) in the environment before starting Jupyter.
+# *No internet in the room?* Nothing to do: the viewer's files are served from this machine
+# (`VIEWER_ASSETS = "local"`). If the browser runs on another machine than Python (a JupyterHub),
+# use `"hosted"` (needs internet) or `"inline"` (offline; each viewer output then carries about
+# 30 MB). Changing it takes effect at the next `show`, with no restart.
 
 # %%
-show(path)
+show(path, assets=VIEWER_ASSETS)
 
 # %% [markdown]
 # ## Replay in the native viewer

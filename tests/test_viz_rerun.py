@@ -46,6 +46,7 @@ def test_entities_and_step_counts(masked_recording: tuple[Path, object]) -> None
     assert steps == 6  # 6 s at 1 Hz
     assert rows["/world/road/lanes"] == 0 and "/world/road/lanes" in rows  # static
     assert rows["/world/vehicles"] == rows["/world/velocity"] == 1 + 15 * steps  # every sim frame
+    assert rows["/world/follow"] == rows["/world/labels"] == rows["/world/vehicles"]
     for av in ("av_0", "av_1", "av_2"):
         assert rows[f"/speed/{av}"] == steps
         assert rows[f"/reward/{av}/total"] == steps
@@ -83,6 +84,27 @@ def test_blueprint_is_stored(masked_recording: tuple[Path, object]) -> None:
     reader = RrdReader(masked_recording[0])
     assert len(reader.recordings()) == 1 and len(reader.blueprints()) == 1
     assert reader.recordings()[0].application_id == "mixedtraffic"
+
+
+def test_the_road_view_follows_the_mission_car_and_names_the_avs(masked_recording: tuple[Path, object]) -> None:
+    from rerun.chunk import RrdReader
+
+    path, rollout = masked_recording
+    mission = rollout.classes.index("mission")  # type: ignore[attr-defined]
+    columns: dict[str, dict[str, list]] = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.entity_path in ("/world/follow", "/world/labels") and not chunk.is_static:
+            for key, values in chunk.to_record_batch().to_pydict().items():
+                columns.setdefault(chunk.entity_path, {}).setdefault(key, []).extend(values)
+    follow = columns["/world/follow"]
+    order = np.argsort([t.total_seconds() for t in follow["time"]], kind="stable")
+    x = [follow["Transform3D:translation"][k][0][0] for k in order]
+    frames = rollout.frames  # type: ignore[attr-defined]
+    np.testing.assert_allclose(x, [f.position[mission, 0] for f in frames], rtol=1e-6)
+    assert all(t[0][1] == 0.0 for t in follow["Transform3D:translation"])  # along the road only
+    named = {label for labels in columns["/world/labels"]["Points2D:labels"] for label in labels}
+    ids = rollout.ids  # type: ignore[attr-defined]
+    assert named == {ids[int(slot)] for slot in rollout.agents} | {ids[mission]}  # type: ignore[attr-defined]
 
 
 def test_decision_frames_only(tmp_path: Path) -> None:
@@ -190,3 +212,48 @@ def test_replay_without_a_display_says_how_to_view_the_file(
     assert main(["replay", str(path)]) == 1  # no viewer started
     err = capsys.readouterr().err
     assert "no display" in err and f"rerun {path}" in err and "--web-viewer" in err and "show(" in err
+
+
+def test_the_notebook_viewer_loads_its_assets_from_this_machine_by_default(
+    masked_recording: tuple[Path, object], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import urllib.request
+
+    import rerun_notebook
+
+    from mixedtraffic.viz import rerun as viz_rerun
+
+    monkeypatch.delenv("RERUN_NOTEBOOK_ASSET", raising=False)
+    monkeypatch.setattr(viz_rerun, "_assets", {})
+    for name in ("_esm", "ESM_MOD", "ASSET_ENV", "ASSET_IS_URL"):  # restored after the test
+        target = rerun_notebook.Viewer if name == "_esm" else rerun_notebook
+        monkeypatch.setattr(target, name, getattr(target, name))
+    viewer = show(masked_recording[0])
+    url = viewer._viewer._esm
+    assert url.startswith("http://localhost:") and url.endswith("/widget.js")
+    with urllib.request.urlopen(url, timeout=30) as response:  # served offline, from the wheel
+        assert response.read() == Path(rerun_notebook.WIDGET_PATH).read_bytes()
+    wasm = url.replace("widget.js", "re_viewer_bg.wasm")
+    with urllib.request.urlopen(urllib.request.Request(wasm, method="HEAD"), timeout=30) as response:
+        assert response.status == 200
+    assert rerun_notebook.ASSET_IS_URL is False  # no "failed to fetch" banner for the hosted files
+    assert viz_rerun.viewer_assets("hosted").startswith("https://app.rerun.io/version/")
+    assert show(masked_recording[0])._viewer._esm.startswith("https://app.rerun.io/")  # no restart
+    assert rerun_notebook.ASSET_IS_URL is True
+    assert viz_rerun.viewer_assets("local") == url  # one server, started once
+    assert show(masked_recording[0], assets="local")._viewer._esm == url
+    with pytest.raises(ValueError, match="mode='cdn'.*'local', 'hosted', 'inline'"):
+        viz_rerun.viewer_assets("cdn")
+
+
+def test_a_rerun_notebook_asset_set_by_the_user_stands(
+    masked_recording: tuple[Path, object], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import rerun_notebook
+
+    from mixedtraffic.viz import rerun as viz_rerun
+
+    monkeypatch.setenv("RERUN_NOTEBOOK_ASSET", "https://example.org/widget.js")
+    monkeypatch.setattr(viz_rerun, "_assets", {})
+    monkeypatch.setattr(rerun_notebook.Viewer, "_esm", "https://example.org/widget.js")
+    assert show(masked_recording[0])._viewer._esm == "https://example.org/widget.js"

@@ -6,7 +6,9 @@ and writes a ``.rrd`` file holding:
 - ``world/road``: the lane edges as static line strips, and static obstacles;
 - ``world/vehicles``: one ``Boxes2D`` per vehicle and frame, coloured by class (AV green,
   mission HV magenta, HVs by behaviour: aggressive red, moderate orange, conservative blue,
-  others grey), labelled with its id; ``world/velocity``: ``Arrows2D`` of the velocities;
+  others grey), labelled with its id (shown on hover); ``world/labels``: the AVs' and the
+  mission car's ids, always shown; ``world/velocity``: ``Arrows2D`` of the velocities;
+  ``world/follow``: the mission car's position along the road, which the road view follows;
 - ``speed/<av>`` [m/s], ``reward/<av>/<term>`` (every key of ``info["reward_terms"]``, such
   as ``ego/speed`` or ``social/sympathy``, and ``total``), and ``safety/<av>/<ACTION>``: the
   TTC score of each meta-action [s], capped at the mask's horizon (inf = no conflict), beside
@@ -21,17 +23,21 @@ log, beside the speed, reward and safety time series.
 ``show(path)`` replays a saved file in a notebook with the rerun notebook viewer; the command
 ``mixedtraffic replay FILE`` opens it in the native viewer (:func:`replay_command`).
 
-**Offline rooms.** The notebook viewer is a web widget whose JavaScript and WebAssembly are
-fetched from ``app.rerun.io`` by default. Without internet, set the environment variable
-``RERUN_NOTEBOOK_ASSET`` before starting Jupyter: ``inline`` embeds the assets from the
-installed ``rerun-notebook`` wheel in the notebook (about 30 MB per output), ``serve-local``
-serves them from a local asset server, or give the URL of a ``widget.js`` you host yourself
-(``python -m rerun_notebook serve``).
+**Offline rooms.** The notebook viewer is a web widget whose JavaScript and WebAssembly the
+browser must load. :func:`show` serves them from this machine by default (``assets="local"``:
+rerun-notebook's asset server on localhost, started once, from the installed wheel), so the
+viewer works without internet and nothing large is saved in the notebook. :func:`viewer_assets`
+switches, with no restart, to ``"hosted"`` (``app.rerun.io``, rerun's own default) or
+``"inline"`` (embedded in each viewer output, about 30 MB: for a browser on another machine than
+the kernel, offline). If ``RERUN_NOTEBOOK_ASSET`` is set, rerun's own choice stands until
+:func:`viewer_assets` or ``show(assets=...)`` is called.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import shlex
 import subprocess
@@ -52,6 +58,7 @@ from mixedtraffic.safety.mask import SafetyMask
 
 __all__ = [
     "APPLICATION_ID",
+    "VIEWER_ASSETS",
     "default_blueprint",
     "entity_rows",
     "event_log",
@@ -60,23 +67,47 @@ __all__ = [
     "replay_command",
     "replay_main",
     "show",
+    "viewer_assets",
 ]
 
 APPLICATION_ID = "mixedtraffic"
 SCORE_CAP = 10.0  # [s] TTC shown for "no conflict" when no horizon is known
 
 
-def default_blueprint(agent_ids: tuple[str, ...] | list[str]) -> rrb.Blueprint:
+FOLLOW_HALF_WIDTH = 60.0  # [m] the road view shows this far behind and ahead of the followed car
+
+
+def default_blueprint(
+    agent_ids: tuple[str, ...] | list[str],
+    y_range: tuple[float, float] | None = None,
+    half_width: float = FOLLOW_HALF_WIDTH,
+) -> rrb.Blueprint:
     """The road view and the event log, beside the speed, reward and safety time series.
 
+    The road view's first tab follows the mission car (``world/follow``, logged by
+    :func:`log_rollout`) over ``2 × half_width`` metres, so that cars are drawn a few dozen pixels
+    long with their labels; the second tab shows the whole road.
+
     :param agent_ids: the AVs' ids (one reward and one safety tab each)
+    :param y_range: the lateral extent of the road [m] (default: rerun fits it)
+    :param half_width: how far behind and ahead of the followed car the view reaches [m]
     """
     rewards = [rrb.TimeSeriesView(origin=f"reward/{a}", name=f"reward {a}") for a in agent_ids]
     safety = [rrb.TimeSeriesView(origin=f"safety/{a}", name=f"TTC {a} [s]") for a in agent_ids]
+    bounds = rrb.VisualBounds2D(x_range=(-half_width, half_width), y_range=y_range)
+    road = rrb.Tabs(
+        rrb.Spatial2DView(
+            origin="world/follow",
+            contents="/world/**",
+            name="road (following the mission car)",
+            visual_bounds=bounds,
+        ),
+        rrb.Spatial2DView(origin="world", name="whole road"),
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial2DView(origin="world", name="road"),
+                road,
                 rrb.TextLogView(origin="events", name="events"),
                 row_shares=[3, 2],
             ),
@@ -89,6 +120,22 @@ def default_blueprint(agent_ids: tuple[str, ...] | list[str]) -> rrb.Blueprint:
         ),
         collapse_panels=True,
     )
+
+
+def _road_y_range(rollout: Rollout, margin: float = 2.0) -> tuple[float, float] | None:
+    """The lateral extent of the lanes [m], with a margin."""
+    edges = _lane_edges(rollout)
+    if not edges:
+        return None
+    y = np.concatenate([edge[:, 1] for edge in edges])
+    return float(y.min() - margin), float(y.max() + margin)
+
+
+def _followed_slot(rollout: Rollout) -> int | None:
+    """The slot of the car the road view follows: the mission car, else the first AV."""
+    if "mission" in rollout.classes:
+        return rollout.classes.index("mission")
+    return int(rollout.agents[0]) if len(rollout.agents) else None
 
 
 def _lane_edges(rollout: Rollout) -> list[np.ndarray]:
@@ -144,8 +191,15 @@ def _log_frames(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float) ->
     """Every recorded frame: the vehicles as boxes (crashed ones labelled ✕) and their velocities."""
     half_sizes = np.stack([rollout.length, rollout.width], axis=1) / 2
     colours = rollout.colours
+    followed = _followed_slot(rollout)
+    named = [int(slot) for slot in rollout.agents] + [
+        k for k, kind in enumerate(rollout.classes) if kind == "mission"
+    ]
     for frame in rollout.frames:
         _set_time(rec, frame.time, frame.step)
+        if followed is not None:  # the frame the road view follows: along the road only
+            x = float(frame.position[followed, 0])
+            rec.log("world/follow", rr.Transform3D(translation=[x, 0.0, 0.0]))
         labels = [
             f"{vid} ✕" if crashed else vid
             for vid, crashed in zip(rollout.ids, frame.crashed, strict=True)
@@ -157,7 +211,17 @@ def _log_frames(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float) ->
                 half_sizes=half_sizes,
                 colors=colours,
                 labels=labels,
-                show_labels=False,
+                show_labels=False,  # ids on hover: rerun draws no labels for this many boxes
+            ),
+        )
+        rec.log(  # the AVs' and the mission car's ids, always drawn
+            "world/labels",
+            rr.Points2D(
+                frame.position[named],
+                labels=[labels[k] for k in named],
+                colors=colours[named],
+                radii=0.3,
+                show_labels=True,
             ),
         )
         rec.log(
@@ -238,7 +302,8 @@ def record_rollout(
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=recording_id or str(uuid.uuid4()))
     try:
-        rec.save(path, default_blueprint=default_blueprint(rollout.agent_ids))
+        blueprint = default_blueprint(rollout.agent_ids, y_range=_road_y_range(rollout))
+        rec.save(path, default_blueprint=blueprint)
         log_rollout(rec, rollout)
         rec.flush()
     finally:
@@ -246,20 +311,81 @@ def record_rollout(
     return rollout
 
 
-def show(path: str | Path, width: int | str = "auto", height: int | str = 600) -> Any:
+VIEWER_ASSETS = ("local", "hosted", "inline")
+"""Where the notebook viewer's JavaScript and WebAssembly come from (:func:`viewer_assets`)."""
+
+_assets: dict[str, str] = {}  # "mode": the mode set up last; "local"/"inline": the widget source
+
+
+def viewer_assets(mode: str = "local") -> str:
+    """Choose where the browser loads the notebook viewer from; the next :func:`show` uses it.
+
+    - ``"local"``: a server on this machine (localhost, a free port, started once) serves the
+      files of the installed ``rerun-notebook`` wheel. Offline, nothing large in the notebook;
+      the browser must run on the kernel's machine (a laptop, a workshop room).
+    - ``"hosted"``: ``app.rerun.io`` (rerun's default): the browser needs internet.
+    - ``"inline"``: the files travel inside each viewer output (about 30 MB each, also in a
+      notebook saved with its outputs): offline, with the kernel on another machine.
+
+    No restart is needed: it sets the source of the viewers created from now on.
+
+    :param mode: one of :data:`VIEWER_ASSETS`
+    :return: the widget's source: a ``widget.js`` URL, or ``"inline"``
+    :raises ValueError: for another mode
+    """
+    if mode not in VIEWER_ASSETS:
+        raise ValueError(f"mode={mode!r} is not a viewer asset source; choose one of {VIEWER_ASSETS}")
+    import rerun_notebook
+
+    if mode == "local":
+        if "local" not in _assets:
+            from rerun_notebook.asset_server import serve_assets
+
+            with contextlib.redirect_stdout(io.StringIO()):  # its start-up lines are not the user's
+                address = serve_assets(bind_address="localhost", port=0, background=True)
+            _assets["local"] = f"http://localhost:{address[1]}/widget.js"
+        source = _assets["local"]
+    elif mode == "hosted":
+        source = f"https://app.rerun.io/version/{rerun_notebook.__version__}/notebook/widget.js"
+    else:
+        if "inline" not in _assets:
+            _assets["inline"] = rerun_notebook._inline_widget()
+        source = _assets["inline"]
+    # rerun-notebook reads these module globals when a viewer is created: the widget's ES module
+    # and whether to show the "failed to fetch" banner, which checks hosted URLs only.
+    rerun_notebook.Viewer._esm = source
+    rerun_notebook.ESM_MOD = source
+    rerun_notebook.ASSET_ENV = source if mode == "hosted" else mode
+    rerun_notebook.ASSET_IS_URL = mode == "hosted"
+    _assets["mode"] = mode
+    return source if mode != "inline" else "inline"
+
+
+def show(
+    path: str | Path,
+    width: int | str = "auto",
+    height: int | str = 600,
+    assets: str | None = None,
+) -> Any:
     """Replay a saved ``.rrd`` in a notebook with the rerun notebook viewer.
 
-    The viewer widget is returned: leave it last in a cell to display it. See the module
-    docstring for ``RERUN_NOTEBOOK_ASSET`` in rooms without internet.
+    The viewer widget is returned: leave it last in a cell to display it.
 
     :param path: a file written by :func:`record_rollout`
     :param width: viewer width [px] or "auto"
     :param height: viewer height [px] or "auto"
+    :param assets: where the browser loads the viewer from (:func:`viewer_assets`); None: the
+        source chosen last, else ``RERUN_NOTEBOOK_ASSET`` if set, else ``"local"``
     :raises FileNotFoundError: if there is no such file
+    :raises ValueError: for an unknown ``assets``
     """
+    data = _checked(path).read_bytes()
+    if assets is not None:
+        viewer_assets(assets)
+    elif "mode" not in _assets and "RERUN_NOTEBOOK_ASSET" not in os.environ:
+        viewer_assets("local")
     from rerun.notebook import Viewer
 
-    data = _checked(path).read_bytes()
     viewer = Viewer(width=width, height=height, use_global_recording=False)  # type: ignore[arg-type]
     # The widget queues the bytes until the browser side is ready (recording and blueprint).
     viewer._viewer.send_rrd(data)
