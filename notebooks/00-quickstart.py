@@ -84,14 +84,42 @@ rollout.metrics()
 # %%
 plots.plot_frame(rollout, index=0);
 
+# %% [markdown]
+# The first frame, t = 0 (the window follows the mission vehicle): the mission car (magenta) is on
+# the ramp at x ≈ 303 m, the four AVs (green) drive between aggressive HVs in the right highway
+# lane at x ≈ 224, 274, 325 and 377 m, and a platoon of HVs fills the left lane.
+#
+# The next cell draws the frame at which the mission is accomplished (`mission_time_s` above),
+# where what the AVs did shows, and prints each AV's position and speed there.
+
 # %%
-plots.plot_frame(rollout, index=-1);
+merged_at = rollout.metrics()["mission_time_s"] or rollout.frames[-1].time  # [s]; else the end
+index = min(range(len(rollout.frames)), key=lambda i: abs(rollout.frames[i].time - merged_at))
+frame = rollout.frames[index]
+for name in (*rollout.agent_ids, "mission"):
+    slot = rollout.ids.index(name)
+    print(f"{name:8} x = {frame.position[slot, 0]:5.1f} m, {frame.speed[slot]:4.1f} m/s")
+plots.plot_frame(rollout, index=index);
+
+# %% [markdown]
+# At t = 11 s the mission car (x = 560 m, 22.9 m/s) crosses into the right lane in the gap that
+# av_1 opened: av_1, which started 23 m ahead of it, dropped back to 14.3 m/s and is now 33 m
+# behind it (centre to centre), with an aggressive HV, av_2 (10.9 m/s) and another HV queued
+# behind; av_0 went ahead (644 m, 30 m/s) to clear the way, and av_3 (391 m) is out of the
+# window, 169 m back. The last frame (t = 20 s) would show almost no AV: the window follows the
+# mission car, which has driven on ahead of them.
 
 # %% [markdown]
 # The animation follows the mission vehicle (press play; no ffmpeg needed).
 
 # %%
 HTML(plots.animation_html(plots.animate_rollout(rollout)))
+
+# %% [markdown]
+# In the animation av_1 lets the mission car pass on the merge lane before it crosses, and
+# av_0 speeds away ahead of it; the car reaches the highway at t = 11 s and drives on ahead of
+# the AVs. The episode runs its 20 steps with no crash, and the mask replaced 6 of the 80 AV
+# decisions (`interventions` in the metrics above).
 
 # %% [markdown]
 # ## Try it
