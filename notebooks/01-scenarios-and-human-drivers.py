@@ -53,6 +53,14 @@ for scenario in ("merge", "exit"):
     plots.plot_frame(run_rollout(env, KeepHeadway(), seed=SEED, substeps=False), index=0)
 
 # %% [markdown]
+# Both frames are t = 0 of seed 0 with `"mixed"` traffic: each HV draws a preset (red aggressive,
+# orange moderate, blue conservative). In merge the mission car (magenta) starts on the ramp at
+# x ≈ 309 m, and the four AVs (green) drive among HVs in the right lane between x ≈ 200 and 410 m;
+# the ramp bends toward the highway from 400 m on. In exit the mission car starts in the left
+# lane at x ≈ 317 m and must cross the right lane, where the AVs drive, to reach the exit lane,
+# which begins at 500 m, beyond the window (as does the fourth AV, at 185 m).
+
+# %% [markdown]
 # ## Behaviour presets
 #
 # IDM sets the speed (time gap T, minimum gap d0, acceleration a_max, comfortable braking
@@ -87,10 +95,25 @@ for name in behaviours.PRESETS:
     print(f"{name:13} median time gap {np.median(gaps[name]):.2f} s, {changes[name]:.0f} lane changes per episode")
 
 # %%
+means = {name: mean_interval(g) for name, g in gaps.items()}
+for name, mean in means.items():
+    print(f"{name:13} mean time gap {mean.value:.2f} s [{mean.low:.2f}, {mean.high:.2f}], "
+          f"{gaps[name].size} gaps")
 plots.metric_bars(
-    {name: {"time gap [s]": mean_interval(g).interval()} for name, g in gaps.items()},
+    {name: {"time gap [s]": mean.interval()} for name, mean in means.items()},
     ylabel="time gap to the leader [s]", title="mean HV time gap (95 % CI)",
 );
+
+# %% [markdown]
+# The bars are the mean time gaps to the car ahead, pooled over the three episodes (seeds 0–2)
+# and every fifth frame: aggressive HVs keep 0.99 s [0.98, 1.01], moderate ones 1.42 s
+# [1.41, 1.43] and conservative ones 3.10 s [3.09, 3.12] (medians 0.84, 1.33 and 3.14 s,
+# printed above). The order is that of the presets' IDM time gap T (0.5, 1 and 3 s): the
+# conservative drivers keep about their T, the aggressive and moderate ones 0.3–0.5 s more. The
+# intervals are this narrow because each of the 2,587–2,745 gaps counts as one value, although a
+# driver's gaps in successive frames are far from independent: read them as "at least this
+# uncertain". The lane changes differ even more: 50 per episode for aggressive HVs, 2 for
+# moderate and none for conservative ones.
 
 # %% [markdown]
 # ## Try it
