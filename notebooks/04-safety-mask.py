@@ -93,6 +93,15 @@ print(f"interventions per AV: {counts}; plotted: av_{busiest}")
 plots.safety_scores(rollout, agent=busiest);
 
 # %% [markdown]
+# The two grey marks are the two printed interventions: at t = 2 s av_2's SLOWER scores 0 s and
+# at t = 3 s 1.03 s, below the dashed 1.5 s threshold, so the mask replaced it by IDLE (2.21 and
+# 3.82 s); at t = 4 s SLOWER scores 2.02 s and av_2 brakes after all. LANE_LEFT scores 0 from
+# t = 1 to 16 s but for one step (the left lane's platoon leaves no room), and FASTER drops below the line
+# from t = 6 to 9 s as av_2 closes up behind the car ahead. IDLE's curve is hidden under
+# LANE_RIGHT's: there is no lane to the right, so LANE_RIGHT acts as IDLE. Scores above the 3 s
+# horizon are drawn at 3 s.
+
+# %% [markdown]
 # ## Crashes with and without the mask
 #
 # Random AVs are the hardest test: they change lanes into cars and brake in front of them.
@@ -104,8 +113,22 @@ for threshold in (0.0, THRESHOLD):
                              episodes=EPISODES, seed=SEED, threshold=threshold)
 for row in rows:
     row["mask"] = f"TTC ≥ {row['threshold']} s" if row["threshold"] else "no mask"
-plots.metric_bars(share_table(rows, "av_crash", series="mask"), ylabel="episodes with an AV crash [%]",
+crashes = share_table(rows, "av_crash", series="mask")
+for behaviour, cells in crashes.items():
+    print(f"{behaviour:13}", "   ".join(f"{mask}: {share:.0f} % [{low:.0f}, {high:.0f}]"
+                                         for mask, (share, low, high) in cells.items()))
+plots.metric_bars(crashes, ylabel="episodes with an AV crash [%]",
                   title=f"random AVs, {EPISODES} episodes per bar (95 % Wilson CI)");
+
+# %% [markdown]
+# Without the mask the random AVs crash in every episode, 10 of 10 per behaviour (100 %
+# [72, 100]). Behind the mask (TTC ≥ 1.5 s) they crash in 1 of 10 episodes with conservative and
+# with aggressive HVs (10 % [2, 40]) and in none with moderate ones (0 % [0, 28]). The mask makes
+# crashes rare, not impossible: when a car cuts in, or a leader brakes with a tailgater behind,
+# an AV can be left with no safe action, and the mask can only take the one with the highest
+# score. Ten episodes per bar do not pin the rate down: on 200 episodes per cell,
+# `benchmarks/cooperation.py` measures 0.5–7.5 % for random AVs behind the mask
+# ([results/cooperation-fresh-seeds](../results/cooperation-fresh-seeds/README.md)).
 
 # %% [markdown]
 # ## The mask during training
