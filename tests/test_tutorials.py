@@ -128,7 +128,7 @@ def test_lesson_plan_timings_add_up() -> None:
         assert sum(minutes(timing[0])) == total, f"plan {notebook}: {timing[0]} does not make {total} min"
         totals[notebook] = total
     schedules = bullets(sections["schedules"])
-    assert len(schedules) == 3
+    assert len(schedules) == 4
     for schedule in schedules:
         label, parts = schedule.split(":**", 1)
         (total,) = minutes(label)
