@@ -103,11 +103,10 @@ plots.plot_frame(rollout, index=index);
 
 # %% [markdown]
 # At t = 11 s the mission car (x = 560 m, 22.9 m/s) crosses into the right lane in the gap that
-# av_1 opened: av_1, which started 23 m ahead of it, dropped back to 14.3 m/s and is now 33 m
-# behind it (centre to centre), with an aggressive HV, av_2 (10.9 m/s) and another HV queued
-# behind; av_0 went ahead (644 m, 30 m/s) to clear the way, and av_3 (391 m) is out of the
-# window, 169 m back. The last frame (t = 20 s) would show almost no AV: the window follows the
-# mission car, which has driven on ahead of them.
+# av_1 opened: av_1 dropped back to 14.3 m/s and is 33 m behind it (centre to centre), with an
+# aggressive HV, av_2 (10.9 m/s) and another HV queued behind; av_0 went ahead (644 m, 30 m/s) to
+# clear the way, and av_3 (391 m) is out of the window, 169 m back. The last frame (t = 20 s)
+# would show almost no AV: the window follows the mission car, which has driven on ahead of them.
 
 # %% [markdown]
 # The animation follows the mission vehicle (press play; no ffmpeg needed).

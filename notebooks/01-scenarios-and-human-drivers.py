@@ -58,7 +58,7 @@ for scenario in ("merge", "exit"):
 # x ≈ 309 m, and the four AVs (green) drive among HVs in the right lane between x ≈ 200 and 410 m;
 # the ramp bends toward the highway from 400 m on. In exit the mission car starts in the left
 # lane at x ≈ 317 m and must cross the right lane, where the AVs drive, to reach the exit lane,
-# which begins at 500 m, beyond the window (as does the fourth AV, at 185 m).
+# which begins at 500 m, beyond the window (one of the four AVs is out of it too, behind).
 
 # %% [markdown]
 # ## Behaviour presets
