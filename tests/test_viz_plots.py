@@ -102,6 +102,29 @@ def test_animation_has_one_frame_per_kept_simulation_frame(rollout: Rollout) -> 
     assert "<script" in html
 
 
+def _frames(html: str) -> list[np.ndarray]:
+    import base64
+    import io
+    import re
+
+    from PIL import Image
+
+    return [
+        np.asarray(Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB"), float)
+        for data in re.findall(r'data:image/png;base64,([^"]+)"', html)
+    ]
+
+
+def test_the_animation_redraws_what_moves_as_matplotlib_draws_the_whole_figure(rollout: Rollout) -> None:
+    ours = _frames(plots.animation_html(plots.animate_rollout(rollout, every=10)))
+    reference = _frames(plots.animate_rollout(rollout, every=10).to_jshtml(default_mode="once"))
+    assert len(ours) == len(reference) == 7
+    assert np.abs(ours[0] - ours[-1]).mean() > 1  # the frames move
+    for mine, theirs in zip(ours, reference, strict=True):
+        assert mine.shape == theirs.shape
+        assert (np.abs(mine - theirs).max(axis=2) > 40).mean() < 1e-3  # the same picture
+
+
 def test_reward_decomposition_shows_every_term(rollout: Rollout) -> None:
     fig = plots.reward_decomposition(rollout, agent=1)
     left, right = fig.axes[:2]

@@ -14,12 +14,16 @@ approximation ``mean ± z s / sqrt(n)``; z = 1.96 for 95 %.
 
 from __future__ import annotations
 
+import base64
+import io
+import tempfile
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import FuncAnimation
+from matplotlib.animation import FuncAnimation, HTMLWriter
 from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
@@ -229,9 +233,66 @@ def animate_rollout(
     return animation
 
 
+class _WindowHTMLWriter(HTMLWriter):
+    """matplotlib's HTML writer for :func:`animate_rollout`, redrawing only what moves.
+
+    The window follows a vehicle, so a frame changes the axes' contents, the x axis and the
+    title; the legend, the y axis and the frame around them are drawn once and restored
+    (matplotlib's blitting), and the pixels are PNG-encoded as they are. The same player and
+    the same frames as ``to_jshtml``, about three times faster.
+    """
+
+    def setup(self, fig: Figure, outfile: Any, dpi: float | None = None, frame_dir: Any = None) -> None:
+        super().setup(fig, outfile, dpi, frame_dir)
+        self._background: Any = None
+        self._moving: list[Any] = []
+
+    def grab_frame(self, **savefig_kwargs: Any) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from PIL import Image
+
+        canvas = self.fig.canvas
+        if not isinstance(canvas, FigureCanvasAgg):  # a closed figure keeps a bare canvas
+            canvas = FigureCanvasAgg(self.fig)
+        if self._background is None:
+            for ax in self.fig.axes:
+                self._moving += [*ax.lines, *ax.patches, *ax.collections, *ax.texts, ax.xaxis, ax.title]
+            self._moving.sort(key=lambda artist: artist.get_zorder())
+            for artist in self._moving:
+                artist.set_animated(True)  # left out of the background
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        canvas.restore_region(self._background)
+        for artist in self._moving:
+            self.fig.draw_artist(artist)
+        width, height = canvas.get_width_height(physical=True)
+        image = Image.frombuffer("RGBA", (width, height), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+        buffer = io.BytesIO()
+        image.convert("RGB").save(buffer, format="png", compress_level=1)
+        data = base64.encodebytes(buffer.getvalue()).decode("ascii")
+        self._total_bytes += len(data)
+        if self._total_bytes >= self._bytes_limit:
+            raise ValueError(
+                f"the animation's frames exceed matplotlib's animation.embed_limit "
+                f"({self._bytes_limit / 2**20:.0f} MB): keep fewer frames (every) or a lower dpi"
+            )
+        self._saved_frames.append(data)
+
+    def finish(self) -> None:
+        for artist in self._moving:
+            artist.set_animated(False)
+        super().finish()
+
+
 def animation_html(animation: FuncAnimation) -> str:
-    """The animation as self-contained HTML/JavaScript (``FuncAnimation.to_jshtml``)."""
-    return str(animation.to_jshtml(default_mode="once"))
+    """An :func:`animate_rollout` animation as self-contained HTML/JavaScript: matplotlib's
+    ``to_jshtml`` player (no ffmpeg needed), each frame redrawing only what moves."""
+    fps = 1000 / animation._interval  # type: ignore[attr-defined]
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder, "animation.html")
+        writer = _WindowHTMLWriter(fps=fps, embed_frames=True, default_mode="once")
+        animation.save(str(path), writer=writer, dpi=animation._fig.dpi)  # type: ignore[attr-defined]
+        return path.read_text()
 
 
 _PLAIN = FuncFormatter(lambda value, _: f"{value:g}")  # "20", not "2×10¹", on log and symlog axes
