@@ -239,8 +239,13 @@ class _WindowHTMLWriter(HTMLWriter):
     The window follows a vehicle, so a frame changes the axes' contents, the x axis and the
     title; the legend, the y axis and the frame around them are drawn once and restored
     (matplotlib's blitting), and the pixels are PNG-encoded as they are. The same player and
-    the same frames as ``to_jshtml``, about three times faster.
+    the same frames as ``to_jshtml``, with less drawing per frame.
     """
+
+    # set by HTMLWriter (not in matplotlib's type stubs)
+    _saved_frames: list[str]
+    _total_bytes: int
+    _bytes_limit: float
 
     def setup(self, fig: Figure, outfile: Any, dpi: float | None = None, frame_dir: Any = None) -> None:
         super().setup(fig, outfile, dpi, frame_dir)
