@@ -228,7 +228,7 @@ def play(
     none), each one :func:`mixedtraffic.evaluation.rollout.run_rollout`, with the veto tally."""
     import gymnasium as gym
 
-    from mixedtraffic.evaluation.metrics import episode_record
+    from mixedtraffic.evaluation.records import episode_record
     from mixedtraffic.evaluation.rollout import run_rollout
 
     env = gym.make(f"mixedtraffic/{scenario}-v0", config=config)

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from mixedtraffic.evaluation.metrics import (
-    EpisodeRecord,
     EvaluationReport,
     across_seeds,
     adaptation_error,
@@ -19,6 +18,7 @@ from mixedtraffic.evaluation.metrics import (
     safety_gain,
     wilson_interval,
 )
+from mixedtraffic.evaluation.records import EpisodeRecord
 from mixedtraffic.policies import (
     Blocking,
     KeepHeadway,
@@ -161,7 +161,7 @@ def test_one_av_crash_predicate_from_the_env_flags() -> None:
     import gymnasium as gym
 
     from mixedtraffic.env.core import av_crashed
-    from mixedtraffic.evaluation.metrics import episode_record
+    from mixedtraffic.evaluation.records import episode_record
     from mixedtraffic.evaluation.rollout import run_rollout
     from mixedtraffic.viz.traffic import RandomPolicy
 

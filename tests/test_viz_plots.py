@@ -14,7 +14,8 @@ from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 import mixedtraffic  # noqa: E402
-from mixedtraffic.evaluation.rollout import Rollout, run_rollout  # noqa: E402
+from mixedtraffic.evaluation.records import Rollout  # noqa: E402
+from mixedtraffic.evaluation.rollout import run_rollout  # noqa: E402
 from mixedtraffic.policies import Yielding  # noqa: E402
 from mixedtraffic.viz import plots  # noqa: E402
 

@@ -3,6 +3,9 @@
 - :mod:`~mixedtraffic.evaluation.rollout`: :func:`run_rollout` plays one seeded episode of a
   policy, applies the safety mask where asked (Algorithm 3's test rule; ``safety.SafeActions``
   applies it for any env user, ``SafeDQN`` its training rule) and records it.
+- :mod:`~mixedtraffic.evaluation.records`: the :class:`Rollout` it records and
+  :func:`episode_record`, the §8 :class:`EpisodeRecord` of one episode (``Rollout.metrics()`` is a
+  few of its fields).
 - :mod:`~mixedtraffic.evaluation.metrics`: :func:`evaluate` runs seeded test episodes and
   reports C, MF and DT with 95 % intervals; PG_safety, PG_efficiency, A_error and the aggregates over training seeds.
 
@@ -10,13 +13,11 @@ Evaluation takes a policy (:mod:`mixedtraffic.policies`) and never imports :mod:
 """
 
 from mixedtraffic.evaluation.metrics import (
-    EpisodeRecord,
     Estimate,
     EvaluationReport,
     across_seeds,
     adaptation_error,
     efficiency_gain,
-    episode_record,
     evaluate,
     max_distance,
     mean_interval,
@@ -24,7 +25,14 @@ from mixedtraffic.evaluation.metrics import (
     safety_gain,
     wilson_interval,
 )
-from mixedtraffic.evaluation.rollout import Frame, Rollout, StepRecord, run_rollout
+from mixedtraffic.evaluation.records import (
+    EpisodeRecord,
+    Frame,
+    Rollout,
+    StepRecord,
+    episode_record,
+)
+from mixedtraffic.evaluation.rollout import run_rollout
 
 __all__ = [
     "EpisodeRecord",

@@ -26,26 +26,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.env.core import MixedTrafficEnv
-from mixedtraffic.evaluation.rollout import Rollout, run_rollout
+from mixedtraffic.evaluation.records import EpisodeRecord, episode_record
+from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.policies.protocol import as_policy, is_learned
-from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION
 
 __all__ = [
-    "EpisodeRecord",
     "Estimate",
     "EvaluationReport",
     "adaptation_error",
     "across_seeds",
     "efficiency_gain",
-    "episode_record",
     "evaluate",
     "max_distance",
     "mean_interval",
@@ -53,8 +51,6 @@ __all__ = [
     "safety_gain",
     "wilson_interval",
 ]
-
-_KIND_OF_CLASS = {"av": AV, "mission": MISSION}  # every other class is an HV
 
 Z95 = 1.959963984540054  # two-sided 95% normal quantile
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
@@ -114,74 +110,6 @@ def mean_interval(values: Iterable[float], unit: str = "") -> Estimate:
     return Estimate(mean, mean - half, mean + half, unit)
 
 
-# ------------------------------------------------------------------ records
-
-
-@dataclass(frozen=True)
-class EpisodeRecord:
-    """One test episode.
-
-    :param episode: index in the evaluation
-    :param seed: the env seed
-    :param steps: policy steps played
-    :param duration: simulated time [s]
-    :param crashed: a crash of any vehicle happened
-    :param av_crashed: an AV was involved in a crash
-    :param crash_time: time of the first crash [s] (None without one)
-    :param mission: "accomplished", "failed" or "pending"
-    :param mission_time: time the mission was decided [s]
-    :param distance: mean distance travelled per vehicle [m], by class ("all", "av", "hv",
-        "mission")
-    :param mean_speed: mean speed over vehicles and steps [m/s], by class as ``distance``
-    :param interventions: actions the safety mask replaced
-    :param no_safe_action: decisions at which the mask left some AV with no safe action
-    :param returns: each AV's undiscounted return
-    :param discounted: each AV's discounted return (γ of :func:`run_episode`) of every reward term
-        the env decomposes (``info["reward_terms"]``: ``"ego"``, ``"social"``, ``"svo"``, ...), by
-        term name; with an SVO reward, the return at any φ is ``cos φ · ego + sin φ · social``
-    """
-
-    episode: int
-    seed: int
-    steps: int
-    duration: float
-    crashed: bool
-    av_crashed: bool
-    crash_time: float | None
-    mission: str
-    mission_time: float | None
-    distance: dict[str, float]
-    mean_speed: dict[str, float]
-    interventions: int
-    no_safe_action: int = 0
-    returns: tuple[float, ...] = field(default=())
-    discounted: dict[str, tuple[float, ...]] = field(default_factory=dict)
-
-    @property
-    def mission_failed(self) -> bool:
-        """MF counts every episode whose mission was not accomplished."""
-        return self.mission != "accomplished"
-
-    def row(self) -> dict[str, Any]:
-        """A flat dict (one table row)."""
-        row = asdict(self)
-        for key in ("distance", "mean_speed"):
-            row.update({f"{key}_{k}": v for k, v in row.pop(key).items()})
-        row["returns"] = list(self.returns)
-        for name, values in row.pop("discounted").items():  # the AVs' mean, one column per term
-            row[f"discounted_{name}"] = float(np.mean(values))
-        row["mean_return"] = float(np.mean(self.returns)) if self.returns else math.nan
-        return row
-
-
-def _by_class(values: np.ndarray, kinds: np.ndarray) -> dict[str, float]:
-    out = {"all": float(values.mean()) if values.size else math.nan}
-    for code, name in enumerate(KIND_NAMES):
-        chosen = values[kinds == code]
-        out[name] = float(chosen.mean()) if chosen.size else math.nan
-    return out
-
-
 def run_episode(
     env: MixedTrafficEnv,
     policy: Any,
@@ -200,58 +128,6 @@ def run_episode(
     """
     apply = is_learned(policy) if safe is None else safe
     return episode_record(run_rollout(env, policy, seed, mask=apply, substeps=False), episode, gamma)
-
-
-def episode_record(rollout: Rollout, episode: int = 0, gamma: float = 0.95) -> EpisodeRecord:
-    """The §8 record of one recorded episode.
-
-    :param rollout: a :func:`run_rollout` record
-    :param episode: its index in the evaluation
-    :param gamma: discount factor of :attr:`EpisodeRecord.discounted`
-    """
-    kinds = np.array([_KIND_OF_CLASS.get(c, HV) for c in rollout.classes])
-    decisions = _decision_frames(rollout)
-    steps = len(rollout.steps)
-    speed_sum = np.sum([f.speed for f in decisions[1:]], axis=0) if steps else np.zeros(len(rollout.ids))
-    returns = np.zeros(len(rollout.agents))
-    discounted: dict[str, np.ndarray] = {}
-    crash_step: int | None = None
-    for k, record in enumerate(rollout.steps):
-        returns += np.asarray(record.rewards)
-        weight = gamma**k
-        for agent, terms in enumerate(record.reward_terms):
-            for name, value in terms.items():
-                discounted.setdefault(name, np.zeros(returns.size))[agent] += weight * value
-        if crash_step is None and record.crashed:
-            crash_step = k + 1
-    crashed_ids = rollout.steps[-1].crashed if steps else ()
-    mission = rollout.mission
-    distance = rollout.distance if rollout.distance is not None else np.zeros(len(rollout.ids))
-    return EpisodeRecord(
-        episode=episode,
-        seed=rollout.seed,
-        steps=steps,
-        duration=steps * rollout.policy_period,
-        crashed=bool(crashed_ids),
-        av_crashed=bool(steps) and rollout.steps[-1].av_crashed,
-        crash_time=None if crash_step is None else crash_step * rollout.policy_period,
-        mission=str(mission["status"]),
-        mission_time=mission["time"],
-        distance=_by_class(distance, kinds),
-        mean_speed=_by_class(speed_sum / max(steps, 1), kinds),
-        interventions=sum(len(record.interventions) for record in rollout.steps),
-        no_safe_action=sum(bool(record.no_safe_action) for record in rollout.steps),
-        returns=tuple(float(r) for r in returns),
-        discounted={name: tuple(float(v) for v in values) for name, values in discounted.items()},
-    )
-
-
-def _decision_frames(rollout: Rollout) -> list[Any]:
-    """The frame at each decision time: the first frame of each step (the substeps follow it)."""
-    first_of_step: dict[int, Any] = {}
-    for frame in rollout.frames:
-        first_of_step.setdefault(frame.step, frame)
-    return [first_of_step[k] for k in sorted(first_of_step)]
 
 
 # ------------------------------------------------------------------ report

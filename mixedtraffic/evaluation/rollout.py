@@ -1,8 +1,9 @@
 """The one rollout loop: play a seeded episode with a policy, and record it.
 
 :func:`run_rollout` is what every consumer runs: :func:`~mixedtraffic.evaluation.metrics.evaluate`
-(one :class:`~mixedtraffic.evaluation.metrics.EpisodeRecord` per rollout), the rerun recorder,
-the widgets, the demo and the CLI. It keeps, besides the env's own ``info``:
+(one :class:`~mixedtraffic.evaluation.records.EpisodeRecord` per rollout), the rerun recorder,
+the widgets, the demo and the CLI. Its :class:`~mixedtraffic.evaluation.records.Rollout` keeps,
+besides the env's own ``info``:
 
 - the decision frames, or every simulation frame (15 per policy step by default) so that an
   animation or a rerun timeline moves smoothly between the 1 Hz decisions;
@@ -23,7 +24,6 @@ The policy is anything :func:`mixedtraffic.policies.as_policy` accepts.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -31,30 +31,12 @@ import numpy as np
 
 from mixedtraffic.actions import ACTIONS_COUNT
 from mixedtraffic.env.config import safety_mask
-from mixedtraffic.env.core import av_crashed
+from mixedtraffic.evaluation.records import CLASS_COLOURS, Frame, Rollout, StepRecord
 from mixedtraffic.observations.registry import policy_observation
 from mixedtraffic.policies.protocol import PolicyInput, as_policy
 from mixedtraffic.safety.mask import Intervention, SafetyAssessment, SafetyMask, apply_safety
-from mixedtraffic.scene import RoadLayout
-from mixedtraffic.traffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
 
-__all__ = [
-    "CLASS_COLOURS",
-    "Frame",
-    "Rollout",
-    "StepRecord",
-    "check_observation",
-    "run_rollout",
-    "vehicle_class",
-]
-
-CLASS_COLOURS: dict[str, tuple[int, int, int]] = {
-    "av": AV_COLOUR,
-    "mission": MISSION_COLOUR,
-    **BEHAVIOUR_COLOURS,
-    "other": (150, 150, 150),
-}
-"""Display colour per vehicle class: the env's own colours (graded and custom HVs in grey)."""
+__all__ = ["check_observation", "run_rollout", "vehicle_class"]
 
 
 def check_observation(policy: Any, observation: Any) -> None:
@@ -69,166 +51,6 @@ def check_observation(policy: Any, observation: Any) -> None:
             f"the policy reads observation type {needed.get('type')!r} but the env gives {given!r}; "
             "build the env with mixedtraffic.observations.env_config_for(policy, config)"
         )
-
-
-# ---------------------------------------------------------------------- records
-
-
-@dataclass(frozen=True, eq=False)
-class Frame:
-    """All vehicles at one simulation frame.
-
-    :param time: simulation time [s]
-    :param step: index of the policy decision being executed (0-based)
-    :param position: (n, 2) positions [m]
-    :param velocity: (n, 2) velocities [m/s]
-    :param crashed: (n,) crashed so far
-    :param speed: (n,) speeds along the heading [m/s]
-    """
-
-    time: float
-    step: int
-    position: np.ndarray
-    velocity: np.ndarray
-    crashed: np.ndarray
-    speed: np.ndarray | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class StepRecord:
-    """One policy step: the decision at ``time`` and what came of it one step later.
-
-    :param step: decision index (0-based)
-    :param time: decision time [s]
-    :param speeds: (N,) AV speeds at decision time [m/s]
-    :param chosen: the policy's actions
-    :param executed: the actions executed (differ where the mask intervened)
-    :param interventions: the mask's replacements
-    :param safety_scores: (N, 5) TTC per action at decision time [s] (inf = no conflict), or None
-    :param no_safe_action: the agents (indices) the mask left with no safe action at decision
-        time (Algorithm 3's fallback then picks the highest score); empty without a mask
-    :param rewards: (N,) rewards earned in the step
-    :param reward_terms: per AV, the decomposition of its reward
-    :param mission: ``info["mission"]`` after the step
-    :param crashed: ids of every vehicle crashed so far, in crash order
-    :param new_crashes: ids that crashed during this step
-    :param agents_crashed: (N,) ``info["agents_crashed"]`` after the step: which AVs have crashed
-    """
-
-    step: int
-    time: float
-    speeds: np.ndarray
-    chosen: tuple[int, ...]
-    executed: tuple[int, ...]
-    interventions: tuple[Intervention, ...]
-    safety_scores: np.ndarray | None
-    rewards: tuple[float, ...]
-    reward_terms: tuple[dict[str, float], ...]
-    mission: dict[str, Any]
-    crashed: tuple[str, ...]
-    new_crashes: tuple[str, ...]
-    no_safe_action: tuple[int, ...] = ()
-    agents_crashed: tuple[bool, ...] = ()
-
-    @property
-    def av_crashed(self) -> bool:
-        """Whether an AV has crashed by the end of this step (:func:`mixedtraffic.env.core.av_crashed`)."""
-        return av_crashed({"agents_crashed": self.agents_crashed})
-
-
-@dataclass(eq=False)
-class Rollout:
-    """A recorded episode. Vehicle arrays are indexed by slot, as in :class:`Scene`.
-
-    :param scenario: "merge" or "exit"
-    :param seed: the episode seed
-    :param ids: vehicle ids per slot
-    :param classes: vehicle class per slot ("av", "mission" or the HV's behaviour name)
-    :param length: (n,) vehicle lengths [m]
-    :param width: (n,) vehicle widths [m]
-    :param agents: (N,) slots of the AVs
-    :param road: lane geometry
-    :param obstacles: (k, 4) static obstacles as x, y, length, width [m]
-    :param policy_period: seconds between decisions [s]
-    :param safety_threshold: TTC threshold of the mask that scored the actions [s], or None
-    :param safety_horizon: its prediction horizon [s], or None
-    :param distance: (n,) distance travelled by each vehicle [m]: the path length through its
-        positions at the decision times (DT)
-    """
-
-    scenario: str
-    seed: int
-    ids: tuple[str, ...]
-    classes: tuple[str, ...]
-    length: np.ndarray
-    width: np.ndarray
-    agents: np.ndarray
-    road: RoadLayout | None
-    obstacles: np.ndarray
-    policy_period: float
-    safety_threshold: float | None = None
-    safety_horizon: float | None = None
-    frames: list[Frame] = field(default_factory=list)
-    steps: list[StepRecord] = field(default_factory=list)
-    distance: np.ndarray | None = None
-
-    @property
-    def agent_ids(self) -> tuple[str, ...]:
-        """Ids of the AVs, in agent order."""
-        return tuple(self.ids[int(slot)] for slot in self.agents)
-
-    @property
-    def colours(self) -> np.ndarray:
-        """(n, 3) uint8 display colour per vehicle (:data:`CLASS_COLOURS`)."""
-        return np.array(
-            [CLASS_COLOURS.get(c, CLASS_COLOURS["other"]) for c in self.classes], np.uint8
-        )
-
-    @property
-    def mission(self) -> dict[str, Any]:
-        """The final mission record (status, step, time)."""
-        return (
-            self.steps[-1].mission
-            if self.steps
-            else {"status": "pending", "step": None, "time": None}
-        )
-
-    def term_series(self, agent: int) -> dict[str, np.ndarray]:
-        """Every reward term of one AV over the episode, one (steps,) array per term."""
-        names: list[str] = []
-        for record in self.steps:
-            if record.reward_terms:
-                names += [n for n in record.reward_terms[agent] if n not in names]
-        return {
-            name: np.array(
-                [
-                    r.reward_terms[agent].get(name, np.nan) if r.reward_terms else np.nan
-                    for r in self.steps
-                ]
-            )
-            for name in names
-        }
-
-    def metrics(self) -> dict[str, Any]:
-        """Episode metrics: mission status, crash, distance travelled [m], AV return, interventions."""
-        distance = self.distance if self.distance is not None else np.zeros(len(self.ids))
-        returns = (
-            np.sum([r.rewards for r in self.steps], axis=0)
-            if self.steps
-            else np.zeros(len(self.agents))
-        )
-        crashed = self.steps[-1].crashed if self.steps else ()
-        return {
-            "seed": self.seed,
-            "mission": self.mission["status"],
-            "mission_time_s": self.mission["time"],
-            "crash": bool(crashed),
-            "av_crash": bool(self.steps) and self.steps[-1].av_crashed,
-            "distance_m": float(np.mean(distance)),
-            "av_return": float(np.mean(returns)),
-            "interventions": sum(len(r.interventions) for r in self.steps),
-            "steps": len(self.steps),
-        }
 
 
 # ---------------------------------------------------------------------- running

@@ -13,7 +13,8 @@
 The submodules are imported on demand, so that ``import mixedtraffic`` stays light.
 """
 
-from mixedtraffic.evaluation.rollout import Rollout, run_rollout
+from mixedtraffic.evaluation.records import Rollout
+from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.policies.protocol import Policy, PolicyInput, PredictPolicy, as_policy
 
 __all__ = ["Policy", "PolicyInput", "PredictPolicy", "Rollout", "as_policy", "run_rollout"]

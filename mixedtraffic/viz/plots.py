@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
-from mixedtraffic.evaluation.rollout import CLASS_COLOURS, Rollout
+from mixedtraffic.evaluation.records import CLASS_COLOURS, Rollout
 
 __all__ = [
     "adaptation_matrix",

@@ -47,7 +47,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from mixedtraffic.actions import ACTIONS
-from mixedtraffic.evaluation.rollout import Rollout, run_rollout
+from mixedtraffic.evaluation.records import Rollout
+from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.safety.mask import SafetyMask
 
 __all__ = [
@@ -112,7 +113,7 @@ def log_rollout(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float = 0
     """Log a recorded rollout into an open recording stream.
 
     :param rec: the stream (its sink, file or viewer, is the caller's)
-    :param rollout: a :class:`~mixedtraffic.evaluation.rollout.Rollout`
+    :param rollout: a :class:`~mixedtraffic.evaluation.records.Rollout`
     :param arrow_time: velocity arrows show the distance covered in this time [s]
     """
     _log_road(rec, rollout)

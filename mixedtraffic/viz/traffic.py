@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mixedtraffic.evaluation.rollout import Rollout
+from mixedtraffic.evaluation.records import Rollout
 from mixedtraffic.scene import Scene
 
 __all__ = ["RandomPolicy", "lane_changes", "time_gaps"]

@@ -34,7 +34,8 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from mixedtraffic.env.config import safety_mask
-from mixedtraffic.evaluation.rollout import Rollout, run_rollout
+from mixedtraffic.evaluation.records import Rollout
+from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.policies import BY_NAME
 from mixedtraffic.registry import SCENARIO_IDS

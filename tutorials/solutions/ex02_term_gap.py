@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
-from mixedtraffic.evaluation.rollout import Rollout
+from mixedtraffic.evaluation.records import Rollout
 from mixedtraffic.policies import Blocking, GapOpening
 from mixedtraffic.viz import run_rollout
 

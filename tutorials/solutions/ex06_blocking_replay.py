@@ -24,7 +24,7 @@ from typing import Any
 import gymnasium as gym
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
-from mixedtraffic.evaluation.rollout import Rollout
+from mixedtraffic.evaluation.records import Rollout
 from mixedtraffic.policies import Blocking, Yielding
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.rerun import event_log, record_rollout
