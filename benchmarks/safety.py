@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from mixedtraffic.safety import OTHERS, SLOWER, SafetyMask, apply_safety
+from mixedtraffic.safety import OTHERS, SLOWER, SafetyMask, replace_unsafe
 from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
 
 
@@ -132,7 +132,7 @@ def run(scenario: str, masked: bool, episodes: int, seed: int, mask: SafetyMask)
             if masked:
                 start = time.perf_counter()
                 verdict = mask.evaluate(env.unwrapped.scene())
-                actions, records = apply_safety(actions, verdict)
+                actions, records = replace_unsafe(actions, verdict)
                 stats.mask_seconds += time.perf_counter() - start
                 stats.interventions += len(records)
             start = time.perf_counter()

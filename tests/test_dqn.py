@@ -129,6 +129,17 @@ def test_training_executes_only_safe_actions_and_falls_back_on_the_best_score() 
     assert {a for s, a in env.executed if s == 2} == {0, 1, 2, 3, 4}  # it still explores
 
 
+def test_exploration_draws_uniformly_among_the_safe_actions() -> None:
+    """Algorithm 3 in training: an ε-draw is a random action; an unsafe one becomes a random safe one."""
+    model = corridor_model()
+    masks = np.tile([False, True, False, False, True], (2000, 1))  # only 1 and 4 are safe
+    proposed, executed = model._choose(None, 1.0, masks, np.zeros(masks.shape))
+    assert set(proposed.tolist()) == {0, 1, 2, 3, 4}
+    assert set(executed.tolist()) == {1, 4}
+    assert 0.4 < np.mean(executed == 1) < 0.6
+    np.testing.assert_array_equal(executed[np.isin(proposed, [1, 4])], proposed[np.isin(proposed, [1, 4])])
+
+
 def test_every_intervention_stores_an_unsafe_terminal_pair() -> None:
     env = MaskedCorridor()
     model = corridor_model(env, unsafe_reward=-7.0)

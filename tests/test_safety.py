@@ -9,17 +9,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import mixedtraffic.safety as safety_module
+import mixedtraffic.safety.mask as mask_module
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.safety import (
     FASTER,
     IDLE,
     LANE_LEFT,
     LANE_RIGHT,
+    REPLACEMENT_ORDER,
     SLOWER,
     Intervention,
     SafetyMask,
-    apply_safety,
+    replace_unsafe,
     select_action,
 )
 from mixedtraffic.safety.wrapper import SafeActions
@@ -186,8 +187,8 @@ def test_bad_parameters_name_the_parameter() -> None:
         SafetyMask(follower_braking=0.0)
     with pytest.raises(ValueError, match="follower_delay"):
         SafetyMask(follower_delay=-0.1)
-    with pytest.raises(ValueError, match="mode"):
-        select_action(np.zeros(5), np.ones(5, bool), np.zeros(5), mode="eval")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="q_values \\(1, 5\\), mask \\(1, 4\\)"):
+        select_action(np.zeros(5), np.ones(4, bool), np.zeros(5))
 
 
 @pytest.mark.parametrize(
@@ -218,23 +219,19 @@ Q = np.array([0.0, 1.0, 5.0, 3.0, 2.0])  # greedy: LANE_RIGHT, then FASTER, SLOW
 def test_test_mode_is_greedy_among_safe_actions() -> None:
     mask = np.array([True, True, False, True, True])
     scores = np.array([9.0, 9.0, 0.5, 2.0, np.inf])
-    assert select_action(Q, mask, scores, mode="test") == FASTER
+    assert select_action(Q, mask, scores) == FASTER
 
 
 def test_does_not_pick_the_safest_action_when_a_safe_greedy_one_exists() -> None:
     mask = np.ones(5, bool)
     scores = np.array([np.inf, np.inf, 1.6, 2.0, np.inf])  # LANE_RIGHT barely safe
-    assert select_action(Q, mask, scores, mode="test") == LANE_RIGHT
+    assert select_action(Q, mask, scores) == LANE_RIGHT
 
 
 def test_all_unsafe_falls_back_to_highest_score() -> None:
     mask = np.zeros(5, bool)
     scores = np.array([0.0, 0.4, 0.0, 0.2, 1.1])
-    assert select_action(Q, mask, scores, mode="test") == SLOWER
-    assert (
-        select_action(Q, mask, scores, mode="train", epsilon=1.0, rng=np.random.default_rng(0))
-        == SLOWER
-    )
+    assert select_action(Q, mask, scores) == SLOWER
 
 
 def test_all_unsafe_scene_falls_back_to_highest_score() -> None:
@@ -246,33 +243,26 @@ def test_all_unsafe_scene_falls_back_to_highest_score() -> None:
     )
     verdict = SafetyMask().evaluate(scene)
     assert verdict.all_unsafe[0]
-    chosen = select_action(np.zeros((1, 5)), verdict.mask, verdict.scores, mode="test")
+    chosen = select_action(np.zeros((1, 5)), verdict.mask, verdict.scores)
     assert verdict.scores[0, chosen[0]] == verdict.scores[0].max()
 
 
-def test_train_mode_explores_uniformly_among_safe_actions_only() -> None:
-    mask = np.array([True, False, False, True, True])
-    rng = np.random.default_rng(0)
-    picks = [
-        int(select_action(Q, mask, np.ones(5), mode="train", epsilon=1.0, rng=rng))
-        for _ in range(600)
-    ]
-    counts = np.bincount(picks, minlength=5)
-    assert counts[[IDLE, LANE_RIGHT]].sum() == 0
-    assert (counts[[LANE_LEFT, FASTER, SLOWER]] > 150).all()
-
-
-def test_train_mode_without_exploration_is_greedy_and_is_vectorised() -> None:
+def test_select_action_is_vectorised_over_agents() -> None:
     q = np.stack([Q, Q[::-1]])
     mask = np.array([[True, True, False, True, True], [True] * 5])
-    chosen = select_action(q, mask, np.ones((2, 5)), mode="train", epsilon=0.0)
-    np.testing.assert_array_equal(chosen, [FASTER, LANE_RIGHT])
-    rng = np.random.default_rng(1)
-    mostly = [
-        select_action(q, mask, np.ones((2, 5)), mode="train", epsilon=0.1, rng=rng)[0]
-        for _ in range(300)
-    ]
-    assert 0.8 < np.mean(np.equal(mostly, FASTER)) < 1.0
+    np.testing.assert_array_equal(select_action(q, mask, np.ones((2, 5))), [FASTER, LANE_RIGHT])
+
+
+def test_an_unsafe_scripted_action_becomes_the_first_safe_one_in_the_order() -> None:
+    scene = make_scene([[0.0, 4.0], [45.0, 4.0]], [30.0, 20.0], [AV, HV])
+    verdict = SafetyMask().evaluate(scene)
+    safe = [a for a in range(5) if verdict.mask[0, a]]
+    assert 0 < len(safe) < 5
+    for chosen in range(5):
+        executed, interventions = replace_unsafe((chosen,), verdict, REPLACEMENT_ORDER)
+        expected = chosen if chosen in safe else next(a for a in REPLACEMENT_ORDER if a in safe)
+        assert executed[0] == expected
+        assert len(interventions) == (chosen not in safe)
 
 
 # -- interventions and the wrapper ---------------------------------------------------------------
@@ -281,7 +271,7 @@ def test_train_mode_without_exploration_is_greedy_and_is_vectorised() -> None:
 def test_intervention_records_original_score_and_replacement() -> None:
     scene = make_scene([[0.0, 4.0], [45.0, 4.0], [500.0, 4.0]], [30.0, 20.0, 25.0], [AV, HV, AV])
     verdict = SafetyMask().evaluate(scene)
-    executed, records = apply_safety((FASTER, FASTER), verdict)
+    executed, records = replace_unsafe((FASTER, FASTER), verdict)
     assert executed[1] == FASTER  # the second AV is alone: no intervention
     assert records == (
         Intervention(
@@ -430,7 +420,8 @@ def test_dead_end_rule_agrees_between_the_compiled_and_numpy_paths(look_ahead: f
 
 
 def test_module_doctests() -> None:
-    assert doctest.testmod(safety_module).failed == 0
+    result = doctest.testmod(mask_module)
+    assert result.attempted > 0 and result.failed == 0
 
 
 def test_one_mask_factory_for_every_caller() -> None:

@@ -1,8 +1,11 @@
 """Evaluation, paper §8: the one rollout loop, episode records, statistics and metrics.
 
 - :mod:`~mixedtraffic.evaluation.rollout`: :func:`run_rollout` plays one seeded episode of a
-  policy, applies the safety mask where asked (Algorithm 3's test rule; ``safety.SafeActions``
-  applies it for any env user, ``SafeDQN`` its training rule) and records it.
+  policy, applies the safety mask where asked and records it. Of Algorithm 3's two rules
+  (:mod:`mixedtraffic.safety.selection`) a Q-network policy selects among the safe actions by Q
+  (``select_action``) and any other policy's unsafe actions are replaced (``replace_unsafe``);
+  outside the loop ``safety.SafeActions`` replaces them for any env user, and ``SafeDQN``
+  selects by Q while it trains.
 - :mod:`~mixedtraffic.evaluation.records`: the :class:`Rollout` it records and
   :func:`episode_record`, the §8 :class:`EpisodeRecord` of one episode (``Rollout.metrics()`` is a
   few of its fields).

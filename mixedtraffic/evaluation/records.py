@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from mixedtraffic.env.core import av_crashed
-from mixedtraffic.safety.mask import Intervention
+from mixedtraffic.safety.selection import Intervention
 from mixedtraffic.scene import AV, HV, KIND_NAMES, MISSION, RoadLayout
 from mixedtraffic.traffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR
 

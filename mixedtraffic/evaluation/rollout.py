@@ -13,11 +13,14 @@ besides the env's own ``info``:
 - each vehicle's distance travelled (DT): the path length through its positions at the decision
   times.
 
-**The mask is applied here, and only here** (Algorithm 3, test rule): with ``mask`` given (a
-:class:`~mixedtraffic.safety.SafetyMask`, or ``True`` for the env's own ``safety`` config) the
-policy reads the mask rows and scores in its :class:`~mixedtraffic.policies.PolicyInput`; a
-learned policy that honours them picks among the safe actions itself, and the actions of any other
-policy are replaced where unsafe. Without it the env's own mask, if configured, only scores.
+**The mask at test time** (Algorithm 3, :mod:`mixedtraffic.safety.selection`): with ``mask``
+given (a :class:`~mixedtraffic.safety.SafetyMask`, or ``True`` for the env's own ``safety``
+config) the policy reads the mask rows and scores in its
+:class:`~mixedtraffic.policies.PolicyInput`; a learned policy that honours them selects among the
+safe actions by Q itself (``select_action``), and the actions of any other policy are replaced
+where unsafe (``replace_unsafe``). Without it the env's own mask, if configured, only scores.
+The wrapper :class:`~mixedtraffic.safety.SafeActions` and ``SafeDQN``'s training apply the same
+rules outside this loop.
 
 The policy is anything :func:`mixedtraffic.policies.as_policy` accepts.
 """
@@ -34,7 +37,8 @@ from mixedtraffic.env.config import safety_mask
 from mixedtraffic.evaluation.records import CLASS_COLOURS, Frame, Rollout, StepRecord
 from mixedtraffic.observations.registry import policy_observation
 from mixedtraffic.policies.protocol import PolicyInput, as_policy
-from mixedtraffic.safety.mask import Intervention, SafetyAssessment, SafetyMask, apply_safety
+from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
+from mixedtraffic.safety.selection import Intervention, replace_unsafe
 
 __all__ = ["check_observation", "run_rollout", "vehicle_class"]
 
@@ -190,7 +194,7 @@ def _decide(
 
     A policy that honours the mask reads its rows and scores and picks among the safe actions;
     the interventions are then the actions it gave up (its ``propose``). Any other policy's
-    unsafe actions are replaced (:func:`~mixedtraffic.safety.apply_safety`).
+    unsafe actions are replaced (:func:`~mixedtraffic.safety.selection.replace_unsafe`).
     """
     if assessment is None:
         state = PolicyInput(scene, observations, np.ones((scene.agents.size, ACTIONS_COUNT), bool))
@@ -199,7 +203,7 @@ def _decide(
     state = PolicyInput(scene, observations, assessment.mask, assessment.scores)
     chosen = tuple(int(a) for a in actor.act(state))
     if not getattr(actor, "honours_mask", False):
-        replaced, replacements = apply_safety(chosen, assessment)
+        replaced, replacements = replace_unsafe(chosen, assessment)
         return chosen, tuple(int(a) for a in replaced), replacements
     propose = getattr(actor, "propose", None)
     proposed = propose(state) if callable(propose) else None

@@ -48,7 +48,7 @@ from torch.nn import functional as F
 
 from mixedtraffic.learning.extractors import extractor_for
 from mixedtraffic.learning.replay import BalancedReplayBuffer
-from mixedtraffic.safety.mask import select_action
+from mixedtraffic.safety.selection import select_action
 
 __all__ = ["PAPER_HYPERPARAMETERS", "SafeDQN"]
 
@@ -372,7 +372,7 @@ class SafeDQN(DQN):
         proposed = preference.argmax(axis=1)
         # the proposal ranks first in `preference`, so a safe proposal is kept; an unsafe one
         # becomes the best safe action by the same preference (random or greedy)
-        executed = np.asarray(select_action(preference, masks, scores, mode="test"))
+        executed = np.asarray(select_action(preference, masks, scores))
         return proposed, executed
 
     def _sample_action(

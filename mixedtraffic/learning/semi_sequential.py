@@ -30,7 +30,7 @@ from torch import nn
 
 from mixedtraffic.env.core import MixedTrafficEnv
 from mixedtraffic.learning.dqn import SafeDQN
-from mixedtraffic.safety.mask import select_action
+from mixedtraffic.safety.selection import select_action
 from mixedtraffic.views.training import TrainingView
 
 __all__ = ["FrozenPartners", "RotationCallback", "SemiSequentialTrainer", "StopAfterEpisodes"]
@@ -62,7 +62,7 @@ class FrozenPartners:
             executed = proposed
         else:
             rows = list(agents)
-            executed = select_action(q, assessment.mask[rows], assessment.scores[rows], mode="test")
+            executed = select_action(q, assessment.mask[rows], assessment.scores[rows])
         self.last_proposed = {int(j): int(a) for j, a in zip(agents, proposed, strict=True)}
         return [int(a) for a in executed]
 

@@ -28,7 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from mixedtraffic.safety.mask import select_action
+from mixedtraffic.safety.selection import select_action
 from mixedtraffic.scene import Scene
 
 __all__ = ["Policy", "PolicyInput", "PredictPolicy", "ScenePolicy", "as_policy", "is_learned"]
@@ -109,7 +109,7 @@ class PredictPolicy:
         masks = state.action_masks if self._takes_masks else None
         if self._q_network:  # Algorithm 3's test rule on one forward pass for all AVs
             scores = state.safety_scores if state.safety_scores is not None else state.action_masks.astype(float)
-            return tuple(int(a) for a in select_action(self._q(state), state.action_masks, scores, mode="test"))
+            return tuple(int(a) for a in select_action(self._q(state), state.action_masks, scores))
         if self._batched:  # one forward pass for all AVs
             return self._actions(np.stack(state.observations), masks)
         return tuple(

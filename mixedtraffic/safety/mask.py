@@ -47,9 +47,8 @@ action after which no action is safe is unsafe itself.
 The action is unsafe when its score is below ``threshold``; ``threshold = 0`` means no
 prioritizer.
 
-Algorithm 3 (which action to execute) is :func:`select_action`: in training ε-random or greedy
-among the safe actions, in test greedy among the safe actions, never "the safest action" while a
-safe greedy one exists; if every action is unsafe, the one with the highest score.
+Algorithm 3 (which action to execute, given this verdict) is in
+:mod:`mixedtraffic.safety.selection`.
 """
 
 from __future__ import annotations
@@ -61,7 +60,6 @@ import numpy as np
 from highway_env.vehicle.controller import ControlledVehicle
 
 from mixedtraffic.actions import (
-    ACTIONS,
     ACTIONS_COUNT,
     DEFAULT_TARGET_SPEEDS,
     FASTER,
@@ -81,11 +79,8 @@ __all__ = [
     "LANE_RIGHT",
     "OTHERS",
     "SLOWER",
-    "Intervention",
     "SafetyAssessment",
     "SafetyMask",
-    "apply_safety",
-    "select_action",
 ]
 
 Others = Literal["reactive", "constant", "idm"]
@@ -109,30 +104,6 @@ class SafetyAssessment:
     def all_unsafe(self) -> np.ndarray:
         """(N,) True for agents with no safe action (Algorithm 3 falls back on the score)."""
         return np.asarray(~self.mask.any(axis=1))
-
-
-@dataclass(frozen=True)
-class Intervention:
-    """One action the mask replaced: what the learner stores as ``(s, a_unsafe, r_unsafe, done)``.
-
-    :param agent: agent index (position in ``Scene.agents``)
-    :param original: the unsafe meta-action the policy chose
-    :param original_score: its safety score [s]
-    :param replacement: the meta-action executed instead
-    :param replacement_score: the replacement's safety score [s]
-    """
-
-    agent: int
-    original: int
-    original_score: float
-    replacement: int
-    replacement_score: float
-
-    def __str__(self) -> str:
-        return (
-            f"agent {self.agent}: {ACTIONS[self.original]} (TTC {self.original_score:.2f} s)"
-            f" -> {ACTIONS[self.replacement]} (TTC {self.replacement_score:.2f} s)"
-        )
 
 
 MAX_HORIZON = 60.0  # [s] the longest prediction horizon
@@ -164,6 +135,7 @@ class SafetyMask:
         :mod:`~mixedtraffic.safety.kernel`: the same scores as the numpy path, about 4 times
         faster, compiled on first use (about 2 s, once: it is cached on disk). False: numpy only
 
+    >>> from mixedtraffic.actions import ACTIONS
     >>> from mixedtraffic.scene import AV, HV, make_scene
     >>> scene = make_scene([[0, 4], [45, 4]], [30, 20], [AV, HV])  # 40 m gap, closing at 10 m/s
     >>> verdict = SafetyMask(threshold=1.5).evaluate(scene)
@@ -601,96 +573,3 @@ def _predict_constant(scene: Scene, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
     x = scene.position[:, 0][:, None] + np.where(crashed, v0 * (1 - np.exp(-t)), v0 * t)
     v = np.where(crashed, v0 * np.exp(-t), v0 * np.ones_like(t))
     return x, v
-
-
-# -- Algorithm 3 -------------------------------------------------------------------------------
-
-
-def select_action(
-    q_values: np.ndarray,
-    mask: np.ndarray,
-    scores: np.ndarray,
-    *,
-    mode: Literal["train", "test"],
-    epsilon: float = 0.0,
-    rng: np.random.Generator | None = None,
-) -> np.ndarray:
-    """Algorithm 3: the meta-action to execute for each agent.
-
-    * ``mode="train"``: with probability ε a uniformly random safe action, otherwise the safe
-      action with the highest Q-value;
-    * ``mode="test"``: the safe action with the highest Q-value (ε is ignored);
-    * an agent with no safe action takes the one with the highest score (ties: highest Q).
-
-    The safest action is never preferred to a safe greedy one.
-
-    :param q_values: (N, 5) or (5,) action values (any preference, higher is better)
-    :param mask: same shape, True = safe
-    :param scores: same shape, safety scores [s]
-    :param mode: "train" or "test"
-    :param epsilon: exploration probability ε in [0, 1], used in training
-    :param rng: random generator for ε-exploration (required when ``mode="train"`` and ε > 0)
-    :return: (N,) actions, or a 0-d array for 1-d input
-    """
-    if mode not in ("train", "test"):
-        raise ValueError(f"mode={mode!r} must be 'train' or 'test'")
-    if not 0.0 <= epsilon <= 1.0:
-        raise ValueError(f"epsilon={epsilon!r} must lie in [0, 1]")
-    q = np.atleast_2d(np.asarray(q_values, dtype=float))
-    safe = np.atleast_2d(np.asarray(mask, dtype=bool))
-    score = np.atleast_2d(np.asarray(scores, dtype=float))
-    if not q.shape == safe.shape == score.shape:
-        raise ValueError(
-            f"q_values {q.shape}, mask {safe.shape} and scores {score.shape} must have one shape"
-        )
-    greedy = np.where(safe, q, -np.inf).argmax(axis=1)
-    if mode == "train" and epsilon > 0:
-        if rng is None:
-            raise ValueError("rng must be a numpy Generator when mode='train' and epsilon > 0")
-        noise = np.where(safe, rng.random(safe.shape), -1.0)
-        explore = rng.random(q.shape[0]) < epsilon
-        greedy = np.where(explore, noise.argmax(axis=1), greedy)
-    best_score = score.max(axis=1, keepdims=True)
-    fallback = np.where(score == best_score, q, -np.inf).argmax(axis=1)
-    chosen = np.where(safe.any(axis=1), greedy, fallback)
-    return chosen.reshape(np.shape(q_values)[:-1])
-
-
-def apply_safety(
-    actions: np.ndarray | tuple[int, ...] | list[int],
-    assessment: SafetyAssessment,
-    preference: tuple[int, ...] = (IDLE, SLOWER, FASTER, LANE_LEFT, LANE_RIGHT),
-) -> tuple[np.ndarray, tuple[Intervention, ...]]:
-    """Keep each agent's action if safe, else replace it by Algorithm 3 in test mode.
-
-    With no Q-values at hand (a hand-written or random policy), the chosen action ranks first
-    and the others follow ``preference``.
-
-    :param actions: (N,) meta-actions chosen by the policy
-    :param assessment: the mask's verdict on the current scene
-    :param preference: order in which replacements are preferred
-    :return: the executed actions (N,) and one :class:`Intervention` per replaced action
-    """
-    chosen = np.asarray(actions, dtype=int).reshape(-1)
-    if chosen.shape[0] != assessment.mask.shape[0]:
-        raise ValueError(
-            f"actions has {chosen.shape[0]} entries, expected {assessment.mask.shape[0]}"
-        )
-    if sorted(preference) != list(range(ACTIONS_COUNT)):
-        raise ValueError(f"preference={preference!r} must order all of 0..{ACTIONS_COUNT - 1}")
-    rank = np.empty(ACTIONS_COUNT)
-    rank[list(preference)] = -np.arange(ACTIONS_COUNT, dtype=float)
-    q = np.repeat(rank[None, :], chosen.size, axis=0)
-    q[np.arange(chosen.size), chosen] = 1.0
-    executed = select_action(q, assessment.mask, assessment.scores, mode="test")
-    interventions = tuple(
-        Intervention(
-            agent=int(i),
-            original=int(chosen[i]),
-            original_score=float(assessment.scores[i, chosen[i]]),
-            replacement=int(executed[i]),
-            replacement_score=float(assessment.scores[i, executed[i]]),
-        )
-        for i in np.flatnonzero(executed != chosen)
-    )
-    return executed, interventions

@@ -2,8 +2,8 @@
 
 Before each step the wrapper reads the env's scene (``env.unwrapped.scene()``), scores every
 agent's meta-actions with a :class:`~mixedtraffic.safety.SafetyMask` (minimum predicted
-time-to-collision, ``TTC = gap / closing speed``), and replaces each unsafe action as Algorithm 3
-does in test mode. What it replaced is returned in ``info["safety_interventions"]``.
+time-to-collision, ``TTC = gap / closing speed``), and replaces each unsafe action
+(:func:`~mixedtraffic.safety.selection.replace_unsafe`, the rule for actions without Q-values). What it replaced is returned in ``info["safety_interventions"]``.
 """
 
 from __future__ import annotations
@@ -13,17 +13,8 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from mixedtraffic.safety.mask import (
-    FASTER,
-    IDLE,
-    LANE_LEFT,
-    LANE_RIGHT,
-    SLOWER,
-    Intervention,
-    SafetyAssessment,
-    SafetyMask,
-    apply_safety,
-)
+from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
+from mixedtraffic.safety.selection import REPLACEMENT_ORDER, Intervention, replace_unsafe
 
 __all__ = ["SafeActions"]
 
@@ -48,7 +39,7 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
         self,
         env: gym.Env[Any, Any],
         mask: SafetyMask | None = None,
-        preference: tuple[int, ...] = (IDLE, SLOWER, FASTER, LANE_LEFT, LANE_RIGHT),
+        preference: tuple[int, ...] = REPLACEMENT_ORDER,
     ) -> None:
         super().__init__(env)
         if not callable(getattr(env.unwrapped, "scene", None)):
@@ -73,7 +64,7 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
     ) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Replace the unsafe actions, then step the env with the executed ones."""
         assessment = self.assess()
-        executed, interventions = apply_safety(action, assessment, self.preference)
+        executed, interventions = replace_unsafe(action, assessment, self.preference)
         self.last_assessment, self.last_interventions = assessment, interventions
         self.interventions_count += len(interventions)
         self.decisions_count += executed.size
