@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.safety import OTHERS, SLOWER, SafetyMask, replace_unsafe
 from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
 
@@ -103,7 +104,7 @@ def make_env(scenario: str) -> Any:
     import mixedtraffic  # noqa: F401  (registers the ids)
 
     env_id = f"mixedtraffic/{scenario}-v0"
-    defaults = gym.make(env_id).unwrapped.default_config()  # type: ignore[attr-defined]
+    defaults = multi_agent_env(gym.make(env_id)).default_config()
     config: dict[str, Any] = {"behaviour": "aggressive"}
     if "fast" in defaults:
         config["fast"] = True

@@ -21,11 +21,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # vocabulary and data every stage reads; the human drivers and the road
     ("_version", "registry", "actions", "validation", "scene", "traffic", "traffic.behaviours", "traffic.road"),
     # the stages of the method: scenarios and the exact speed-ups, observations, rewards, the mask
-    # (and its wrapper), scripted policies, the driver classifier
+    # (and its wrapper), scripted policies
     ("traffic.scenarios", "traffic.scenarios.*", "sim", "sim.*", "observations", "observations.*", "rewards",
-     "rewards.*", "safety", "safety.*", "policies", "policies.*", "evaluation.classify"),  # fmt: skip
+     "rewards.*", "safety", "safety.*", "policies", "policies.*"),  # fmt: skip
     ("env", "env.*"),  # the env
-    ("views", "views.*", "evaluation", "evaluation.*"),  # learner, training and PettingZoo views; evaluation
+    # learner, training and PettingZoo views; evaluation (the driver classifier included)
+    ("views", "views.*", "evaluation", "evaluation.*"),
     ("learning", "learning.*"),  # SafeDQN, replay, semi-sequential training, checkpoints
     ("viz", "viz.*", "experiments", "experiments.*", "checkpoints"),  # what reads rollouts and runs
     ("", "cli", "cli.*"),  # the package's front door and the command line

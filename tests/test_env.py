@@ -10,6 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import mixedtraffic  # noqa: F401  (registers the ids)
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
 from mixedtraffic.safety import SafetyMask
 from mixedtraffic.scene import AV, HV, MISSION
@@ -395,3 +396,32 @@ def test_a_config_that_fits_the_road_fits_it_for_every_seed(scenario: str, spawn
         for seed in range(30):
             env.reset(seed=seed)  # never "too many vehicles" for an unlucky seed
     assert refused and accepted  # the range straddles the capacity
+
+
+@pytest.mark.parametrize("scenario", ["merge", "exit"])
+def test_a_scenario_needs_only_the_config_random_generator_and_road_of_its_host(scenario: str) -> None:
+    """A stand-in host with the three things of ``ScenarioHost`` gets the env's own traffic."""
+    from types import SimpleNamespace
+
+    from gymnasium.utils.seeding import np_random
+
+    from mixedtraffic.traffic.behaviours import resolve_behaviour, sample_behaviours
+
+    env = make(scenario)
+    env.reset(seed=3)
+    multi_agent = multi_agent_env(env)
+    host = SimpleNamespace(config=dict(multi_agent.config), np_random=np_random(3)[0], road=None)
+    host.road = multi_agent.scenario.make_road(host)
+    behaviours = sample_behaviours(
+        resolve_behaviour(host.config["behaviour"]), host.config["humans_count"], host.np_random
+    )
+    avs, humans, mission = multi_agent.scenario.make_vehicles(host, behaviours)
+    np.testing.assert_allclose([v.position for v in avs], [v.position for v in multi_agent.agents_vehicles])
+    assert [h.behaviour for h in humans] == [v.behaviour for v in multi_agent.road.vehicles if isinstance(v, HumanDriver) and v is not multi_agent.mission_vehicle]
+    np.testing.assert_allclose(mission.position, multi_agent.mission_vehicle.position)
+
+
+def test_multi_agent_env_names_what_a_foreign_env_wraps() -> None:
+    assert isinstance(multi_agent_env(make("merge")), mixedtraffic.MixedTrafficEnv)
+    with pytest.raises(TypeError, match="must wrap a MixedTrafficEnv.*CartPoleEnv"):
+        multi_agent_env(gym.make("CartPole-v1"))

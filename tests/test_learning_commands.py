@@ -20,6 +20,7 @@ from mixedtraffic.cli.learning import (
     add_train_parser,
     training_config,
 )
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.evaluation.metrics import evaluate
 from mixedtraffic.learning import training
 from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
@@ -50,7 +51,7 @@ def test_trained_model_predicts_the_same_after_save_and_reload(tmp_path: Path) -
     observations, _ = env.reset(seed=0)
     for _ in range(3):
         batches.append(np.stack(observations))
-        masks.append(env.unwrapped.action_masks())  # type: ignore[attr-defined]
+        masks.append(multi_agent_env(env).action_masks())
         observations, *_ = env.step((3, 4))
     batch, mask = np.concatenate(batches), np.concatenate(masks)
     before, _ = trainer.model.predict(batch, deterministic=True, action_masks=mask)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.policies import Blocking, DrivingFast, Escorting, GapOpening, KeepHeadway
 from mixedtraffic.scene import AV, HV, MISSION, Scene, make_scene
 
@@ -147,7 +148,7 @@ def mission_status(policy: object, seed: int, scenario: str) -> str:
     from mixedtraffic.evaluation.metrics import run_episode
 
     env = gym.make(f"mixedtraffic/{scenario}-v0", config={"behaviour": "aggressive"})
-    record = run_episode(env.unwrapped, policy, seed, safe=True)  # type: ignore[arg-type]
+    record = run_episode(multi_agent_env(env), policy, seed, safe=True)
     env.close()
     return record.mission
 

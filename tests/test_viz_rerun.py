@@ -11,6 +11,7 @@ import pytest
 import mixedtraffic
 from mixedtraffic.actions import ACTIONS
 from mixedtraffic.cli import main
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.policies import PolicyInput, PredictPolicy, Yielding, as_policy
 from mixedtraffic.safety import SafetyMask
@@ -125,7 +126,7 @@ def test_predict_policy_gets_each_observation_and_mask() -> None:
     unmasked = run_rollout(env, Model(), seed=0, substeps=False)  # no mask applied: all actions allowed
     assert len(calls) == 3 * len(unmasked.steps) and all(c[1].all() for c in calls)
     observations, info = env.reset(seed=0)
-    state = PolicyInput(env.unwrapped.scene(), tuple(observations), np.ones((3, 5), bool))  # type: ignore[attr-defined]
+    state = PolicyInput(multi_agent_env(env).scene(), tuple(observations), np.ones((3, 5), bool))
     assert tuple(as_policy(Yielding()).act(state)) == Yielding()(state.scene)
     with pytest.raises(TypeError, match="policy"):
         as_policy(42)

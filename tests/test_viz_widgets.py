@@ -9,6 +9,7 @@ import pytest
 
 matplotlib.use("Agg")
 
+from mixedtraffic.env import multi_agent_env  # noqa: E402
 from mixedtraffic.policies import Blocking, Yielding  # noqa: E402
 from mixedtraffic.viz import widgets  # noqa: E402
 from mixedtraffic.viz.compare import compare_policies, mean_table, share_table  # noqa: E402
@@ -27,7 +28,7 @@ def test_settings_make_the_env_config_and_the_mask() -> None:
     assert mask is not None and mask.threshold == 2.0 and mask.target_speeds[0] == 10.0
     assert widgets.PanelSettings(threshold=0.0).mask() is None
     env = settings.make_env()
-    assert env.unwrapped.config["behaviour"] == {"lateral": 0.2, "longitudinal": 0.9}  # type: ignore[attr-defined]
+    assert multi_agent_env(env).config["behaviour"] == {"lateral": 0.2, "longitudinal": 0.9}
 
 
 @pytest.mark.parametrize(

@@ -69,6 +69,7 @@ def demo(args: argparse.Namespace) -> int:
 
     from mixedtraffic import checkpoints
     from mixedtraffic.env.config import safety_mask
+    from mixedtraffic.env.core import multi_agent_env
     from mixedtraffic.evaluation.metrics import evaluate
     from mixedtraffic.viz.rerun import record_rollout
 
@@ -93,7 +94,7 @@ def demo(args: argparse.Namespace) -> int:
         rows.append(_demo_row(name, report))
         summaries.append({"policy": name, **report.summary()})
         env = gym.make(config.env_id, config=env_config)
-        mask = safety_mask(env.unwrapped.config, args.threshold)  # type: ignore[attr-defined]
+        mask = safety_mask(multi_agent_env(env).config, args.threshold)
         path = out / f"{name}-seed{args.seed}.rrd"
         rollout = record_rollout(env, model, path, seed=args.seed, mask=mask)
         env.close()

@@ -42,19 +42,21 @@ from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards.svo import RewardContext, default_reward
 from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
+from mixedtraffic.sim.road import FAST_CLASSES, reachable_side_lanes
 from mixedtraffic.traffic.behaviours import (
     HumanDriver,
     resolve_behaviour,
     sample_behaviours,
 )
 from mixedtraffic.traffic.scenarios import (
+    PLAIN_CLASSES,
     MissionDriver,
     MissionStatus,
     Scenario,
     scenario_from_name,
 )
 
-__all__ = ["ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "av_crashed"]
+__all__ = ["ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "av_crashed", "multi_agent_env"]
 
 
 def av_crashed(info: Mapping[str, Any]) -> bool:
@@ -180,9 +182,7 @@ class MixedTrafficEnv(AbstractEnv):
 
     def _reset(self) -> None:
         config = self.config
-        from mixedtraffic.sim.road import FAST_CLASSES  # exact fast subclasses
-        from mixedtraffic.traffic.scenarios import PLAIN_CLASSES  # highway-env's own paths
-
+        # the exact fast subclasses, or highway-env's own paths
         classes = FAST_CLASSES if config["fast"] else PLAIN_CLASSES
         self.scenario: Scenario = scenario_from_name(
             config["scenario"],
@@ -383,8 +383,6 @@ class MixedTrafficEnv(AbstractEnv):
         network = self.road.network
         restricted: set[tuple[str, str, int]] = getattr(self.road, "restricted_lanes", set())
         slot = self.scenario.lane_slot
-        from mixedtraffic.sim.road import reachable_side_lanes  # one array test for all vehicles
-
         sides = reachable_side_lanes(self.road, restricted) if self.config["fast"] else None
         agents = {id(v) for v in self.agents_vehicles}
         kind: list[int] = []
@@ -441,3 +439,17 @@ class MixedTrafficEnv(AbstractEnv):
     def humans(self) -> list[HumanDriver]:
         """The HVs, the mission HV included."""
         return [v for v in self.road.vehicles if isinstance(v, HumanDriver)]
+
+
+def multi_agent_env(env: gym.Env[Any, Any]) -> MixedTrafficEnv:
+    """The :class:`MixedTrafficEnv` behind gymnasium's wrappers (``gym.make`` adds a few).
+
+    :raises TypeError: if ``env`` does not wrap a mixed-traffic env (naming what it wraps)
+    """
+    unwrapped = env.unwrapped
+    if not isinstance(unwrapped, MixedTrafficEnv):
+        raise TypeError(
+            f"env={env!r} must wrap a MixedTrafficEnv (gym.make('mixedtraffic/merge-v0'), ...); "
+            f"it wraps a {type(unwrapped).__name__}"
+        )
+    return unwrapped

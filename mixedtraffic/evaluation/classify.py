@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.actions import IDLE
+from mixedtraffic.env.core import multi_agent_env
 from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.scene import HV, MISSION, Scene
 from mixedtraffic.traffic.behaviours import DriverBehaviour
@@ -169,15 +170,16 @@ def simulate_styles(
             **(config or {}),
         },
     )
-    idle = tuple([IDLE] * len(env.action_space))  # type: ignore[arg-type]
+    multi_agent = multi_agent_env(env)
+    idle = tuple([IDLE] * len(multi_agent.action_space))
     rows = []
     for episode in range(episodes):
         env.reset(seed=seed + episode)
-        scenes = [env.unwrapped.scene()]  # type: ignore[attr-defined]
+        scenes = [multi_agent.scene()]
         truncated = False
         while not truncated:
             _, _, _, truncated, _ = env.step(idle)
-            scenes.append(env.unwrapped.scene())  # type: ignore[attr-defined]
+            scenes.append(multi_agent.scene())
         rows.append(style_estimates(scenes, dt=1.0 / policy_frequency).features())
     env.close()
     return np.concatenate(rows)

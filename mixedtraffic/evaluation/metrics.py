@@ -32,7 +32,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv, multi_agent_env
 from mixedtraffic.evaluation.records import EpisodeRecord, episode_record
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.observations.registry import env_config_for
@@ -238,7 +238,7 @@ def evaluate(
     policy = as_policy(policy)  # once, not at every episode
     apply = is_learned(policy) if safe is None else safe
     env = gym.make(env_id, config=env_config_for(policy, config))
-    multi_agent: MixedTrafficEnv = env.unwrapped  # type: ignore[assignment]
+    multi_agent = multi_agent_env(env)
     indices: Iterable[int] = range(episodes)
     if progress:
         from tqdm.auto import tqdm

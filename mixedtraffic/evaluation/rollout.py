@@ -34,6 +34,7 @@ import numpy as np
 
 from mixedtraffic.actions import ACTIONS_COUNT
 from mixedtraffic.env.config import safety_mask
+from mixedtraffic.env.core import MixedTrafficEnv, multi_agent_env
 from mixedtraffic.evaluation.records import CLASS_COLOURS, Frame, Rollout, StepRecord
 from mixedtraffic.observations.registry import policy_observation
 from mixedtraffic.policies.protocol import PolicyInput, as_policy
@@ -70,7 +71,7 @@ def vehicle_class(vehicle: Any, env: Any) -> str:
     return name if name in CLASS_COLOURS else "other"
 
 
-def _frame(env: Any, step: int) -> Frame:
+def _frame(env: MixedTrafficEnv, step: int) -> Frame:
     vehicles = env.road.vehicles
     return Frame(
         time=env.steps / env.config["simulation_frequency"],
@@ -102,7 +103,7 @@ def run_rollout(
     :raises ValueError: if a learned policy reads another observation than the env gives
     """
     actor = as_policy(policy)
-    unwrapped: Any = env.unwrapped
+    unwrapped = multi_agent_env(env)
     check_observation(policy, unwrapped.config.get("observation"))
     reset = getattr(actor, "reset", None)
     if callable(reset):
@@ -165,7 +166,7 @@ def run_rollout(
     return rollout
 
 
-def _new_rollout(unwrapped: Any, seed: int, shown: SafetyMask | None) -> Rollout:
+def _new_rollout(unwrapped: MixedTrafficEnv, seed: int, shown: SafetyMask | None) -> Rollout:
     """An empty record of the episode the env was just reset to (``shown``: the mask that scores)."""
     vehicles = list(unwrapped.road.vehicles)
     return Rollout(

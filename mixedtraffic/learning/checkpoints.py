@@ -43,6 +43,7 @@ import torch as th
 from mixedtraffic._version import __version__
 from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
+from mixedtraffic.views.learner import LearnerView
 
 if TYPE_CHECKING:
     from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
@@ -252,8 +253,6 @@ _PLAIN_FIELDS = ("num_timesteps", "completed_episodes", "exploration_rate", "int
 
 def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
     """A SafeDQN rebuilt from the card, with the weights of ``model.zip``; nothing is unpickled."""
-    from mixedtraffic.views.learner import LearnerView
-
     path = folder / MODEL
     try:
         config = TrainingConfig.from_json(card["config"])

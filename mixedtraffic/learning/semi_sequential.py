@@ -28,7 +28,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from torch import nn
 
-from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv, multi_agent_env
 from mixedtraffic.learning.dqn import SafeDQN
 from mixedtraffic.safety.selection import select_action
 from mixedtraffic.views.training import TrainingView
@@ -136,7 +136,7 @@ class SemiSequentialTrainer:
         self.rotation_steps = rotation_steps
         self.share_experience = share_experience
         self.env = gym.make(env_id, config=self.config)
-        self.multi_agent: MixedTrafficEnv = self.env.unwrapped  # type: ignore[assignment]
+        self.multi_agent: MixedTrafficEnv = multi_agent_env(self.env)
         self.partners = FrozenPartners(nn.Identity(), self.multi_agent, kwargs.get("safety", True))
         self.view = TrainingView(self.env, 0, self.partners, record_partners=share_experience)
         self.model = SafeDQN(env=self.view, share_experience=share_experience, seed=seed, **kwargs)

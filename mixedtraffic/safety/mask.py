@@ -68,6 +68,7 @@ from mixedtraffic.actions import (
     LANE_RIGHT,
     SLOWER,
 )
+from mixedtraffic.safety.kernel import ttc_scores
 from mixedtraffic.scene import AV, Scene
 from mixedtraffic.traffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.validation import increasing_speeds, is_finite_number
@@ -352,8 +353,6 @@ class SafetyMask:
         lane_width: float,
     ) -> np.ndarray:
         """:meth:`_scores` for "reactive" and "constant", by :func:`~mixedtraffic.safety.kernel.ttc_scores`."""
-        from mixedtraffic.safety.kernel import ttc_scores
-
         x_c, v_c = _predict_constant(scene, t)
         if self.others == "reactive":
             follower = self._followers(scene, ego, new_lane)

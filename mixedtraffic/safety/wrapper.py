@@ -8,6 +8,7 @@ time-to-collision, ``TTC = gap / closing speed``), and replaces each unsafe acti
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -15,6 +16,7 @@ import numpy as np
 
 from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
 from mixedtraffic.safety.selection import REPLACEMENT_ORDER, Intervention, replace_unsafe
+from mixedtraffic.scene import Scene
 
 __all__ = ["SafeActions"]
 
@@ -42,8 +44,10 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
         preference: tuple[int, ...] = REPLACEMENT_ORDER,
     ) -> None:
         super().__init__(env)
-        if not callable(getattr(env.unwrapped, "scene", None)):
+        scene = getattr(env.unwrapped, "scene", None)
+        if not callable(scene):
             raise TypeError(f"env={env!r} must provide scene() on its unwrapped env")
+        self._scene: Callable[[], Scene] = scene
         self.mask = mask if mask is not None else SafetyMask()
         self.preference = preference
         self.last_assessment: SafetyAssessment | None = None
@@ -53,7 +57,7 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
 
     def assess(self) -> SafetyAssessment:
         """Score the env's current scene."""
-        return self.mask.evaluate(self.env.unwrapped.scene())  # type: ignore[attr-defined]
+        return self.mask.evaluate(self._scene())
 
     def action_masks(self) -> np.ndarray:
         """(N, 5) True = safe, sb3-contrib's convention."""

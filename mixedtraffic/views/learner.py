@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from mixedtraffic.actions import ACTIONS, IDLE
-from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv, multi_agent_env
 
 __all__ = ["IDLE", "LearnerView", "PartnerPolicy", "idle_partners", "meta_action"]
 
@@ -63,7 +63,7 @@ class LearnerView(gym.Env[np.ndarray, int]):
         partner_policy: PartnerPolicy | None = None,
     ) -> None:
         self.env = env
-        self.multi_agent: MixedTrafficEnv = env.unwrapped  # type: ignore[assignment]
+        self.multi_agent: MixedTrafficEnv = multi_agent_env(env)
         self.agents_count = len(env.action_space)  # type: ignore[arg-type]
         self.learner = learner
         self.partner_policy: PartnerPolicy = partner_policy or idle_partners

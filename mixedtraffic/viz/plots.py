@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
+from mixedtraffic.actions import ACTIONS
 from mixedtraffic.evaluation.records import CLASS_COLOURS, Rollout
 
 __all__ = [
@@ -294,8 +295,6 @@ def safety_scores(
 
     Scores above ``cap`` (default: the mask's horizon), inf included, are drawn at ``cap``.
     """
-    from mixedtraffic.actions import ACTIONS
-
     fig, ax = _axes(ax, (8, 3))
     records = [r for r in rollout.steps if r.safety_scores is not None]
     top = cap or rollout.safety_horizon or 10.0

@@ -33,6 +33,7 @@ import gymnasium as gym
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
+from mixedtraffic import checkpoints
 from mixedtraffic.env.config import safety_mask
 from mixedtraffic.evaluation.records import Rollout
 from mixedtraffic.evaluation.rollout import run_rollout
@@ -95,15 +96,11 @@ def available_policies() -> list[str]:
 
 @cache
 def _shipped(name: str) -> Any:
-    from mixedtraffic import checkpoints
-
     return checkpoints.pretrained(name)
 
 
 def _register_shipped() -> dict[str, str]:
     """Offer every shipped checkpoint as "<social|egoistic> (<scenario>)"; loaded on first use."""
-    from mixedtraffic import checkpoints
-
     labels = {}
     for name in checkpoints.list_pretrained():
         scenario, _, kind = name.partition("-")

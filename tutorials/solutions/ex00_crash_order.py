@@ -22,6 +22,7 @@ from typing import Any
 import gymnasium as gym
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.viz.traffic import RandomPolicy
 
 
@@ -49,12 +50,12 @@ def crash_log(seed: int, config: dict[str, Any] | None = None, policy: Any = Non
     policy = policy if policy is not None else RandomPolicy(seed)
     try:
         _, info = env.reset(seed=seed)
-        scene = env.unwrapped.scene()  # type: ignore[attr-defined]
+        scene = multi_agent_env(env).scene()
         agent_ids = tuple(scene.ids[int(slot)] for slot in scene.agents)
         crash_step: dict[str, int] = {}
         step, done = 0, False
         while not done:
-            _, _, terminated, truncated, info = env.step(policy(env.unwrapped.scene()))  # type: ignore[attr-defined]
+            _, _, terminated, truncated, info = env.step(policy(multi_agent_env(env).scene()))
             step += 1
             for vid in info["crashed"]:
                 crash_step.setdefault(vid, step)

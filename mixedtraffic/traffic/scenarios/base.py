@@ -30,7 +30,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from highway_env.road.road import LaneIndex, Road
@@ -40,9 +40,6 @@ from highway_env.vehicle.kinematics import Vehicle
 from mixedtraffic.traffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.traffic.road import MixedRoad
 
-if TYPE_CHECKING:
-    from mixedtraffic.env.core import MixedTrafficEnv
-
 __all__ = [
     "MISSION_LANE_ENDS",
     "AutonomousVehicle",
@@ -51,6 +48,7 @@ __all__ = [
     "MissionLaneEnd",
     "MissionStatus",
     "Scenario",
+    "ScenarioHost",
     "SimulationClasses",
     "SpawnPlan",
     "plan_avs_ahead",
@@ -536,6 +534,27 @@ def plan_avs_ahead(
     )
 
 
+class ScenarioHost(Protocol):
+    """What a scenario reads from the env that hosts it (:class:`~mixedtraffic.env.MixedTrafficEnv`
+    is one): its config, its seeded random generator (every draw of the spawning) and, once
+    :meth:`Scenario.make_road` has built it, its road."""
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The env config (``controlled_vehicles``, ``spawn``, ``initial_speed``, ...)."""
+        ...
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's seeded generator."""
+        ...
+
+    @property
+    def road(self) -> Road:
+        """The road the vehicles are placed on."""
+        ...
+
+
 class Scenario(Protocol):
     """What :class:`~mixedtraffic.env.MixedTrafficEnv` needs from a scenario."""
 
@@ -545,12 +564,12 @@ class Scenario(Protocol):
         """Raise a ValueError naming the keys to change if some seed's traffic would not fit."""
         ...
 
-    def make_road(self, env: MixedTrafficEnv) -> Road:
+    def make_road(self, env: ScenarioHost) -> Road:
         """Build the road network, with ``road.restricted_lanes`` set."""
         ...
 
     def make_vehicles(
-        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+        self, env: ScenarioHost, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         """Place the AVs, the HVs (one behaviour each, the last for the mission HV)."""
         ...
@@ -589,7 +608,7 @@ class HighwayScenario:
         self.mission_behaviour = mission_behaviour
         self.mission_start = self.MISSION_START  # [m] mean starting abscissa of the mission HV
 
-    def make_road_of(self, env: MixedTrafficEnv, network: Any) -> MixedRoad:
+    def make_road_of(self, env: ScenarioHost, network: Any) -> MixedRoad:
         """The road on ``network``, with the env's ``neighbour_search`` and trajectory recording."""
         return self.classes.road(
             network=network,
@@ -598,7 +617,7 @@ class HighwayScenario:
             neighbour_search=env.config["neighbour_search"],
         )
 
-    def mission_start_x(self, env: MixedTrafficEnv) -> float:
+    def mission_start_x(self, env: ScenarioHost) -> float:
         """The mission HV's jittered starting abscissa [m]: ``mission_start + U(-10, 10)``."""
         return float(self.mission_start + env.np_random.uniform(-MISSION_JITTER, MISSION_JITTER))
 
@@ -616,9 +635,9 @@ class HighwayScenario:
         fits for every seed.
         """
         if config["spawn"] == "avs_ahead":
-            view = SimpleNamespace(config=config)
+            view = SimpleNamespace(config=config)  # avs_ahead_front reads only the host's config
             fronts = [
-                self.avs_ahead_front(view, x, v)  # type: ignore[arg-type]
+                self.avs_ahead_front(view, x, v)
                 for x in (self.mission_start - MISSION_JITTER, self.mission_start + MISSION_JITTER)
                 for v in self.mission_speed_range(config)
             ]
@@ -642,7 +661,7 @@ class HighwayScenario:
         """The mission HV's lowest and highest initial speed [m/s] (here: ``initial_speed``)."""
         return (float(config["initial_speed"]),)
 
-    def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
+    def avs_ahead_front(self, env: ScenarioHost, x_mission: float, mission_speed: float) -> float:
         """Abscissa of the leading AV with ``spawn="avs_ahead"`` [m].
 
         By default the AV block is centred on the mission HV (exit: it drives alongside the AVs
@@ -652,7 +671,7 @@ class HighwayScenario:
 
     def plan(
         self,
-        env: MixedTrafficEnv,
+        env: ScenarioHost,
         humans: list[DriverBehaviour],
         x_mission: float | None = None,
         mission_speed: float | None = None,
@@ -702,7 +721,7 @@ def colour_for(behaviour: DriverBehaviour) -> tuple[int, int, int]:
 
 
 def place_traffic(
-    env: MixedTrafficEnv,
+    env: ScenarioHost,
     road: Road,
     plan: SpawnPlan,
     lane_of: Any,

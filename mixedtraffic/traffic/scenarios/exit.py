@@ -28,7 +28,7 @@ highway), or if the episode ends first.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from highway_env.road.lane import CircularLane, LineType, StraightLane
@@ -41,11 +41,9 @@ from mixedtraffic.traffic.scenarios.base import (
     HighwayScenario,
     MissionDriver,
     MissionStatus,
+    ScenarioHost,
     place_traffic,
 )
-
-if TYPE_CHECKING:
-    from mixedtraffic.env.core import MixedTrafficEnv
 
 __all__ = ["ExitScenario"]
 
@@ -77,7 +75,7 @@ class ExitScenario(HighwayScenario):
     def exit_lane(self) -> LaneIndex:
         return ("1", "2", self.lanes_count)
 
-    def make_road(self, env: MixedTrafficEnv) -> Road:
+    def make_road(self, env: ScenarioHost) -> Road:
         n, limit = self.lanes_count, self.speed_limit
         x1, x2 = self.exit_start, self.exit_end
         solid, striped, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
@@ -118,7 +116,7 @@ class ExitScenario(HighwayScenario):
         return ("2", "3", lane_id)
 
     def make_vehicles(
-        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+        self, env: ScenarioHost, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         road, n = env.road, self.lanes_count
         if env.config["spawn"] == "avs_ahead":  # the mission HV drives alongside the AV block

@@ -36,7 +36,7 @@ failed: a car that had to stop and wait was not let in.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from highway_env.road.lane import LineType, SineLane, StraightLane
@@ -50,11 +50,9 @@ from mixedtraffic.traffic.scenarios.base import (
     HighwayScenario,
     MissionDriver,
     MissionStatus,
+    ScenarioHost,
     place_traffic,
 )
-
-if TYPE_CHECKING:
-    from mixedtraffic.env.core import MixedTrafficEnv
 
 __all__ = ["MergeScenario"]
 
@@ -99,7 +97,7 @@ class MergeScenario(HighwayScenario):
     def merge_lane(self) -> LaneIndex:
         return ("b", "c", self.lanes_count)
 
-    def make_road(self, env: MixedTrafficEnv) -> Road:
+    def make_road(self, env: ScenarioHost) -> Road:
         n, limit = self.lanes_count, self.speed_limit
         b, c = self.merge_start, self.merge_end
         solid, striped, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
@@ -154,7 +152,7 @@ class MergeScenario(HighwayScenario):
         return humans_count - 1
 
     def make_vehicles(
-        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+        self, env: ScenarioHost, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         road, rng, n = env.road, env.np_random, self.lanes_count
         if env.config["spawn"] == "avs_ahead":  # the AV block is placed from the mission's speed
@@ -182,7 +180,7 @@ class MergeScenario(HighwayScenario):
         """The mission HV starts on the ramp at ``MISSION_SPEED + U(-1, 1)`` [m/s]."""
         return (self.MISSION_SPEED - 1.0, self.MISSION_SPEED + 1.0)
 
-    def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
+    def avs_ahead_front(self, env: ScenarioHost, x_mission: float, mission_speed: float) -> float:
         """Leading AV's abscissa [m]: the last AV reaches node b with the mission HV (docstring)."""
         ramp_limit = min(self.RAMP_SPEED_LIMIT, self.speed_limit)
         time_to_b = (self.merge_start - x_mission) / ((mission_speed + max(ramp_limit, mission_speed)) / 2)
