@@ -1,7 +1,8 @@
 """The package's import graph follows the method's data flow: no cycles, no import upwards.
 
 The graph is read from the source (``ast``): every ``import`` of a ``mixedtraffic`` module, at
-module level or inside a function, except those under ``if TYPE_CHECKING:`` (annotations only).
+module level, inside a function or under ``if TYPE_CHECKING:`` (an import for annotations only
+still ties a stage to the one it names, so it counts like any other).
 """
 
 from __future__ import annotations
@@ -42,24 +43,12 @@ def _modules() -> dict[str, Path]:
     return modules
 
 
-def _type_checking_nodes(tree: ast.AST) -> set[int]:
-    skipped: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
-            for child in node.body:
-                skipped |= {id(n) for n in ast.walk(child)}
-    return skipped
-
-
 def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
     """The package's modules that ``name`` imports (relative names; "" is the package itself)."""
     tree = ast.parse(path.read_text())
-    skipped = _type_checking_nodes(tree)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found: set[str] = set()
     for node in ast.walk(tree):
-        if id(node) in skipped:
-            continue
         targets: list[str] = []
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
@@ -136,25 +125,31 @@ def test_the_import_graph_has_no_cycle() -> None:
 
 
 def test_no_module_imports_a_later_stage() -> None:
-    upward = [
-        f"{name or 'mixedtraffic'} (layer {_layer(name)}) imports {target or 'mixedtraffic'} "
-        f"(layer {_layer(target)})"
-        for name, targets in sorted(_graph().items())
-        for target in sorted(targets)
-        if _layer(target) > _layer(name)
-    ]
+    """Not even for annotations (``if TYPE_CHECKING:``)."""
+    upward = _upward(_graph())
     assert not upward, "\n".join(upward)
 
 
+def _upward(graph: dict[str, set[str]]) -> list[str]:
+    return [
+        f"{name or 'mixedtraffic'} (layer {_layer(name)}) imports {target or 'mixedtraffic'} "
+        f"(layer {_layer(target)})"
+        for name, targets in sorted(graph.items())
+        for target in sorted(targets)
+        if _layer(target) > _layer(name)
+    ]
+
+
 def test_the_checker_sees_an_upward_import_and_a_cycle(tmp_path: Path) -> None:
-    """The checks above can fail: a module importing the CLI, and a pair importing each other."""
+    """The checks above can fail: a module importing the CLI (in a function, or for annotations
+    only), and a pair importing each other."""
     modules = {"scene": tmp_path / "scene.py", "cli": tmp_path / "cli.py", "env": tmp_path / "env.py"}
     modules["scene"].write_text("def f():\n    from mixedtraffic.cli import main\n")
     modules["cli"].write_text("from mixedtraffic import scene\n")
     modules["env"].write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from mixedtraffic import cli\n")
     graph = {name: _imports(name, path, modules) for name, path in modules.items()}
-    assert graph == {"scene": {"cli"}, "cli": {"scene"}, "env": set()}
-    assert _layer("cli") > _layer("scene")
+    assert graph == {"scene": {"cli"}, "cli": {"scene"}, "env": {"cli"}}
+    assert _upward(graph) == ["env (layer 2) imports cli (layer 6)", "scene (layer 0) imports cli (layer 6)"]
     assert _cycle(graph) == ["cli", "scene", "cli"]
     assert _cycle({"scene": set(), "env": {"scene"}}) is None
 
