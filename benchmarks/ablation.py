@@ -39,9 +39,9 @@ import torch as th
 
 from mixedtraffic.evaluation.metrics import evaluate, mean_interval
 from mixedtraffic.experiments.runs import situation_config
-from mixedtraffic.learning.checkpoints import load_policy, read_card
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training, validation_rows
+from mixedtraffic.learning.checkpoint_io import load_policy, read_card
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training, validation_rows
 
 VALIDATION_SEED = 300_000
 TEST_SEED = 100_000

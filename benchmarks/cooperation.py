@@ -47,7 +47,7 @@ from mixedtraffic import policies
 from mixedtraffic.evaluation.metrics import evaluate, mean_interval
 from mixedtraffic.evaluation.metrics import wilson_interval as rate
 from mixedtraffic.rewards import SVOReward
-from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.viz.human_driving import RandomPolicy
 
 SCENARIOS = ("merge", "exit")
 BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")

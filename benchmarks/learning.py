@@ -91,9 +91,9 @@ from mixedtraffic.cli.learning import json_object
 from mixedtraffic.evaluation.metrics import EvaluationReport, evaluate, mean_interval
 from mixedtraffic.experiments.runs import situation_config
 from mixedtraffic.learning import SemiSequentialTrainer
-from mixedtraffic.learning.checkpoints import load_policy, read_card
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.checkpoint_io import load_policy, read_card
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 from mixedtraffic.policies import Blocking, KeepHeadway, Yielding
 from mixedtraffic.views import LearnerView
 

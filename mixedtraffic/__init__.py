@@ -11,7 +11,7 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 from mixedtraffic._version import __version__
-from mixedtraffic.registry import SCENARIO_IDS, register_envs
+from mixedtraffic.gym_ids import SCENARIO_IDS, register_envs
 
 if TYPE_CHECKING:
     from mixedtraffic.env.config import paper_setup

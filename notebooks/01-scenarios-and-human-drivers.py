@@ -38,7 +38,7 @@ from mixedtraffic.evaluation import mean_interval
 from mixedtraffic.policies import KeepHeadway
 from mixedtraffic.traffic import behaviours
 from mixedtraffic.viz import plots, run_rollout
-from mixedtraffic.viz.traffic import lane_changes, time_gaps
+from mixedtraffic.viz.human_driving import lane_changes, time_gaps
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
 
 # %% [markdown]

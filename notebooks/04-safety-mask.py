@@ -45,7 +45,7 @@ from mixedtraffic.safety import SafetyMask
 from mixedtraffic.scene import AV, HV, make_scene
 from mixedtraffic.viz import plots, run_rollout
 from mixedtraffic.viz.compare import compare_policies, share_table
-from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.viz.human_driving import RandomPolicy
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
 
 # %% [markdown]

@@ -51,8 +51,8 @@ import torch
 
 from mixedtraffic import checkpoints
 from mixedtraffic.evaluation.metrics import evaluate
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 from mixedtraffic.viz import plots
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel, register_policy
 

@@ -20,7 +20,7 @@ PACKAGE = Path(mixedtraffic.__file__).parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     # vocabulary and data every stage reads; the human drivers and the road
-    ("_version", "registry", "actions", "validation", "scene", "traffic", "traffic.behaviours", "traffic.road"),
+    ("_version", "gym_ids", "actions", "validation", "scene", "traffic", "traffic.behaviours", "traffic.road"),
     # the stages of the method: scenarios and the exact speed-ups, observations, rewards, the mask
     # (and its wrapper), scripted policies
     ("traffic.scenarios", "traffic.scenarios.*", "sim", "sim.*", "observations", "observations.*", "rewards",
@@ -166,3 +166,14 @@ def test_every_public_name_is_importable(module: str) -> None:
     imported = importlib.import_module(module)
     missing = [name for name in imported.__all__ if not hasattr(imported, name)]
     assert not missing, f"{module}.__all__ names {missing}, which it does not define"
+
+
+def test_every_module_name_is_used_once() -> None:
+    """One meaning per name: no two modules or packages share a name (the ``cli`` modules, named
+    after the stage they drive, aside)."""
+    homes: dict[str, list[str]] = {}
+    for name in _modules():
+        if name and not name.startswith("cli."):
+            homes.setdefault(name.rpartition(".")[2], []).append(name)
+    shared = {short: names for short, names in homes.items() if len(names) > 1}
+    assert not shared, f"module names used twice: {shared}"

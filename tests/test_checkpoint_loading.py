@@ -18,7 +18,7 @@ import pytest
 import mixedtraffic  # noqa: F401
 from mixedtraffic import checkpoints
 from mixedtraffic.cli import main
-from mixedtraffic.learning.checkpoints import load_policy
+from mixedtraffic.learning.checkpoint_io import load_policy
 from mixedtraffic.observations import env_config_for
 
 

@@ -14,8 +14,8 @@ import mixedtraffic
 from mixedtraffic import checkpoints
 from mixedtraffic.cli import build_parser, main
 from mixedtraffic.cli.learning import training_config
-from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError
-from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning.checkpoint_io import IncompatibleCheckpointError
+from mixedtraffic.learning.training_config import TrainingConfig
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.policies import GapOpening
 

@@ -22,10 +22,10 @@ from mixedtraffic.cli.learning import (
 )
 from mixedtraffic.env import multi_agent_env
 from mixedtraffic.evaluation.metrics import evaluate
-from mixedtraffic.learning import training
-from mixedtraffic.learning.checkpoints import IncompatibleCheckpointError, load_policy
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning import training_run
+from mixedtraffic.learning.checkpoint_io import IncompatibleCheckpointError, load_policy
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 from mixedtraffic.rewards import default_social, social_sum
 
 SMALL = {"agents": 2, "humans": 5, "duration": 4.0, "checkpoint_every": 2, "rotation_steps": 3, "validation_episodes": 0}
@@ -114,7 +114,7 @@ def test_resume_continues_to_the_budget(tmp_path: Path) -> None:
     with (tmp_path / "learning.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4, 5]  # one row per episode, none twice
-    assert list(rows[0]) == list(training.LEARNING_COLUMNS)
+    assert list(rows[0]) == list(training_run.LEARNING_COLUMNS)
     learned = [r for r in rows if int(r["updates"]) > 0]
     assert learned, "no episode had gradient steps"
     assert all(float(r["grad_norm"]) > 0 and np.isfinite(float(r["q_mean"])) for r in learned)
@@ -213,19 +213,19 @@ def test_the_episode_log_is_flushed_row_by_row_and_gets_its_header_back(tmp_path
     (out / "episodes.csv").write_text("")  # what a kill before the first flush used to leave
     config = TrainingConfig(episodes=3, **SMALL, dqn=DQN)
     seen: list[int] = []
-    from mixedtraffic.learning import training
+    from mixedtraffic.learning import training_run
 
-    original = training.TrainingMonitor._end_episode
+    original = training_run.TrainingMonitor._end_episode
 
     def spy(self: Any, model: Any, info: Any) -> None:
         original(self, model, info)
         seen.append(len((out / "episodes.csv").read_text().splitlines()))  # read while the file is open
 
-    training.TrainingMonitor._end_episode = spy  # type: ignore[method-assign]
+    training_run.TrainingMonitor._end_episode = spy  # type: ignore[method-assign]
     try:
         run_training(config, out, progress=False)
     finally:
-        training.TrainingMonitor._end_episode = original  # type: ignore[method-assign]
+        training_run.TrainingMonitor._end_episode = original  # type: ignore[method-assign]
     assert seen == [2, 3, 4]  # the header, then one more row per finished episode
     with (out / "episodes.csv").open() as file:
         assert [int(row["episode"]) for row in csv.DictReader(file)] == [1, 2, 3]
@@ -246,7 +246,6 @@ def test_evaluate_accepts_a_shipped_checkpoint_name(capsys: pytest.CaptureFixtur
 
 
 def test_train_says_when_it_starts_the_papers_budget(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    from mixedtraffic.learning import training
 
     class Stop(Exception):
         pass
@@ -254,7 +253,7 @@ def test_train_says_when_it_starts_the_papers_budget(monkeypatch: pytest.MonkeyP
     def stop(*args: Any, **kwargs: Any) -> None:
         raise Stop
 
-    monkeypatch.setattr(training, "run_training", stop)
+    monkeypatch.setattr(training_run, "run_training", stop)
     with pytest.raises(Stop):
         main(["--debug", "train", "--out", "x", "--no-progress"])
     assert capsys.readouterr().out == "training 10,000 episodes (the paper's budget; --episodes N for fewer) into x\n"
@@ -303,22 +302,22 @@ def test_resume_without_a_checkpoint_says_so_and_starts_a_clean_log(tmp_path: Pa
 
 
 def test_ctrl_c_saves_a_checkpoint_that_resume_continues_from(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from mixedtraffic.learning import training
+    from mixedtraffic.learning import training_run
 
-    original = training.TrainingMonitor._end_episode
+    original = training_run.TrainingMonitor._end_episode
 
     def interrupt_after_three(self: Any, model: Any, info: Any) -> None:
         original(self, model, info)
         if model.completed_episodes + 1 == 3:  # the third episode has just been logged
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(training.TrainingMonitor, "_end_episode", interrupt_after_three)
+    monkeypatch.setattr(training_run.TrainingMonitor, "_end_episode", interrupt_after_three)
     config = TrainingConfig(episodes=5, **{**SMALL, "checkpoint_every": 100}, dqn=DQN)
     with pytest.raises(KeyboardInterrupt):
         run_training(config, tmp_path, progress=False)
     card = json.loads((tmp_path / "checkpoint" / "checkpoint.json").read_text())
     assert card["progress"]["episodes"] == 2  # the third had not been counted when Ctrl-C came
-    monkeypatch.setattr(training.TrainingMonitor, "_end_episode", original)
+    monkeypatch.setattr(training_run.TrainingMonitor, "_end_episode", original)
     trainer = run_training(config, tmp_path, resume=True, progress=False)
     assert trainer.model.completed_episodes == 5
     with (tmp_path / "episodes.csv").open() as handle:
@@ -358,17 +357,17 @@ def test_help_imports_no_simulator_and_no_torch() -> None:
 
 
 def test_checkpoints_fall_on_episode_boundaries(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from mixedtraffic.learning import training
+    from mixedtraffic.learning import training_run
 
     saved: list[tuple[int, int]] = []
-    original = training.save_checkpoint
+    original = training_run.save_checkpoint
 
     def spy(folder: Any, trainer: Any, config: Any, **kwargs: Any) -> Any:
         if Path(folder).name == "checkpoint":
             saved.append((trainer.model.completed_episodes, trainer.model.num_timesteps))
         return original(folder, trainer, config, **kwargs)
 
-    monkeypatch.setattr(training, "save_checkpoint", spy)
+    monkeypatch.setattr(training_run, "save_checkpoint", spy)
     run_training(TrainingConfig(episodes=5, **SMALL, dqn=DQN), tmp_path, progress=False)  # every 2 episodes
     with (tmp_path / "episodes.csv").open() as handle:
         ends = {int(r["episode"]): int(r["timesteps"]) for r in csv.DictReader(handle)}
@@ -410,20 +409,20 @@ def test_damaged_checkpoint_files_are_named_in_one_line(tmp_path: Path, capsys: 
 KILLED_RUN = """
 import sys
 from pathlib import Path
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning import training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning import training_run
 
 out = Path(sys.argv[1])
 config = TrainingConfig(episodes=10, agents=2, humans=5, duration=4.0, checkpoint_every=2, rotation_steps=3,
                         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8})
-original = training.TrainingMonitor._end_episode
+original = training_run.TrainingMonitor._end_episode
 
 def announce(self, model, info):
     original(self, model, info)
     print("episode", flush=True)
 
-training.TrainingMonitor._end_episode = announce
-training.run_training(config, out, resume=True, progress=False)
+training_run.TrainingMonitor._end_episode = announce
+training_run.run_training(config, out, resume=True, progress=False)
 print("done", flush=True)
 """
 
@@ -461,12 +460,12 @@ class _Killed(BaseException):
 def test_a_resumed_run_goes_on_exactly_as_the_uninterrupted_one(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import torch as th
 
-    from mixedtraffic.learning import training
+    from mixedtraffic.learning import training_run
 
     config = TrainingConfig(episodes=8, agents=2, humans=5, duration=5.0, checkpoint_every=3, rotation_steps=7,
                             seed=3, dqn={"prefill_episodes": 1, "buffer_size": 300, "batch_size": 8})  # fmt: skip
-    whole = training.run_training(config, tmp_path / "whole", progress=False)
-    original = training.save_checkpoint
+    whole = training_run.run_training(config, tmp_path / "whole", progress=False)
+    original = training_run.save_checkpoint
     saves: list[int] = []
 
     def save_then_die(folder: Path, trainer: Any, *args: Any, **kwargs: Any) -> Path:
@@ -476,13 +475,13 @@ def test_a_resumed_run_goes_on_exactly_as_the_uninterrupted_one(tmp_path: Path, 
             raise _Killed
         return path
 
-    monkeypatch.setattr(training, "save_checkpoint", save_then_die)
+    monkeypatch.setattr(training_run, "save_checkpoint", save_then_die)
     with pytest.raises(_Killed):
-        training.run_training(config, tmp_path / "killed", progress=False)
-    monkeypatch.setattr(training, "save_checkpoint", original)
+        training_run.run_training(config, tmp_path / "killed", progress=False)
+    monkeypatch.setattr(training_run, "save_checkpoint", original)
     killed_at = saves[0]
     assert 3 <= killed_at < config.episodes
-    resumed = training.run_training(config, tmp_path / "killed", resume=True, progress=False)
+    resumed = training_run.run_training(config, tmp_path / "killed", resume=True, progress=False)
 
     def log(folder: Path) -> list[dict[str, str]]:
         with (folder / "episodes.csv").open() as handle:
@@ -497,8 +496,8 @@ def test_a_resumed_run_goes_on_exactly_as_the_uninterrupted_one(tmp_path: Path, 
 def test_snapshots_keep_each_checkpoints_policy_and_change_nothing_learned(tmp_path: Path) -> None:
     import torch as th
 
-    from mixedtraffic.learning.checkpoints import REPLAY
-    from mixedtraffic.learning.training import snapshot_folder
+    from mixedtraffic.learning.checkpoint_io import REPLAY
+    from mixedtraffic.learning.training_run import snapshot_folder
 
     config = TrainingConfig(episodes=5, **SMALL, dqn=DQN, seed=2)  # a checkpoint every 2 episodes
     plain = run_training(config, tmp_path / "plain", progress=False)
@@ -544,7 +543,7 @@ def test_a_run_locks_its_folder_and_a_stale_lock_is_taken_over(tmp_path: Path) -
     import subprocess
     import sys
 
-    from mixedtraffic.learning.training import LOCK, run_lock
+    from mixedtraffic.learning.training_run import LOCK, run_lock
 
     config = TrainingConfig(episodes=1, **SMALL, dqn=DQN)
     tmp_path.mkdir(exist_ok=True)
@@ -565,7 +564,7 @@ def test_a_run_locks_its_folder_and_a_stale_lock_is_taken_over(tmp_path: Path) -
 def test_validation_keeps_the_best_policy_and_changes_nothing_learned(tmp_path: Path) -> None:
     import torch as th
 
-    from mixedtraffic.learning.checkpoints import read_card
+    from mixedtraffic.learning.checkpoint_io import read_card
 
     config = TrainingConfig(episodes=5, **SMALL, dqn=DQN, seed=4)  # checkpoints at 2 and 4, then the end
     plain = run_training(config, tmp_path / "plain", progress=False)
@@ -576,7 +575,7 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(tmp_path: 
     assert (tmp_path / "plain" / "episodes.csv").read_text() == (tmp_path / "validated" / "episodes.csv").read_text()
     for a, b in zip(plain.model.policy.parameters(), validated.model.policy.parameters(), strict=True):
         assert th.equal(a, b)
-    rows = training.validation_rows(tmp_path / "validated")
+    rows = training_run.validation_rows(tmp_path / "validated")
     assert [(int(r["episode"]), r["behaviour"]) for r in rows] == [
         (n, b) for n in (2, 4, 5) for b in ("aggressive", "moderate", "conservative")
     ]
@@ -607,7 +606,7 @@ def test_validation_keeps_the_best_policy_and_changes_nothing_learned(tmp_path: 
 def test_evaluate_out_refuses_to_replace_results_and_locks_its_folder(tmp_path: Path) -> None:
     import socket
 
-    from mixedtraffic.learning.training import LOCK
+    from mixedtraffic.learning.training_run import LOCK
 
     out = tmp_path / "test"
     command = ["evaluate", "--scripted", "blocking", "--smoke", "--no-progress", "--out", str(out)]
@@ -628,7 +627,7 @@ def test_evaluate_out_refuses_to_replace_results_and_locks_its_folder(tmp_path: 
 def test_a_sweep_locks_its_study_folder(tmp_path: Path) -> None:
     import socket
 
-    from mixedtraffic.learning.training import LOCK
+    from mixedtraffic.learning.training_run import LOCK
 
     tmp_path.mkdir(exist_ok=True)
     (tmp_path / LOCK).write_text(f"{os.getpid()} {socket.gethostname()}")  # a sweep already runs here
@@ -638,7 +637,7 @@ def test_a_sweep_locks_its_study_folder(tmp_path: Path) -> None:
 
 
 def test_presets_default_and_paper() -> None:
-    from mixedtraffic.learning.config import PRESETS
+    from mixedtraffic.learning.training_config import PRESETS
 
     default, paper, mean = TrainingConfig(), TrainingConfig(preset="paper"), TrainingConfig(preset="mean")
     assert default.preset == "default" and PRESETS["paper"] == {}  # the paper's: SafeDQN's own defaults

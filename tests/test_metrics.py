@@ -163,7 +163,7 @@ def test_one_av_crash_predicate_from_the_env_flags() -> None:
     from mixedtraffic.env.core import av_crashed
     from mixedtraffic.evaluation.records import episode_record
     from mixedtraffic.evaluation.rollout import run_rollout
-    from mixedtraffic.viz.traffic import RandomPolicy
+    from mixedtraffic.viz.human_driving import RandomPolicy
 
     assert av_crashed({"agents_crashed": (False, True)}) and not av_crashed({"agents_crashed": (False, False)})
     env = gym.make("mixedtraffic/merge-v0", config={**SMALL, "behaviour": "aggressive"})

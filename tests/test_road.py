@@ -9,7 +9,7 @@ import pytest
 
 import mixedtraffic  # noqa: F401  (registers the env ids)
 from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.sim.road import FastHumanDriver, FastRoad
+from mixedtraffic.sim.fast_road import FastHumanDriver, FastRoad
 from mixedtraffic.traffic.behaviours import AGGRESSIVE, HumanDriver
 from mixedtraffic.traffic.road import MixedRoad, lane_lines
 

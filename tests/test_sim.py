@@ -1,6 +1,6 @@
-"""The fast simulation (mixedtraffic.sim.road) drives highway-env's trajectories.
+"""The fast simulation (mixedtraffic.sim.fast_road) drives highway-env's trajectories.
 
-The contract (mixedtraffic.sim.road's "Exactness"): the same discrete events (lane changes, crashes, mission
+The contract (mixedtraffic.sim.fast_road's "Exactness"): the same discrete events (lane changes, crashes, mission
 outcome) at the same policy steps, and positions, speeds and headings within ``ATOL`` at every
 policy step, on any CPU (the compiled kernels' ``asin``, ``atan``, ``pow`` may differ from numpy's
 in the last bit).
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from mixedtraffic.env import MixedTrafficEnv
-from mixedtraffic.sim.road import FastRoad
+from mixedtraffic.sim.fast_road import FastRoad
 from mixedtraffic.traffic.road import MixedRoad
 
 STEPS = 15  # policy steps, i.e. 225 simulation frames per rollout

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from mixedtraffic.actions import ACTIONS
-from mixedtraffic.learning.config import SMOKE, TrainingConfig
+from mixedtraffic.learning.training_config import SMOKE, TrainingConfig
 from mixedtraffic.policies import Blocking, GapOpening
 from mixedtraffic.safety import FASTER, IDLE, SLOWER
 from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour

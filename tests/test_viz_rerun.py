@@ -15,8 +15,8 @@ from mixedtraffic.env import multi_agent_env
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.policies import PolicyInput, PredictPolicy, Yielding, as_policy
 from mixedtraffic.safety import SafetyMask
+from mixedtraffic.viz.human_driving import RandomPolicy
 from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, replay_command, show
-from mixedtraffic.viz.traffic import RandomPolicy
 
 SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)
 SMALL = {"behaviour": "aggressive", "duration": 6, "humans_count": 12, "controlled_vehicles": 3}

@@ -14,7 +14,7 @@ that made it and how long it took). ``README.md`` gives the budgets and the test
     config = checkpoints.training_config("merge-social")     # the run's TrainingConfig
 
 Loading checks nothing about the env unless one is given: ``pretrained(name, env)`` raises
-:class:`~mixedtraffic.learning.checkpoints.IncompatibleCheckpointError` when the env's
+:class:`~mixedtraffic.learning.checkpoint_io.IncompatibleCheckpointError` when the env's
 observation shape or action count differs from the checkpoint's. Torch is imported only when a
 model is loaded.
 """
@@ -27,8 +27,8 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import gymnasium as gym
 
-    from mixedtraffic.learning.config import TrainingConfig
     from mixedtraffic.learning.dqn import SafeDQN
+    from mixedtraffic.learning.training_config import TrainingConfig
 
 __all__ = ["FOLDER", "card", "list_pretrained", "pretrained", "pretrained_path", "training_config"]
 
@@ -54,15 +54,15 @@ def pretrained_path(name: str) -> Path:
 
 def card(name: str) -> dict[str, Any]:
     """The JSON card of a shipped checkpoint (config, versions, shapes, progress)."""
-    from mixedtraffic.learning.checkpoints import read_card
+    from mixedtraffic.learning.checkpoint_io import read_card
 
     return read_card(pretrained_path(name))
 
 
 def training_config(name: str) -> TrainingConfig:
-    """The :class:`~mixedtraffic.learning.config.TrainingConfig` the checkpoint was trained with;
+    """The :class:`~mixedtraffic.learning.training_config.TrainingConfig` the checkpoint was trained with;
     ``training_config(name).env_config()`` is its env config."""
-    from mixedtraffic.learning.config import TrainingConfig
+    from mixedtraffic.learning.training_config import TrainingConfig
 
     return TrainingConfig.from_json(card(name)["config"])
 
@@ -74,7 +74,7 @@ def pretrained(name: str, env: gym.Env[Any, Any] | None = None) -> SafeDQN:
     :param env: if given, the checkpoint must fit its observation shape and action count
     :raises IncompatibleCheckpointError: if it does not fit ``env``
     """
-    from mixedtraffic.learning.checkpoints import load_policy
+    from mixedtraffic.learning.checkpoint_io import load_policy
 
     model, _ = load_policy(pretrained_path(name), env)
     return model

@@ -68,7 +68,7 @@ def sweep_command(args: argparse.Namespace) -> int:
             changes[name] = value
     changes.update(parse_settings(args.study, args.budget, args.settings))
     budget = study_budget(args.study, args.budget, **changes)
-    from mixedtraffic.learning.training import run_lock
+    from mixedtraffic.learning.training_run import run_lock
 
     created = not args.out.exists()
     args.out.mkdir(parents=True, exist_ok=True)

@@ -19,7 +19,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from mixedtraffic.learning.config import PRESETS, SMOKE, TrainingConfig
+from mixedtraffic.learning.training_config import PRESETS, SMOKE, TrainingConfig
 
 __all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "positive_int"]
 
@@ -231,7 +231,7 @@ def training_config(args: argparse.Namespace) -> TrainingConfig:
 
 def train_command(args: argparse.Namespace) -> int:
     """Run ``mixedtraffic train``."""
-    from mixedtraffic.learning.training import run_training
+    from mixedtraffic.learning.training_run import run_training
 
     config = training_config(args)
     budget = f"{config.episodes:,} episodes" if config.episodes is not None else f"{config.steps:,} env steps"
@@ -296,7 +296,7 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
 def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
     """The test situation (checkpoint's, overridden by the options) and the policy."""
     from mixedtraffic import policies
-    from mixedtraffic.learning.checkpoints import load_policy, read_card
+    from mixedtraffic.learning.checkpoint_io import load_policy, read_card
 
     if (args.checkpoint is None) == (args.scripted is None):
         raise SystemExit("evaluate: give a checkpoint folder or --scripted, not both")
@@ -359,7 +359,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     config, policy = _evaluation_config(args)
     if args.out is None:
         return _evaluate(args, config, policy)
-    from mixedtraffic.learning.training import run_lock
+    from mixedtraffic.learning.training_run import run_lock
 
     args.out.mkdir(parents=True, exist_ok=True)
     with run_lock(args.out):  # a second evaluate (or a training) on the same folder: a named error

@@ -23,7 +23,7 @@ from typing import Any
 
 from mixedtraffic._version import __version__
 from mixedtraffic.cli.learning import positive_int
-from mixedtraffic.registry import SCENARIO_IDS
+from mixedtraffic.gym_ids import SCENARIO_IDS
 
 __all__ = ["build_parser", "main"]
 

@@ -37,12 +37,12 @@ from mixedtraffic.env.config import (
     safety_from_config,
     validate,
 )
+from mixedtraffic.gym_ids import SCENARIO_IDS
 from mixedtraffic.observations.registry import ObservationModel, observation_from_config
-from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards.svo import RewardContext, default_reward
 from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
-from mixedtraffic.sim.road import FAST_CLASSES, reachable_side_lanes
+from mixedtraffic.sim.fast_road import FAST_CLASSES, reachable_side_lanes
 from mixedtraffic.traffic.behaviours import (
     HumanDriver,
     resolve_behaviour,

@@ -29,7 +29,7 @@ import numpy as np
 
 from mixedtraffic.actions import IDLE
 from mixedtraffic.env.core import multi_agent_env
-from mixedtraffic.registry import SCENARIO_IDS
+from mixedtraffic.gym_ids import SCENARIO_IDS
 from mixedtraffic.scene import HV, MISSION, Scene
 from mixedtraffic.traffic.behaviours import DriverBehaviour
 

@@ -2,7 +2,7 @@
 
 A study (:mod:`~mixedtraffic.experiments.sensitivity`, ``adaptation``, ``transfer``,
 ``comparison``) is a list of :class:`~mixedtraffic.experiments.sweep.Job` whose function is
-:func:`train_and_test`: train one policy with :func:`~mixedtraffic.learning.training.run_training`
+:func:`train_and_test`: train one policy with :func:`~mixedtraffic.learning.training_run.run_training`
 into ``<job folder>/train``, then test its final checkpoint in each of a list of *situations*
 (a scenario, an HV behaviour, ...) with :func:`~mixedtraffic.evaluation.metrics.evaluate`, and return the
 paper §8 aggregates of every situation::
@@ -69,8 +69,8 @@ class Budget:
     dqn: Mapping[str, Any] = field(default_factory=dict)
 
     def training(self, **values: Any) -> dict[str, Any]:
-        """A :class:`~mixedtraffic.learning.training.TrainingConfig` (as JSON) at this budget."""
-        from mixedtraffic.learning.training import TrainingConfig
+        """A :class:`~mixedtraffic.learning.training_run.TrainingConfig` (as JSON) at this budget."""
+        from mixedtraffic.learning.training_run import TrainingConfig
 
         base: dict[str, Any] = {
             "episodes": self.train_episodes,
@@ -120,7 +120,7 @@ def training_job(
 
 def situation_config(training: dict[str, Any], situation: Mapping[str, Any]) -> Any:
     """The TrainingConfig of a test situation: the training's, with the situation's overrides."""
-    from mixedtraffic.learning.training import TrainingConfig
+    from mixedtraffic.learning.training_run import TrainingConfig
 
     values = {**training, **{k: v for k, v in situation.items() if k != "name"}}
     return TrainingConfig.from_json(values)
@@ -129,7 +129,7 @@ def situation_config(training: dict[str, Any], situation: Mapping[str, Any]) -> 
 def _train_or_resume(config: Any, folder: Path) -> Any:
     """A job's training run: resumed from its checkpoint if an interrupted sweep left one, else
     started (without the warning a user's ``--resume`` gets when there is nothing to resume)."""
-    from mixedtraffic.learning.training import run_training
+    from mixedtraffic.learning.training_run import run_training
 
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="resume: no checkpoint", category=UserWarning)
@@ -150,7 +150,7 @@ def test_policy(
     from mixedtraffic.evaluation.metrics import adaptation_error, evaluate, max_distance
 
     if isinstance(policy, str | os.PathLike):
-        from mixedtraffic.learning.checkpoints import load_policy
+        from mixedtraffic.learning.checkpoint_io import load_policy
 
         policy, _ = load_policy(policy)
     config = situation_config(training, situation)
@@ -200,7 +200,7 @@ def train_and_test(
 
     :return: ``{"training", "tests": {situation name: summary}, "curve", "source_episodes"}``
     """
-    from mixedtraffic.learning.training import TrainingConfig
+    from mixedtraffic.learning.training_run import TrainingConfig
 
     folder = Path(out)
     target = dict(training)
@@ -227,7 +227,7 @@ def _drop_replay_buffers(folder: Path) -> None:
     """Delete the replay buffers of a finished job's resumable checkpoints (1.7 GB each with the
     paper's 8,000 VelocityMap transitions): a finished job is never resumed, and a study of dozens
     of jobs would otherwise fill the disk. The networks, logs and final policy stay."""
-    from mixedtraffic.learning.checkpoints import REPLAY
+    from mixedtraffic.learning.checkpoint_io import REPLAY
 
     for phase in ("source", "train"):
         (folder / phase / "checkpoint" / REPLAY).unlink(missing_ok=True)

@@ -7,8 +7,9 @@ semi-sequential multi-agent training on stable-baselines3.
 - :class:`SemiSequentialTrainer` (``semi_sequential.py``): one network shared by all AVs, the
   learner rotating, the partners driven by a frozen copy;
 - ``extractors.py``: Conv3D (VelocityMap history), Conv2D (stacked frames), MLP (kinematics);
-- ``config.py``, ``checkpoints.py``, ``training.py``: the run configuration, saving, and the
-  training run behind ``mixedtraffic train`` (:mod:`mixedtraffic.cli.learning`).
+- ``training_config.py``, ``checkpoint_io.py``, ``training_run.py``: the run configuration,
+  writing and reading checkpoints, and the training run behind ``mixedtraffic train``
+  (:mod:`mixedtraffic.cli.learning`).
 
 The learner's env view (:class:`~mixedtraffic.views.TrainingView`) lives in
 :mod:`mixedtraffic.views`; it is named here too, since training is what it serves.
@@ -20,7 +21,6 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from mixedtraffic.learning.config import TrainingConfig
     from mixedtraffic.learning.dqn import PAPER_HYPERPARAMETERS, SafeDQN
     from mixedtraffic.learning.extractors import (
         KinematicsMLP,
@@ -34,6 +34,7 @@ if TYPE_CHECKING:
         RotationCallback,
         SemiSequentialTrainer,
     )
+    from mixedtraffic.learning.training_config import TrainingConfig
     from mixedtraffic.views.training import PartnerTransition, TrainingView
 
 _HOMES = {  # name -> submodule; imported on first use (torch and SB3 are slow to import)
@@ -49,7 +50,7 @@ _HOMES = {  # name -> submodule; imported on first use (torch and SB3 are slow t
     "SemiSequentialTrainer": "semi_sequential",
     "PartnerTransition": "mixedtraffic.views.training",
     "TrainingView": "mixedtraffic.views.training",
-    "TrainingConfig": "config",
+    "TrainingConfig": "training_config",
 }
 
 

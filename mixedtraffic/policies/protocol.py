@@ -177,7 +177,7 @@ def as_policy(policy: Any) -> Policy:
     """Turn a scripted policy, a :class:`Policy` or an SB3-style model into a :class:`Policy`.
 
     :raises TypeError: if ``policy`` has neither ``act``, ``predict`` nor ``__call__``, or is a
-        path (load a checkpoint with :func:`mixedtraffic.learning.checkpoints.load_policy`)
+        path (load a checkpoint with :func:`mixedtraffic.learning.checkpoint_io.load_policy`)
     """
     if isinstance(policy, Policy):
         return policy
@@ -186,7 +186,7 @@ def as_policy(policy: Any) -> Policy:
     if isinstance(policy, str) or hasattr(policy, "__fspath__"):
         raise TypeError(
             f"policy={str(policy)!r} is a path; load the checkpoint first: "
-            "model, card = mixedtraffic.learning.checkpoints.load_policy(path)"
+            "model, card = mixedtraffic.learning.checkpoint_io.load_policy(path)"
         )
     if callable(policy):
         return _SceneAdapter(policy)

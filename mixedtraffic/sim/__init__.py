@@ -1,6 +1,6 @@
 """Exact speed-ups of highway-env's frame loop, behind the env's ``fast`` switch.
 
-- :mod:`~mixedtraffic.sim.road`: :class:`FastRoad`, the frame loop over structure-of-arrays state;
+- :mod:`~mixedtraffic.sim.fast_road`: :class:`FastRoad`, the frame loop over structure-of-arrays state;
 - :mod:`~mixedtraffic.sim.kernels`: the compiled kernels (numba, cached on disk);
 - :mod:`~mixedtraffic.sim.lanes`, :mod:`~mixedtraffic.sim.frame`: lane projections and the
   neighbour index;
@@ -13,7 +13,7 @@
 
 from __future__ import annotations
 
-from mixedtraffic.sim.road import (
+from mixedtraffic.sim.fast_road import (
     FAST_CLASSES,
     FastAutonomousVehicle,
     FastHumanDriver,

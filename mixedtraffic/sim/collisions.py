@@ -1,4 +1,4 @@
-"""Road.step's pairwise collision checks for :mod:`mixedtraffic.sim.road`.
+"""Road.step's pairwise collision checks for :mod:`mixedtraffic.sim.fast_road`.
 
 Two stages decide which pairs get highway-env's exact polygon test:
 

@@ -1,4 +1,4 @@
-"""The vehicles' controllers, for :mod:`mixedtraffic.sim.road`: their constants as kernel rows.
+"""The vehicles' controllers, for :mod:`mixedtraffic.sim.fast_road`: their constants as kernel rows.
 
 The compiled :func:`~mixedtraffic.sim.kernels.controls` applies, over all vehicles at once:
 

@@ -1,4 +1,4 @@
-"""One frame's lane projection and neighbour index, for :mod:`mixedtraffic.sim.road`.
+"""One frame's lane projection and neighbour index, for :mod:`mixedtraffic.sim.fast_road`.
 
 :class:`_Frame` holds the projection of all vehicles and objects onto every lane at one set of
 positions, and per lane the members (within ``|r| <= width / 2 + 1`` and
@@ -6,7 +6,7 @@ positions, and per lane the members (within ``|r| <= width / 2 + 1`` and
 front or rear neighbour is a binary search; both come from the compiled kernels of
 :mod:`~mixedtraffic.sim.kernels` (the Python-side decisions read the lane index as lists,
 made on first use). :class:`_ActState` is what the vehicles' own decisions read from that frame
-while :class:`~mixedtraffic.sim.road.FastRoad` acts.
+while :class:`~mixedtraffic.sim.fast_road.FastRoad` acts.
 
 With lane lines (:mod:`mixedtraffic.traffic.road`), a lane's index holds every vehicle that is on any
 segment of its line, each at its coordinate on that lane, as ``MixedRoad.neighbour_vehicles``

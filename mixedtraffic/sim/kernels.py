@@ -1,4 +1,4 @@
-"""The compiled frame kernels of :mod:`mixedtraffic.sim.road` (numba, structure of arrays).
+"""The compiled frame kernels of :mod:`mixedtraffic.sim.fast_road` (numba, structure of arrays).
 
 Each kernel loops over plain float arrays with highway-env's float operations in highway-env's
 order, so that a frame of 22 vehicles costs microseconds, not a millisecond of numpy calls on
@@ -27,7 +27,7 @@ The lanes are rows of ``geometry`` (:data:`LANE_COLUMNS`, built by
 Rounding: the arithmetic, ``sqrt``, ``sin`` and ``cos`` are those of numpy; ``asin``, ``atan``,
 ``tan``, ``atan2`` and ``pow`` are the C library's, which may differ from numpy's (SIMD) ones in
 the last bit, so the fast path is not bit-identical to highway-env's (see the "Exactness"
-paragraph of :mod:`mixedtraffic.sim.road`).
+paragraph of :mod:`mixedtraffic.sim.fast_road`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The lanes of a road network as arrays, for :mod:`mixedtraffic.sim.road`: :class:`LaneTable`.
+"""The lanes of a road network as arrays, for :mod:`mixedtraffic.sim.fast_road`: :class:`LaneTable`.
 
 Each lane is a row of :attr:`LaneTable.geometry` (the columns of
 :data:`~mixedtraffic.sim.kernels.LANE_COLUMNS`), from which the compiled kernels of

@@ -1,6 +1,6 @@
-"""The fast vehicle classes of :mod:`mixedtraffic.sim.road`: highway-env's, reading the frame.
+"""The fast vehicle classes of :mod:`mixedtraffic.sim.fast_road`: highway-env's, reading the frame.
 
-While :class:`~mixedtraffic.sim.road.FastRoad` acts, a vehicle's own decisions (MOBIL's
+While :class:`~mixedtraffic.sim.fast_road.FastRoad` acts, a vehicle's own decisions (MOBIL's
 ``change_lane_policy``, IDM's ``acceleration`` and ``desired_gap``, ``lane_distance_to``) read the
 frame's lane projection and frozen headings instead of recomputing them (MOBIL itself runs
 compiled, :func:`~mixedtraffic.sim.kernels.mobil`), and ``_is_colliding`` reads the polygon

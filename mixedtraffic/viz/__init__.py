@@ -7,6 +7,8 @@
   ``show(path)`` replays it in a notebook.
 - :mod:`mixedtraffic.viz.plots`: matplotlib figures (road snapshots and animations, reward
   decompositions, learning curves, metric bars with confidence intervals, heatmaps).
+- :mod:`mixedtraffic.viz.human_driving`: how the human drivers drove in a rollout (time gaps
+  and lane changes per behaviour class), and a random AV policy that stresses the mask.
 - :mod:`mixedtraffic.viz.widgets`: ipywidgets panels to turn the knobs (φ, aggressiveness,
   safety threshold, scenario, policy) and run a rollout.
 

@@ -20,8 +20,8 @@ import gymnasium as gym
 from mixedtraffic.env.config import safety_mask
 from mixedtraffic.evaluation.metrics import mean_interval, wilson_interval
 from mixedtraffic.evaluation.rollout import run_rollout
+from mixedtraffic.gym_ids import SCENARIO_IDS
 from mixedtraffic.observations.registry import env_config_for
-from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.viz.plots import Interval
 
 __all__ = ["compare_policies", "mean_table", "share_table"]

@@ -37,13 +37,13 @@ from mixedtraffic import checkpoints
 from mixedtraffic.env.config import safety_mask
 from mixedtraffic.evaluation.records import Rollout
 from mixedtraffic.evaluation.rollout import run_rollout
+from mixedtraffic.gym_ids import SCENARIO_IDS
 from mixedtraffic.observations.registry import env_config_for
 from mixedtraffic.policies import BY_NAME
-from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards.svo import SVOReward
 from mixedtraffic.safety.mask import SafetyMask
+from mixedtraffic.viz.human_driving import RandomPolicy
 from mixedtraffic.viz.plots import animate_rollout, animation_html, reward_decomposition
-from mixedtraffic.viz.traffic import RandomPolicy
 
 __all__ = [
     "BEHAVIOUR_CHOICES",

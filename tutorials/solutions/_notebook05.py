@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning.training_config import TrainingConfig
 
 
 def notebook_config(**changes: Any) -> TrainingConfig:

@@ -23,7 +23,7 @@ import gymnasium as gym
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
 from mixedtraffic.env import multi_agent_env
-from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.viz.human_driving import RandomPolicy
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
 from mixedtraffic.policies import KeepHeadway
 from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, DriverBehaviour
 from mixedtraffic.viz import run_rollout
-from mixedtraffic.viz.traffic import lane_changes
+from mixedtraffic.viz.human_driving import lane_changes
 
 MOBIL_PARAMETERS = ("politeness", "min_acc_gain", "max_braking_imposed")  # p, Δa_th, b_safe
 

@@ -21,7 +21,7 @@ import numpy as np
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
 from mixedtraffic.policies import KeepHeadway
 from mixedtraffic.viz import run_rollout
-from mixedtraffic.viz.traffic import time_gaps
+from mixedtraffic.viz.human_driving import time_gaps
 
 LEVELS = (0.0, 0.5, 1.0)
 

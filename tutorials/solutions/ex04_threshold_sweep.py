@@ -24,7 +24,7 @@ import numpy as np
 
 from mixedtraffic.evaluation.metrics import wilson_interval
 from mixedtraffic.viz.compare import compare_policies
-from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.viz.human_driving import RandomPolicy
 
 THRESHOLDS = (0.0, 0.5, 1.0, 1.5, 3.0)  # [s]
 BEHAVIOURS = ("conservative", "moderate", "aggressive")

@@ -27,8 +27,8 @@ from typing import Any
 from _notebook05 import notebook_config  # the solutions' folder is on the path when they run
 
 from mixedtraffic.evaluation.metrics import Estimate, evaluate, wilson_interval
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 
 PHIS = {"social": 45.0, "egoistic": 0.0}  # [°]
 

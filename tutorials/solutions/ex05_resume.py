@@ -17,8 +17,8 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 
 
 def train_then_resume(config: TrainingConfig, out: str | Path, more_episodes: int) -> tuple[int, int]:

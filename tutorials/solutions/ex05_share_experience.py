@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 from _notebook05 import notebook_config  # the solutions' folder is on the path when they run
 
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 
 
 @dataclass(frozen=True)

@@ -26,8 +26,8 @@ from typing import Any
 
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.experiments import adaptation, study_budget
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 
 
 def study_env_steps(budget: Any) -> dict[str, int]:

@@ -243,7 +243,7 @@ class MissionDriver(HumanDriver):
 class SimulationClasses:
     """The highway-env classes a scenario builds its road and traffic from.
 
-    The defaults are the plain classes; :data:`mixedtraffic.sim.road.FAST_CLASSES` holds their
+    The defaults are the plain classes; :data:`mixedtraffic.sim.fast_road.FAST_CLASSES` holds their
     fast subclasses (the env's ``fast`` switch picks one or the other).
 
     :param road: the Road class (:class:`~mixedtraffic.traffic.road.MixedRoad` or a subclass)

@@ -41,8 +41,8 @@ import stable_baselines3
 import torch as th
 
 from mixedtraffic._version import __version__
-from mixedtraffic.learning.config import TrainingConfig
 from mixedtraffic.learning.dqn import SafeDQN
+from mixedtraffic.learning.training_config import TrainingConfig
 from mixedtraffic.views.learner import LearnerView
 
 if TYPE_CHECKING:

@@ -1,6 +1,6 @@
 """A training run behind ``mixedtraffic train`` (paper §6): progress bar, checkpoints, resume.
 
-:func:`run_training` trains, for a :class:`~mixedtraffic.learning.config.TrainingConfig`, a
+:func:`run_training` trains, for a :class:`~mixedtraffic.learning.training_config.TrainingConfig`, a
 :class:`~mixedtraffic.learning.semi_sequential.SemiSequentialTrainer` with:
 
 - a tqdm bar showing episodes, ε, the mean return of the last 20 episodes, the crash % of the
@@ -35,11 +35,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mixedtraffic.env.core import av_crashed
 from mixedtraffic.evaluation.metrics import evaluate
-from mixedtraffic.learning.checkpoints import recover_checkpoint, restore_trainer, save_checkpoint
-from mixedtraffic.learning.config import TrainingConfig
+from mixedtraffic.learning.checkpoint_io import recover_checkpoint, restore_trainer, save_checkpoint
 from mixedtraffic.learning.dqn import SafeDQN
 from mixedtraffic.learning.replay import BalancedReplayBuffer
 from mixedtraffic.learning.semi_sequential import SemiSequentialTrainer
+from mixedtraffic.learning.training_config import TrainingConfig
 from mixedtraffic.traffic.behaviours import BEHAVIOUR_NAMES
 
 __all__ = ["TrainingMonitor", "run_training", "snapshot_folder"]

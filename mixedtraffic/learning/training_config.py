@@ -11,7 +11,7 @@ import inspect
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from mixedtraffic.registry import SCENARIO_IDS
+from mixedtraffic.gym_ids import SCENARIO_IDS
 from mixedtraffic.rewards.svo import SVOReward, check_degrees, social_sum
 
 __all__ = ["PRESETS", "SMOKE", "VALIDATION_BEHAVIOURS", "VALIDATION_SEED", "TrainingConfig"]
