@@ -50,7 +50,8 @@ ARMS: dict[str, dict[str, Any]] = {
     "paper": {},  # PAPER_HYPERPARAMETERS: Huber, scale 1, buffer 8,000, hard target every 300 steps
     "mean": {"loss": "mse", "reward_scale": 0.01},  # Q estimates the mean; the mission step ≈ 1.4
     "kept": {"unsafe_buffer_size": 20_000},  # unsafe pairs never overwritten (paper §7)
-    "soft": {"tau": 0.005, "target_update_interval": 1, "learning_rate": 2.5e-4},  # Polyak, lower lr
+    # Polyak, lower lr
+    "soft": {"tau": 0.005, "target_update_interval": 1, "learning_rate": 2.5e-4},
     "buffer": {"buffer_size": 50_000},
     "combined": {
         "loss": "mse",
@@ -75,13 +76,17 @@ def job_folder(root: Path, arm: str, phi: float, seed: int) -> Path:
     return root / f"{arm}-phi{phi:g}-s{seed}"
 
 
-def _test(folder: Path, card: dict[str, Any], episodes: int, seed: int, safe: bool, cache: Path) -> dict[str, Any]:
+def _test(
+    folder: Path, card: dict[str, Any], episodes: int, seed: int, safe: bool, cache: Path
+) -> dict[str, Any]:
     """The test summary of a checkpoint on aggressive merges (cached in ``cache``)."""
     if cache.exists():
         return json.loads(cache.read_text())
     policy = load_policy(folder)[0]
     config = situation_config(card["config"], {"behaviour": "aggressive"})
-    result = evaluate(policy, config.env_id, config.env_config(), episodes, seed, safe=safe).summary()
+    result = evaluate(
+        policy, config.env_id, config.env_config(), episodes, seed, safe=safe
+    ).summary()
     cache.write_text(json.dumps(result, indent=2))
     return result
 
@@ -107,7 +112,8 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         warnings.filterwarnings("ignore", message="resume: no checkpoint", category=UserWarning)
         run_training(config, folder, resume=True, progress=False)
     train_s = time.perf_counter() - started
-    timing = folder / "train-seconds.json"  # the first (uninterrupted) training's wall time, validation included
+    # the first (uninterrupted) training's wall time, validation included
+    timing = folder / "train-seconds.json"
     if not timing.exists():
         timing.write_text(json.dumps({"seconds": train_s}))
     floor = args.episodes // 2  # exploration_fraction 0.5: ε reaches its floor half-way
@@ -151,8 +157,12 @@ def run_job(root: Path, arm: str, phi: float, seed: int, args: argparse.Namespac
         "kept_rows": int(last.get("kept_rows", 0)),
     }
     (folder / "result.json").write_text(json.dumps(result, indent=2))
-    print(f"{folder.name}: final MF {final['MF']:.1f} C {final['C']:.1f} | chosen at {chosen} MF {best['MF']:.1f} "
-          f"C {best['C']:.1f} | mask off C {unmasked['C']:.1f} | {result['train_seconds']:.0f} s", flush=True)
+    print(
+        f"{folder.name}: final MF {final['MF']:.1f} C {final['C']:.1f} | chosen at {chosen} MF "
+        f"{best['MF']:.1f} "
+        f"C {best['C']:.1f} | mask off C {unmasked['C']:.1f} | {result['train_seconds']:.0f} s",
+        flush=True,
+    )
 
 
 def run(args: argparse.Namespace) -> None:
@@ -168,7 +178,9 @@ def run(args: argparse.Namespace) -> None:
 def _over(values: list[float]) -> str:
     if not values:
         return "—"
-    mean, low, high = mean_interval(values).interval() if len(values) > 1 else (values[0], math.nan, math.nan)
+    mean, low, high = (
+        mean_interval(values).interval() if len(values) > 1 else (values[0], math.nan, math.nan)
+    )
     sd = float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
     return f"{mean:5.1f} [{low:5.1f}, {high:5.1f}] sd {sd:4.1f}"
 
@@ -181,17 +193,32 @@ def report(args: argparse.Namespace) -> None:
     by: dict[tuple[str, float], dict[int, dict[str, Any]]] = {}
     for r in results:
         by.setdefault((r["arm"], r["phi"]), {})[r["seed"]] = r
-    print(f"aggressive merges, mask on, test seeds {TEST_SEED}+; per seed MF % (final | chosen on validation)")
-    for (arm, phi), runs in sorted(by.items(), key=lambda item: (-item[0][1], list(ARMS).index(item[0][0]))):
+    print(
+        f"aggressive merges, mask on, test seeds {TEST_SEED}+; per seed MF % (final | chosen on "
+        "validation)"
+    )
+    for (arm, phi), runs in sorted(
+        by.items(), key=lambda item: (-item[0][1], list(ARMS).index(item[0][0]))
+    ):
         seeds = sorted(runs)
-        per_seed = "  ".join(f"s{s}: {runs[s]['final']['MF']:5.1f} | {runs[s]['best']['MF']:5.1f}" for s in seeds)
-        print(f"\n{arm} φ={phi:g}  ({len(seeds)} seeds, {results[0]['episodes']} episodes)  {per_seed}")
+        per_seed = "  ".join(
+            f"s{s}: {runs[s]['final']['MF']:5.1f} | {runs[s]['best']['MF']:5.1f}" for s in seeds
+        )
+        print(
+            f"\n{arm} φ={phi:g}  ({len(seeds)} seeds, {results[0]['episodes']} episodes)  "
+            f"{per_seed}"
+        )
         for label, key in (("final MF", ("final", "MF")), ("chosen MF", ("best", "MF")),
                            ("final C", ("final", "C")), ("chosen C", ("best", "C")),
                            ("mask-off C", ("mask_off", "C"))):
             print(f"  {label:11s} {_over([runs[s][key[0]][key[1]] for s in seeds])}")
-        for label, key in (("swing pp", "swing"), ("grad norm", "grad_norm_median"), ("mean Q", "q_mean"),
-                           ("train s", "train_seconds"), ("unsafe", "unsafe_stored")):
+        for label, key in (
+            ("swing pp", "swing"),
+            ("grad norm", "grad_norm_median"),
+            ("mean Q", "q_mean"),
+            ("train s", "train_seconds"),
+            ("unsafe", "unsafe_stored"),
+        ):
             values = [float(runs[s][key]) for s in seeds]
             print(f"  {label:11s} " + "  ".join(f"{v:8.3g}" for v in values))
     for arm in EGOISTIC_ARMS:
@@ -201,12 +228,17 @@ def report(args: argparse.Namespace) -> None:
             for which in ("final", "best"):
                 gaps = [egoistic[s][which]["MF"] - social[s][which]["MF"] for s in paired]
                 shown = sum(g >= 30 for g in gaps)
-                print(f"\n{arm}: egoistic − social MF ({which}), paired over seeds {paired}: {_over(gaps)}; "
-                      f"{shown} of {len(paired)} seeds ≥ 30 pp")
+                print(
+                    f"\n{arm}: egoistic − social MF ({which}), paired over seeds {paired}: "
+                    f"{_over(gaps)}; "
+                    f"{shown} of {len(paired)} seeds ≥ 30 pp"
+                )
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="what", required=True)
     r = sub.add_parser("run")
     r.add_argument("--root", default="benchmark-output/ablation")

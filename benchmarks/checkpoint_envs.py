@@ -36,8 +36,14 @@ def main(argv: list[str] | None = None) -> int:
         model = checkpoints.pretrained(name)
         for env_name, overrides in (("trained on", TRAINED_ON), ("default", {})):
             config = {"behaviour": args.behaviour, **overrides}
-            report = evaluate(model, f"mixedtraffic/{name.split('-')[0]}-v0", config, args.episodes, args.seed)
-            print(f"{name:16} {env_name:10} {str(report.crash):>20} {str(report.mission_failure):>20}", flush=True)
+            report = evaluate(
+                model, f"mixedtraffic/{name.split('-')[0]}-v0", config, args.episodes, args.seed
+            )
+            print(
+                f"{name:16} {env_name:10} {str(report.crash):>20} "
+                f"{str(report.mission_failure):>20}",
+                flush=True,
+            )
     return 0
 
 

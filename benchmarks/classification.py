@@ -32,7 +32,9 @@ def main() -> None:
         )
 
     print(f"{args.scenario}, {args.episodes} episodes of 20 s per behaviour, sampled at 5 Hz")
-    print(f"{'behaviour':<34} {'SLE_l max [1e-4/(m s)]':>20} {'SLE_o max [1/s]':>16} {'SLE_o=0':>8}")
+    print(
+        f"{'behaviour':<34} {'SLE_l max [1e-4/(m s)]':>20} {'SLE_o max [1/s]':>16} {'SLE_o=0':>8}"
+    )
     train, held_out = {}, {}
     for name in PRESETS:
         train[name] = simulate_styles(name, episodes=args.episodes, seed=0, scenario=args.scenario)
@@ -47,13 +49,21 @@ def main() -> None:
     ordered = means[0] > means[1] > means[2]
     print(f"\nSLE_l max orders aggressive > moderate > conservative: {ordered}")
     means_o = [train[name][:, 1].mean() for name in PRESETS]
-    print(f"SLE_o max orders aggressive > moderate > conservative: {means_o[0] > means_o[1] > means_o[2]}")
+    print(
+        "SLE_o max orders aggressive > moderate > conservative: "
+        f"{means_o[0] > means_o[1] > means_o[2]}"
+    )
     classifier = BehaviourClassifier().fit(train)
-    print(f"nearest-preset classifier, held-out drivers: {100 * classifier.accuracy(held_out):.1f} % correct")
+    print(
+        f"nearest-preset classifier, held-out drivers: {100 * classifier.accuracy(held_out):.1f} % "
+        "correct"
+    )
     for name in PRESETS:
         predicted = classifier.predict(held_out[name])
         shares = {label: predicted.count(label) / len(predicted) for label in PRESETS}
-        print(f"  true {name:<13} -> " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in shares.items()))
+        print(
+            f"  true {name:<13} -> " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in shares.items())
+        )
 
 
 if __name__ == "__main__":

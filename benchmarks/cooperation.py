@@ -26,10 +26,12 @@ compare predictions on the same episodes. Each cell is written to ``--out`` (one
 soon as it is done; a rerun skips the cells already there with the same episodes and
 ``--safety``, so an interrupted run resumes. Run::
 
-    python benchmarks/cooperation.py                      # 200 episodes per cell, 2 blocks, 2 processes
-    python benchmarks/cooperation.py --episodes 20 --seed 710000 --scenarios merge --behaviours aggressive
+    python benchmarks/cooperation.py          # 200 episodes per cell, 2 blocks, 2 processes
+    python benchmarks/cooperation.py --episodes 20 --seed 710000 --scenarios merge \
+        --behaviours aggressive
     python benchmarks/cooperation.py --episodes 100 --seed 900000 --behaviours aggressive \
-        --policies gap-opening random --safety '{"others": "constant"}' --out benchmark-output/coop-constant
+        --policies gap-opening random --safety '{"others": "constant"}' \
+        --out benchmark-output/coop-constant
 """
 
 from __future__ import annotations
@@ -82,7 +84,12 @@ def make_policy(name: str, seed: int) -> Any:
 
 
 def run_cell(
-    scenario: str, behaviour: str, policy: str, episodes: int, seed: int, safety: dict[str, Any] | None = None
+    scenario: str,
+    behaviour: str,
+    policy: str,
+    episodes: int,
+    seed: int,
+    safety: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Evaluate one (scenario, behaviour, policy) cell; a JSON-friendly dict of its figures.
 
@@ -95,7 +102,12 @@ def run_cell(
     if not masked:
         config["safety"] = None
     report = evaluate(
-        make_policy(policy, seed), f"mixedtraffic/{scenario}-v0", config, episodes, seed, safe=masked
+        make_policy(policy, seed),
+        f"mixedtraffic/{scenario}-v0",
+        config,
+        episodes,
+        seed,
+        safe=masked,
     )
     decisions = sum(r.steps for r in report.records) * len(report.records[0].returns)
     cell: dict[str, Any] = {
@@ -119,7 +131,11 @@ def run_cell(
     for phi in PHIS:
         c, s = SVOReward.from_degrees(phi).weights  # exactly (1, 0) and (0, 1) at 0° and 90°
         per_episode = [
-            float(np.mean(c * np.asarray(r.discounted["ego"]) + s * np.asarray(r.discounted["social"])))
+            float(
+                np.mean(
+                    c * np.asarray(r.discounted["ego"]) + s * np.asarray(r.discounted["social"])
+                )
+            )
             for r in report.records
         ]
         estimate = mean_interval(per_episode)
@@ -149,7 +165,8 @@ def print_table(cells: list[dict[str, Any]]) -> None:
         share = 100 * cell["interventions"] / max(cell["decisions"], 1)
         print(
             f"{cell['scenario']:8} {cell['behaviour']:12} {cell['policy']:15} {cell['seed']:>8} "
-            f"{str(rate(cell['av_crashes'], n)):>18} {str(rate(cell['crashes'] - cell['av_crashes'], n)):>18} "
+            f"{str(rate(cell['av_crashes'], n)):>18} "
+            f"{str(rate(cell['crashes'] - cell['av_crashes'], n)):>18} "
             f"{str(rate(cell['failures'], n)):>18} {triple(cell['DT'], 0):>16} "
             f"{str(rate(cell['no_safe_action'], n)):>18} {share:7.2f} "
             + " ".join(f"{triple(cell[f'R{phi}']):>20}" for phi in PHIS)
@@ -166,11 +183,20 @@ def checks(cells: list[dict[str, Any]]) -> list[tuple[str, bool]]:
         av_c = 100 * cell["av_crashes"] / n
         if policy == "gap-opening":
             mf, unsafe = 100 * cell["failures"] / n, 100 * cell["no_safe_action"] / n
-            results.append((f"{where}: gap-opening AV-involved C {av_c:.1f} % <= 0.5 %", av_c <= 0.5))
+            results.append(
+                (f"{where}: gap-opening AV-involved C {av_c:.1f} % <= 0.5 %", av_c <= 0.5)
+            )
             results.append((f"{where}: gap-opening MF {mf:.1f} % <= 3 %", mf <= 3))
-            results.append((f"{where}: gap-opening no safe action in {unsafe:.1f} % of episodes <= 0.5 %", unsafe <= 0.5))
+            results.append(
+                (
+                    f"{where}: gap-opening no safe action in {unsafe:.1f} % of episodes <= 0.5 %",
+                    unsafe <= 0.5,
+                )
+            )
         if policy == "random":
-            results.append((f"{where}: random AVs with the mask, AV-involved C {av_c:.1f} % <= 1 %", av_c <= 1))
+            results.append(
+                (f"{where}: random AVs with the mask, AV-involved C {av_c:.1f} % <= 1 %", av_c <= 1)
+            )
         if policy == "blocking" and behaviour == "aggressive":
             mf = 100 * cell["failures"] / n
             results.append((f"{where}: blocking MF {mf:.1f} % >= 60 %", mf >= 60))
@@ -183,14 +209,20 @@ def checks(cells: list[dict[str, Any]]) -> list[tuple[str, bool]]:
                     mine, theirs = cell[f"R{phi}"][0], other[f"R{phi}"][0]
                     verb = "out-earns" if mine > theirs else "does not out-earn"
                     results.append(
-                        (f"{where}: at φ = {phi}° {policy} ({mine:.1f}) {verb} {foil} ({theirs:.1f})"
-                         f"{'' if wanted else ' (wanted: not)'}", (mine > theirs) == wanted)
+                        (
+                            f"{where}: at φ = {phi}° {policy} ({mine:.1f}) {verb} {foil} "
+                            f"({theirs:.1f})"
+                            f"{'' if wanted else ' (wanted: not)'}",
+                            (mine > theirs) == wanted,
+                        )
                     )
     return results
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     parser.add_argument("--episodes", type=int, default=200, help="seeded episodes per cell")
     parser.add_argument(
         "--seed", type=int, nargs="+", default=[0, 500_000],
@@ -204,7 +236,12 @@ def main(argv: list[str] | None = None) -> int:
         help='SafetyMask parameters for the masked cells, JSON (e.g. \'{"others": "constant"}\')',
     )
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
-    parser.add_argument("--out", type=Path, default=Path("benchmark-output/cooperation"), help="folder of the per-cell JSON files")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("benchmark-output/cooperation"),
+        help="folder of the per-cell JSON files",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1 or args.jobs < 1:
         parser.error("--episodes and --jobs must be >= 1")
@@ -215,7 +252,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--seed {starts}: blocks of {args.episodes} episodes overlap")
     args.out.mkdir(parents=True, exist_ok=True)
     wanted = [
-        (s, b, p, seed) for seed in starts for s in args.scenarios for b in args.behaviours for p in args.policies
+        (s, b, p, seed)
+        for seed in starts
+        for s in args.scenarios
+        for b in args.behaviours
+        for p in args.policies
     ]
     cells: dict[tuple[str, str, str, int], dict[str, Any]] = {}
     todo = []
@@ -227,9 +268,13 @@ def main(argv: list[str] | None = None) -> int:
                 cells[key] = cell
                 continue
         todo.append(key)
-    print(f"{len(wanted)} cells, {len(cells)} already in {args.out}, {len(todo)} to run", flush=True)
+    print(
+        f"{len(wanted)} cells, {len(cells)} already in {args.out}, {len(todo)} to run", flush=True
+    )
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(run_cell, *key[:3], args.episodes, key[3], args.safety): key for key in todo}
+        futures = {
+            pool.submit(run_cell, *key[:3], args.episodes, key[3], args.safety): key for key in todo
+        }
         for done, future in enumerate(as_completed(futures), start=1):
             key = futures[future]
             cell = future.result()

@@ -37,7 +37,11 @@ import numpy as np
 import mixedtraffic  # noqa: F401  (registers mixedtraffic/merge-v0)
 
 _DEFAULTS = mixedtraffic.MixedTrafficEnv.default_config()
-CONTROLLED, OTHERS, LANES = _DEFAULTS["controlled_vehicles"], _DEFAULTS["humans_count"], _DEFAULTS["lanes_count"]
+CONTROLLED, OTHERS, LANES = (
+    _DEFAULTS["controlled_vehicles"],
+    _DEFAULTS["humans_count"],
+    _DEFAULTS["lanes_count"],
+)
 FREQUENCIES = {"simulation_frequency": 15, "policy_frequency": 1}
 
 
@@ -147,10 +151,17 @@ def phases(steps: int) -> None:
 def scaling(steps: int) -> None:
     """Fast-path cost per step and per vehicle-frame as the traffic and the number of AVs grow."""
     frames = FREQUENCIES["simulation_frequency"]
-    print("\nfast path vs vehicle count and AV count (6 lanes, 13 m spawn spacing: a fixed density);")
+    print(
+        "\nfast path vs vehicle count and AV count (6 lanes, 13 m spawn spacing: a fixed density);"
+    )
     print("µs per vehicle-frame of the whole step, and of its simulation alone:")
-    print(f"  {'vehicles':>8s} {'AVs':>4s} {'steps/s':>9s} {'ms/step':>9s} {'µs/vehicle-frame':>17s} {'simulation':>11s}")
-    cases = [(total, CONTROLLED) for total in (22, 44, 88, 176)] + [(22, agents) for agents in (1, 8, 16)]
+    print(
+        f"  {'vehicles':>8s} {'AVs':>4s} {'steps/s':>9s} {'ms/step':>9s} {'µs/vehicle-frame':>17s} "
+        f"{'simulation':>11s}"
+    )
+    cases = [(total, CONTROLLED) for total in (22, 44, 88, 176)] + [
+        (22, agents) for agents in (1, 8, 16)
+    ]
     for total, agents in cases:
         env = our_env(fast=True, humans=total - agents, dense=True, agents=agents)
         inner: Any = env.unwrapped
@@ -159,7 +170,10 @@ def scaling(steps: int) -> None:
         rate = run(env, steps, agents=agents)
         ms = 1000 / rate
         simulation = 1e6 * totals["simulation"] / steps / total / frames
-        print(f"  {total:8d} {agents:4d} {rate:9.1f} {ms:9.2f} {1000 * ms / total / frames:17.1f} {simulation:11.1f}")
+        print(
+            f"  {total:8d} {agents:4d} {rate:9.1f} {ms:9.2f} {1000 * ms / total / frames:17.1f} "
+            f"{simulation:11.1f}"
+        )
         env.close()
 
 
@@ -189,10 +203,17 @@ def first_call() -> None:
         costs = []
         for _ in range(2):
             result = subprocess.run(
-                [sys.executable, "-c", _FIRST_STEP], env=environment, capture_output=True, text=True, check=True
+                [sys.executable, "-c", _FIRST_STEP],
+                env=environment,
+                capture_output=True,
+                text=True,
+                check=True,
             )
             costs.append(float(result.stdout.split()[0]))
-    print(f"compile, first call: {costs[0]:.2f} s (numba compiles the kernels), {costs[1]:.2f} s from numba's cache")
+    print(
+        f"compile, first call: {costs[0]:.2f} s (numba compiles the kernels), {costs[1]:.2f} s "
+        "from numba's cache"
+    )
 
 
 def _states(env: gym.Env) -> tuple[np.ndarray, list[Any]]:
@@ -206,11 +227,20 @@ def _states(env: gym.Env) -> tuple[np.ndarray, list[Any]]:
 def identical(steps: int = 15) -> None:
     """Whether the fast path gave the reference's states bit for bit, on a few seeded episodes."""
     print(f"\nfast vs reference (fast=False) on this machine, {steps} policy steps per episode:")
-    for scenario, behaviour, seed in (("merge", "mixed", 0), ("merge", "aggressive", 1), ("exit", "mixed", 2)):
+    for scenario, behaviour, seed in (
+        ("merge", "mixed", 0),
+        ("merge", "aggressive", 1),
+        ("exit", "mixed", 2),
+    ):
         envs = [
             gym.make(
                 f"mixedtraffic/{scenario}-v0",
-                config={"fast": fast, "behaviour": behaviour, "terminate_on": "never", "duration": 1000},
+                config={
+                    "fast": fast,
+                    "behaviour": behaviour,
+                    "terminate_on": "never",
+                    "duration": 1000,
+                },
             )
             for fast in (False, True)
         ]
@@ -227,7 +257,10 @@ def identical(steps: int = 15) -> None:
             if plain.shape == fast.shape:
                 worst = max(worst, float(np.abs(plain - fast).max(initial=0.0)))
         verdict = "bit-identical" if worst == 0 and same_events else f"max |difference| {worst:.1e}"
-        print(f"  {scenario:5s} {behaviour:10s} seed {seed}: {verdict}, events {'same' if same_events else 'DIFFER'}")
+        print(
+            f"  {scenario:5s} {behaviour:10s} seed {seed}: {verdict}, events "
+            f"{'same' if same_events else 'DIFFER'}"
+        )
         for env in envs:
             env.close()
 
@@ -249,9 +282,13 @@ def main() -> None:
     best = dict.fromkeys(envs, 0.0)
     for _ in range(3):  # interleaved rounds, best of each: robust to other load on the machine
         for name, env in envs.items():
-            best[name] = max(best[name], run(env, args.steps if name.startswith("fast") else slow_steps))
+            best[name] = max(
+                best[name], run(env, args.steps if name.startswith("fast") else slow_steps)
+            )
     stock, plain, fast = best["stock"], best["plain"], best["fast"]
-    print(f"{CONTROLLED} controlled + {OTHERS} others, {LANES} lanes, 15 Hz simulation, 1 Hz policy")
+    print(
+        f"{CONTROLLED} controlled + {OTHERS} others, {LANES} lanes, 15 Hz simulation, 1 Hz policy"
+    )
     print(f"  stock highway-v0        {stock:8.1f} steps/s")
     print(f"  mixedtraffic fast=False {plain:8.1f} steps/s")
     print(f"  mixedtraffic fast=True  {fast:8.1f} steps/s")
@@ -259,7 +296,10 @@ def main() -> None:
     print(f"  fast / fast=False       {fast / plain:8.1f} x")
     print(f"  fast=True, default safety mask on {best['fast+safety']:8.1f} steps/s")
     stock3, fast3 = best["stock 3 lanes"], best["fast 3 lanes"]
-    print(f"  3 lanes: stock {stock3:.1f}, fast {fast3:.1f} steps/s, fast / stock {fast3 / stock3:.1f} x")
+    print(
+        f"  3 lanes: stock {stock3:.1f}, fast {fast3:.1f} steps/s, fast / stock "
+        f"{fast3 / stock3:.1f} x"
+    )
     for env in envs.values():
         env.close()
     phases(args.steps)

@@ -36,7 +36,10 @@ def main() -> None:
     assert isinstance(budget, comparison.ComparisonBudget)
     found = [job for job in comparison.jobs(budget) if job.name == args.job]
     if not found:
-        raise SystemExit(f"job {args.job!r} is unknown; choose one of {[j.name for j in comparison.jobs(budget)]}")
+        raise SystemExit(
+            f"job {args.job!r} is unknown; choose one of "
+            f"{[j.name for j in comparison.jobs(budget)]}"
+        )
     job = found[0]
     job.kwargs["training"]["checkpoint_every"] = 2 if args.smoke else 500
     if load_result(args.out, job.name) is None:

@@ -46,7 +46,10 @@ def run(path: Path, smoke: bool) -> tuple[float, float, int, float]:
     notebook = nbformat.read(path, as_version=4)
     times: list[float] = []
     with tempfile.TemporaryDirectory() as out:
-        environment = {"MIXEDTRAFFIC_OUT": out, "MPLBACKEND": "module://matplotlib_inline.backend_inline"}
+        environment = {
+            "MIXEDTRAFFIC_OUT": out,
+            "MPLBACKEND": "module://matplotlib_inline.backend_inline",
+        }
         if smoke:
             environment["MIXEDTRAFFIC_SMOKE"] = "1"
         saved = {key: os.environ.get(key) for key in [*environment, "MIXEDTRAFFIC_SMOKE"]}
@@ -54,7 +57,10 @@ def run(path: Path, smoke: bool) -> tuple[float, float, int, float]:
         os.environ.update(environment)
         try:
             client = NotebookClient(
-                notebook, timeout=1800, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
+                notebook,
+                timeout=1800,
+                kernel_name="python3",
+                resources={"metadata": {"path": str(path.parent)}},
             )
             start = time.perf_counter()
             with client.setup_kernel():
@@ -79,18 +85,27 @@ def run(path: Path, smoke: bool) -> tuple[float, float, int, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--budgets", nargs="+", choices=["smoke", "default"], default=["smoke", "default"])
+    parser.add_argument(
+        "--budgets", nargs="+", choices=["smoke", "default"], default=["smoke", "default"]
+    )
     parser.add_argument("--only", nargs="*", default=[], help="notebook numbers, e.g. 03 05")
     args = parser.parse_args()
     paths = sorted(FOLDER.glob("[0-9][0-9]-*.ipynb"))
     if args.only:
         paths = [p for p in paths if p.name[:2] in args.only]
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-    print(f"{'notebook':36s} {'budget':8s} {'total s':>8s} {'slowest cell s':>15s} {'kernel CPU s':>13s}")
+    print(
+        f"{'notebook':36s} {'budget':8s} {'total s':>8s} {'slowest cell s':>15s} "
+        f"{'kernel CPU s':>13s}"
+    )
     for path in paths:
         for budget in args.budgets:
             total, slowest, index, cpu = run(path, smoke=budget == "smoke")
-            print(f"{path.stem:36s} {budget:8s} {total:8.1f} {slowest:10.1f} (#{index:2d}) {cpu:13.1f}", flush=True)
+            print(
+                f"{path.stem:36s} {budget:8s} {total:8.1f} {slowest:10.1f} (#{index:2d}) "
+                f"{cpu:13.1f}",
+                flush=True,
+            )
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

@@ -1,7 +1,8 @@
 """Benchmark: cost of the VelocityMap observation (paper §4) per agent per step.
 
 Builds random highway scenes with 4 AVs and 22 vehicles in all (the paper's |I| = 4, |H| = 18),
-times ``observe`` of :class:`~mixedtraffic.observations.velocity_map.VelocityMap` and of the kinematics
+times ``observe`` of :class:`~mixedtraffic.observations.velocity_map.VelocityMap` and of the
+kinematics
 vector observation on the same scenes, and prints milliseconds per agent per step and their
 ratio. Target (issue 4): VelocityMap under 0.5 ms per agent per step.
 

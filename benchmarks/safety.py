@@ -11,7 +11,8 @@
 3. ``--compare``: the predictions of the other vehicles side by side (``--others``, default all
    of ``reactive``, ``constant``, ``idm``), per scenario and HV behaviour (``--behaviours``,
    default aggressive). Each row plays the env's own mask (``config["safety"]``) through
-   :func:`mixedtraffic.evaluation.rollout.run_rollout` with scripted :class:`~mixedtraffic.policies.Yielding`
+   :func:`mixedtraffic.evaluation.rollout.run_rollout` with scripted
+   :class:`~mixedtraffic.policies.Yielding`
    AVs, uniformly random AVs and, when present, :class:`~mixedtraffic.policies.GapOpening` AVs
    (same seeds in every row). Printed: the share of Yielding's SLOWER proposals the mask vetoes,
    the share of all AV decisions it replaces, crash episodes (any vehicle, AV-involved) and the
@@ -65,7 +66,10 @@ def micro_benchmark() -> None:
     scenes = [random_scene(rng) for _ in range(200)]
     start = time.perf_counter()
     SafetyMask().evaluate(scenes[0])  # loads the compiled kernel (compiles it if not cached)
-    print(f"first compiled call (numba import, kernel compile or cache load): {time.perf_counter() - start:.2f} s")
+    print(
+        "first compiled call (numba import, kernel compile or cache load): "
+        f"{time.perf_counter() - start:.2f} s"
+    )
     for others in OTHERS:
         cost = time_per_call(SafetyMask(others=others), scenes)
         line = f"evaluate, 4 AVs / 22 vehicles, others={others:8s}: {1e3 * cost:.3f} ms per step"
@@ -172,13 +176,15 @@ def env_benchmark(episodes: int, seed: int, mask: SafetyMask) -> None:
         mask_step = safe.mask_seconds / safe.steps
         print(f"{scenario:5s} without mask: {percent(plain)}")
         print(
-            f"{scenario:5s} with mask:    {percent(safe)}   reduction {100 * reduction:.0f}% (target >= 80%)"
+            f"{scenario:5s} with mask:    {percent(safe)}   reduction {100 * reduction:.0f}% "
+            "(target >= 80%)"
         )
         print(
             f"{scenario:5s} mask cost {1e3 * mask_step:.2f} ms vs env step {1e3 * env_step:.2f} ms"
             f" = {100 * mask_step / env_step:.1f}% (target < 25%);"
             f" interventions {100 * safe.interventions / safe.decisions:.1f}% of AV decisions,"
-            f" mean episode {safe.steps / safe.episodes:.1f} vs {plain.steps / plain.episodes:.1f} steps"
+            f" mean episode {safe.steps / safe.episodes:.1f} vs {plain.steps / plain.episodes:.1f} "
+            "steps"
         )
 
 
@@ -186,7 +192,8 @@ def env_benchmark(episodes: int, seed: int, mask: SafetyMask) -> None:
 
 
 class RandomAVs:
-    """Uniformly random meta-actions for every AV; episode e draws from ``default_rng(seed + e)``."""
+    """Uniformly random meta-actions for every AV; episode e draws from ``default_rng(seed +
+    e)``."""
 
     def __init__(self, seed: int) -> None:
         self.seed, self.episode = seed, -1
@@ -277,7 +284,8 @@ def compare_predictions(
     )
     gap_cols = f" {'G C':>5s} {'G MF':>5s} |" if "GapOpening" in scripted else ""
     header = (
-        f"{'scenario':8s} {'HVs':10s} {'others':9s} | {'veto':>5s} {'int':>5s} {'C':>5s} {'Cav':>5s}"
+        f"{'scenario':8s} {'HVs':10s} {'others':9s} | {'veto':>5s} {'int':>5s} {'C':>5s} "
+        f"{'Cav':>5s}"
         f" {'MF':>5s} |{gap_cols} {'R int':>5s} {'R C':>5s} {'R Cav':>5s} {'red C':>6s}"
         f" {'redCav':>6s} | {'veto/const':>10s}"
     )
@@ -294,7 +302,9 @@ def compare_predictions(
             constant_veto = None
             for name in sorted(others, key=lambda o: o != "constant"):  # the baseline first
                 config = {**base, "safety": {**params, "others": name}}
-                cells = {key: play(p, config, scenario, episodes, seed) for key, p in scripted.items()}
+                cells = {
+                    key: play(p, config, scenario, episodes, seed) for key, p in scripted.items()
+                }
                 rand = play(RandomAVs(seed), config, scenario, episodes, seed)
                 y, g = cells["Yielding"], cells.get("GapOpening")
                 veto = y.tally.slower_vetoed / max(y.tally.slower_proposed, 1)
@@ -303,7 +313,9 @@ def compare_predictions(
                 red = 1 - rand.share("crashed") / c0 if c0 > 0 else float("nan")
                 red_av = 1 - rand.share("av_crashed") / cav0 if cav0 > 0 else float("nan")
                 ratio = veto / constant_veto if constant_veto else float("nan")
-                gap_cells = f" {pct(g.share('crashed'))} {pct(g.share('mission_failed'))} |" if g else ""
+                gap_cells = (
+                    f" {pct(g.share('crashed'))} {pct(g.share('mission_failed'))} |" if g else ""
+                )
                 print(
                     f"{scenario:8s} {behaviour:10s} {name:9s} | {pct(veto)}"
                     f" {pct(y.tally.interventions / max(y.tally.decisions, 1))}"
@@ -326,13 +338,17 @@ def main() -> None:
         "--others", nargs="+", choices=OTHERS, default=list(OTHERS),
         help="predictions of the other vehicles (the first one drives section 2)",
     )  # fmt: skip
-    parser.add_argument("--follower-delay", type=float, default=SafetyMask.follower_delay, help="[s]")
+    parser.add_argument(
+        "--follower-delay", type=float, default=SafetyMask.follower_delay, help="[s]"
+    )
     parser.add_argument(
         "--follower-braking", type=float, default=SafetyMask.follower_braking, help="[m/s²]"
     )
     parser.add_argument("--compare", action="store_true", help="section 3 only: compare --others")
     parser.add_argument("--behaviours", nargs="+", default=["aggressive"], help="HV behaviours (3)")
-    parser.add_argument("--scenarios", nargs="+", default=["merge", "exit"], choices=("merge", "exit"))
+    parser.add_argument(
+        "--scenarios", nargs="+", default=["merge", "exit"], choices=("merge", "exit")
+    )
     parser.add_argument("--micro-only", action="store_true")
     args = parser.parse_args()
     sys.stdout.reconfigure(line_buffering=True)  # type: ignore[union-attr]  # rows appear as done

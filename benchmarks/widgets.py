@@ -32,23 +32,38 @@ def click(panel: RolloutPanel) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--policies", nargs="+", default=list(DEFAULT_POLICIES), help="panel policy names")
-    parser.add_argument("--no-animate", action="store_true", help="time the clicks without the animation")
+    parser.add_argument(
+        "--policies", nargs="+", default=list(DEFAULT_POLICIES), help="panel policy names"
+    )
+    parser.add_argument(
+        "--no-animate", action="store_true", help="time the clicks without the animation"
+    )
     args = parser.parse_args()
     unknown = sorted(set(args.policies) - set(available_policies()))
     if unknown:
-        parser.error(f"--policies {unknown} are not panel policies; choose among {available_policies()}")
+        parser.error(
+            f"--policies {unknown} are not panel policies; choose among {available_policies()}"
+        )
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
-    print(f"{'policy':20s} {'scenario':8s} {'panel s':>7s} {'1st click wall s':>16s} {'CPU s':>6s} {'2nd click wall s':>16s} {'CPU s':>6s}")
+    print(
+        f"{'policy':20s} {'scenario':8s} {'panel s':>7s} {'1st click wall s':>16s} {'CPU s':>6s} "
+        f"{'2nd click wall s':>16s} {'CPU s':>6s}"
+    )
     for name in args.policies:
         scenario = "exit" if "(exit)" in name else "merge"
         built = time.perf_counter()
-        panel = RolloutPanel(PanelSettings(scenario=scenario, policy=name), animate=not args.no_animate)
+        panel = RolloutPanel(
+            PanelSettings(scenario=scenario, policy=name), animate=not args.no_animate
+        )
         built = time.perf_counter() - built
         first = click(panel)
         panel.inputs["seed"].value += 1
         second = click(panel)
-        print(f"{name:20s} {scenario:8s} {built:7.2f} {first[0]:16.2f} {first[1]:6.2f} {second[0]:16.2f} {second[1]:6.2f}", flush=True)
+        print(
+            f"{name:20s} {scenario:8s} {built:7.2f} {first[0]:16.2f} {first[1]:6.2f} "
+            f"{second[0]:16.2f} {second[1]:6.2f}",
+            flush=True,
+        )
     print("load average (1, 5, 15 min):", ", ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

@@ -13,7 +13,12 @@ from matplotlib.patches import Patch  # noqa: E402
 import mixedtraffic  # noqa: E402, F401
 from mixedtraffic.traffic.scenarios import AV_COLOUR, BEHAVIOUR_COLOURS, MISSION_COLOUR  # noqa: E402
 
-VIEW = {"screen_width": 1400, "screen_height": 300, "scaling": 2.0, "centering_position": [0.42, 0.3]}
+VIEW = {
+    "screen_width": 1400,
+    "screen_height": 300,
+    "scaling": 2.0,
+    "centering_position": [0.42, 0.3],
+}
 
 for scenario in ("merge", "exit"):
     env = gym.make(f"mixedtraffic/{scenario}-v0", render_mode="rgb_array", config=VIEW)

@@ -33,13 +33,21 @@ register_envs()
 
 _LAZY = {
     **dict.fromkeys(
-        ("AGGRESSIVE", "CONSERVATIVE", "MODERATE", "PAPER_AGGRESSIVE", "DriverBehaviour", "HumanDriver", "graded",
-         "preset"),
+        (
+            "AGGRESSIVE",
+            "CONSERVATIVE",
+            "MODERATE",
+            "PAPER_AGGRESSIVE",
+            "DriverBehaviour",
+            "HumanDriver",
+            "graded",
+            "preset",
+        ),
         "mixedtraffic.traffic.behaviours",
     ),
     **dict.fromkeys(("ACTIONS", "MixedTrafficEnv", "paper_setup"), "mixedtraffic.env"),
     **dict.fromkeys(("Scene", "make_scene"), "mixedtraffic.scene"),
-}  # fmt: skip
+}
 
 
 def __getattr__(name: str) -> Any:
@@ -50,7 +58,9 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'mixedtraffic' has no attribute {name!r}")
 
 
-def parallel_env(scenario: str = "merge", config: dict[str, Any] | None = None, **kwargs: Any) -> MixedTrafficParallelEnv:
+def parallel_env(
+    scenario: str = "merge", config: dict[str, Any] | None = None, **kwargs: Any
+) -> MixedTrafficParallelEnv:
     """A PettingZoo ParallelEnv view of the scenario (see :mod:`mixedtraffic.views`)."""
     from mixedtraffic.views.parallel import MixedTrafficParallelEnv
 

@@ -19,4 +19,8 @@ def register_envs() -> None:
 
     for scenario, env_id in SCENARIO_IDS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point="mixedtraffic.env:MixedTrafficEnv", kwargs={"scenario": scenario})
+            register(
+                id=env_id,
+                entry_point="mixedtraffic.env:MixedTrafficEnv",
+                kwargs={"scenario": scenario},
+            )

@@ -1,4 +1,5 @@
-"""Shared checks of configuration values (the env, the safety mask and the observations use them)."""
+"""Shared checks of configuration values (the env, the safety mask and the observations use
+them)."""
 
 from __future__ import annotations
 
@@ -13,11 +14,15 @@ __all__ = ["increasing_speeds", "is_finite_number"]
 def is_finite_number(value: Any) -> bool:
     """Whether ``value`` is a finite real number, Python's or numpy's (not a bool, a string, NaN
     or an infinity)."""
-    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool | np.bool_)
+    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
     return real and math.isfinite(value)
 
 
-def increasing_speeds(name: str, value: Any, low: float = -math.inf, high: float = math.inf) -> np.ndarray:
+def increasing_speeds(
+    name: str, value: Any, low: float = -math.inf, high: float = math.inf
+) -> np.ndarray:
     """``value`` as at least two finite, strictly increasing speeds [m/s] in [``low``, ``high``].
 
     :raises ValueError: naming ``name`` and its value otherwise (strings and nested lists too)

@@ -61,7 +61,8 @@ print(len(observations), "observations of shape", observations[0].shape)
 
 # %%
 scene = env.unwrapped.scene()
-policy = GapOpening()  # the AV behind the merging car drops back to open a gap, the ones ahead clear
+# the AV behind the merging car drops back to open a gap, the ones ahead clear
+policy = GapOpening()
 actions = policy(scene)
 observations, reward, terminated, truncated, info = env.step(actions)
 print("actions:", [mixedtraffic.ACTIONS[a] for a in actions])
@@ -102,11 +103,14 @@ HTML(plots.animation_html(plots.animate_rollout(rollout)))
 # episode above.
 
 # %%
-RolloutPanel(PanelSettings(policy="gap-opening", behaviour="aggressive"), controls=("policy", "seed"))
+RolloutPanel(
+    PanelSettings(policy="gap-opening", behaviour="aggressive"), controls=("policy", "seed")
+)
 
 # %% [markdown]
 # ## Exercises
 #
 # 1. Run the `blocking` policy with seeds 0 to 4. In how many episodes does the merge fail?
 # 2. Change `"behaviour"` to `"conservative"`. Does the blocking policy still make the merge fail?
-# 3. Read `info["agents_crashed"]` and `info["crashed"]` after an episode: which vehicles crashed, in what order?
+# 3. Read `info["agents_crashed"]` and `info["crashed"]` after an episode: which vehicles crashed,
+#    in what order?

@@ -16,7 +16,8 @@
 # %% [markdown]
 # # 01 · Scenarios and human drivers
 #
-# The method behind it: [docs/method.md](../docs/method.md), section 1 (traffic: IDM, MOBIL and the presets).
+# The method behind it: [docs/method.md](../docs/method.md), section 1 (traffic: IDM, MOBIL and the
+# presets).
 #
 # **Learning goals**
 # - know the two scenarios, merge and exit, and what the mission vehicle must do in each;
@@ -59,7 +60,15 @@ for scenario in ("merge", "exit"):
 # a_des); MOBIL decides lane changes (politeness p, incentive threshold Δa_th, safe braking b_safe).
 
 # %%
-names = ["politeness", "min_acc_gain", "max_braking_imposed", "time_gap", "min_gap", "acc_max", "comfort_decel"]
+names = [
+    "politeness",
+    "min_acc_gain",
+    "max_braking_imposed",
+    "time_gap",
+    "min_gap",
+    "acc_max",
+    "comfort_decel",
+]
 print(f"{'':14}" + "".join(f"{n:>20}" for n in names))
 for preset in behaviours.PRESETS.values():
     print(f"{preset.name:14}" + "".join(f"{getattr(preset, n):>20g}" for n in names))
@@ -84,7 +93,10 @@ for name in behaviours.PRESETS:
     runs = [run_rollout(env, KeepHeadway(), seed=SEED + k) for k in range(EPISODES)]
     gaps[name] = np.concatenate([time_gaps(r, name) for r in runs])
     changes[name] = sum(lane_changes(r, name) for r in runs) / EPISODES
-    print(f"{name:13} median time gap {np.median(gaps[name]):.2f} s, {changes[name]:.0f} lane changes per episode")
+    print(
+        f"{name:13} median time gap {np.median(gaps[name]):.2f} s, {changes[name]:.0f} lane "
+        "changes per episode"
+    )
 
 # %%
 plots.metric_bars(
@@ -110,5 +122,6 @@ RolloutPanel(
 # 1. Measure time gaps for `behaviours.graded(lateral=0, longitudinal=x)` with x in 0, 0.5, 1 (pass
 #    the dict `{"lateral": 0, "longitudinal": x}` as `behaviour`). Is the median gap monotonic in x?
 # 2. Which parameter keeps conservative drivers in their lane here: p, Δa_th or b_safe?
-#    Build a `DriverBehaviour` that differs from conservative in only one of them and count lane changes.
+#    Build a `DriverBehaviour` that differs from conservative in only one of them and count lane
+#    changes.
 # 3. In exit, how does the `"mixed"` traffic colour the vehicles? Count the presets in one episode.

@@ -139,9 +139,11 @@ RolloutPanel(PanelSettings(phi_degrees=0), controls=("policy", "phi", "seed"), a
 # %% [markdown]
 # ## Exercises
 #
-# 1. Which terms make the gap between the curves? Compare the decompositions of `gap_opening` and `blocking`.
+# 1. Which terms make the gap between the curves? Compare the decompositions of `gap_opening` and
+#    `blocking`.
 # 2. Change the mission bonus weight w with
 #    `SVOReward.from_degrees(45, social=social_sum(mission_weight=w))` (from `mixedtraffic.rewards`;
 #    the default is 200) and rerun the episodes with that reward. Below which w does the
 #    gap-opening episode stop earning more? And with `social_sum(mission_credit="nearby")`?
-# 3. Write a `Comfort` term that penalises `|acceleration|` linearly, and check its values in the decomposition.
+# 3. Write a `Comfort` term that penalises `|acceleration|` linearly, and check its values in the
+#    decomposition.

@@ -46,8 +46,13 @@ from mixedtraffic.viz.compare import compare_policies, share_table
 from mixedtraffic.viz.widgets import DEFAULT_LEARNED, PanelSettings, RolloutPanel
 
 social, egoistic = checkpoints.pretrained("merge-social"), checkpoints.pretrained("merge-egoistic")
-POLICIES = {"social": social, "egoistic": egoistic, "gap-opening": GapOpening(), "yielding": Yielding(),
-            "blocking": Blocking()}
+POLICIES = {
+    "social": social,
+    "egoistic": egoistic,
+    "gap-opening": GapOpening(),
+    "yielding": Yielding(),
+    "blocking": Blocking(),
+}
 
 # %%
 rows = compare_policies(POLICIES, behaviours=("conservative", "moderate", "aggressive"),
@@ -59,7 +64,9 @@ plots.metric_bars(share_table(rows, "mission_failed"), ylabel="mission failed [%
                   title=f"mission failure, {EPISODES} episodes per bar (95 % Wilson CI)");
 
 # %%
-plots.metric_bars(share_table(rows, "crash"), ylabel="episodes with a crash [%]", title="crashes (any vehicle)");
+plots.metric_bars(
+    share_table(rows, "crash"), ylabel="episodes with a crash [%]", title="crashes (any vehicle)"
+);
 
 # %% [markdown]
 # Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the

@@ -16,7 +16,8 @@
 # %% [markdown]
 # # 04 · The safety mask
 #
-# The method behind it: [docs/method.md](../docs/method.md), section 6 (the prioritizer, Algorithms 2 and 3).
+# The method behind it: [docs/method.md](../docs/method.md), section 6 (the prioritizer, Algorithms
+# 2 and 3).
 #
 # Before an AV acts, the safety prioritizer predicts a few seconds of driving under each of its
 # five meta-actions and scores each by its time to collision (TTC = gap / closing speed). Actions
@@ -87,7 +88,10 @@ for record in rollout.steps:
 # The plot follows the AV the mask corrected most often (grey marks: steps where it intervened).
 
 # %%
-counts = [sum(i.agent == a for r in rollout.steps for i in r.interventions) for a in range(len(rollout.agents))]
+counts = [
+    sum(i.agent == a for r in rollout.steps for i in r.interventions)
+    for a in range(len(rollout.agents))
+]
 busiest = max(range(len(counts)), key=counts.__getitem__)
 print(f"interventions per AV: {counts}; plotted: av_{busiest}")
 plots.safety_scores(rollout, agent=busiest);
@@ -100,12 +104,20 @@ plots.safety_scores(rollout, agent=busiest);
 # %%
 rows = []
 for threshold in (0.0, THRESHOLD):
-    rows += compare_policies({"random": RandomPolicy(SEED)}, behaviours=("conservative", "moderate", "aggressive"),
-                             episodes=EPISODES, seed=SEED, threshold=threshold)
+    rows += compare_policies(
+        {"random": RandomPolicy(SEED)},
+        behaviours=("conservative", "moderate", "aggressive"),
+        episodes=EPISODES,
+        seed=SEED,
+        threshold=threshold,
+    )
 for row in rows:
     row["mask"] = f"TTC ≥ {row['threshold']} s" if row["threshold"] else "no mask"
-plots.metric_bars(share_table(rows, "av_crash", series="mask"), ylabel="episodes with an AV crash [%]",
-                  title=f"random AVs, {EPISODES} episodes per bar (95 % Wilson CI)");
+plots.metric_bars(
+    share_table(rows, "av_crash", series="mask"),
+    ylabel="episodes with an AV crash [%]",
+    title=f"random AVs, {EPISODES} episodes per bar (95 % Wilson CI)",
+);
 
 # %% [markdown]
 # ## The mask during training
@@ -135,11 +147,16 @@ plots.metric_bars(share_table(rows, "av_crash", series="mask"), ylabel="episodes
 # (about 20 interventions each).
 
 # %%
-RolloutPanel(PanelSettings(threshold=THRESHOLD), controls=("policy", "behaviour", "threshold", "seed"))
+RolloutPanel(
+    PanelSettings(threshold=THRESHOLD), controls=("policy", "behaviour", "threshold", "seed")
+)
 
 # %% [markdown]
 # ## Exercises
 #
-# 1. In the hand-built scene, move the slow car to 35 m ahead. Which actions become safe again? Why not FASTER?
-# 2. Plot the crash rate of random AVs against the threshold (0, 0.5, 1, 1.5, 3 s). Where does it flatten?
-# 3. A large threshold is safe but costly: measure the yielding AVs' mission failures at 1.5 s and at 3 s.
+# 1. In the hand-built scene, move the slow car to 35 m ahead. Which actions become safe again? Why
+#    not FASTER?
+# 2. Plot the crash rate of random AVs against the threshold (0, 0.5, 1, 1.5, 3 s). Where does it
+#    flatten?
+# 3. A large threshold is safe but costly: measure the yielding AVs' mission failures at 1.5 s and
+#    at 3 s.

@@ -16,7 +16,8 @@
 # %% [markdown]
 # # 05 · Semi-sequential training: one network, a rotating learner
 #
-# The method behind it: [docs/method.md](../docs/method.md), section 5 (double DQN, semi-sequential training).
+# The method behind it: [docs/method.md](../docs/method.md), section 5 (double DQN, semi-sequential
+# training).
 #
 # All AVs share one Q-network. Training them all at once makes each AV's world move
 # under its feet. Semi-sequential training keeps it still: one AV, the **learner**, acts and
@@ -35,7 +36,8 @@ import os
 SMOKE = os.environ.get("MIXEDTRAFFIC_SMOKE") == "1"  # the test suite sets it: tiny budgets
 EPISODES = 6 if SMOKE else 120  # training budget [episodes]
 ROTATION_STEPS = 10 if SMOKE else 300  # [env steps] between syncs w⁻ ← w⁺ and learner rotations
-DQN = {"prefill_episodes": 1, "batch_size": 8} if SMOKE else {"prefill_episodes": 10}  # SafeDQN overrides
+# SafeDQN overrides
+DQN = {"prefill_episodes": 1, "batch_size": 8} if SMOKE else {"prefill_episodes": 10}
 HUMANS = 6 if SMOKE else 18  # HVs, the mission vehicle included
 DURATION = 5.0 if SMOKE else 20.0  # [s] episode length
 TEST_EPISODES = 2 if SMOKE else 20  # test episodes per policy
@@ -77,7 +79,10 @@ config
 shutil.rmtree(OUT, ignore_errors=True)  # a fresh run folder
 trainer = run_training(config, OUT)
 model = trainer.model
-print(f"{model.completed_episodes} episodes, {model.num_timesteps} env steps, {trainer.syncs} syncs w⁻ ← w⁺")
+print(
+    f"{model.completed_episodes} episodes, {model.num_timesteps} env steps, {trainer.syncs} syncs "
+    "w⁻ ← w⁺"
+)
 
 # %% [markdown]
 # ## The learner rotation
@@ -89,7 +94,9 @@ print(f"{model.completed_episodes} episodes, {model.num_timesteps} env steps, {t
 with open(Path(OUT) / "episodes.csv") as handle:
     log = list(csv.DictReader(handle))
 episode = [int(row["episode"]) for row in log]
-plots.learning_curves({"learner AV": (episode, [int(row["learner"]) for row in log])}, ylabel="learner AV index");
+plots.learning_curves(
+    {"learner AV": (episode, [int(row["learner"]) for row in log])}, ylabel="learner AV index"
+);
 
 # %%
 plots.learning_curves({"training return": (episode, [float(row["return"]) for row in log])},
@@ -107,7 +114,10 @@ def distance(a, b):
     return float((torch.nn.utils.parameters_to_vector(a.parameters())
                   - torch.nn.utils.parameters_to_vector(b.parameters())).norm())
 
-print(f"|w⁺ − w⁻| = {distance(model.q_net, trainer.frozen_network):.4f} (learner AV now: {trainer.learner})")
+print(
+    f"|w⁺ − w⁻| = {distance(model.q_net, trainer.frozen_network):.4f} (learner AV now: "
+    f"{trainer.learner})"
+)
 trainer.sync()
 print(f"after sync: |w⁺ − w⁻| = {distance(model.q_net, trainer.frozen_network):.4f}")
 
@@ -121,18 +131,31 @@ print(f"after sync: |w⁺ − w⁻| = {distance(model.q_net, trainer.frozen_netw
 print((checkpoints.pretrained_path("merge-social") / "COMMAND.txt").read_text())
 
 # %%
-test = {"behaviour": "aggressive", "humans_count": HUMANS, "duration": DURATION, "safety": {"threshold": 1.5}}
+test = {
+    "behaviour": "aggressive",
+    "humans_count": HUMANS,
+    "duration": DURATION,
+    "safety": {"threshold": 1.5},
+}
 policies = {"yours (social)": model, "shipped social": checkpoints.pretrained("merge-social"),
             "shipped egoistic": checkpoints.pretrained("merge-egoistic")}
-reports = {name: evaluate(policy, "mixedtraffic/merge-v0", test, TEST_EPISODES, seed=100_000, progress=True)
-           for name, policy in policies.items()}
+reports = {
+    name: evaluate(
+        policy, "mixedtraffic/merge-v0", test, TEST_EPISODES, seed=100_000, progress=True
+    )
+    for name, policy in policies.items()
+}
 for name, report in reports.items():
     print(f"{name:17} {report}")
 
 # %%
-table = {metric: {name: (e.value, e.low, e.high) for name, e in
-                  ((name, getattr(report, attribute)) for name, report in reports.items())}
-         for metric, attribute in (("C: crash", "crash"), ("MF: mission failed", "mission_failure"))}
+table = {
+    metric: {
+        name: (e.value, e.low, e.high)
+        for name, e in ((name, getattr(report, attribute)) for name, report in reports.items())
+    }
+    for metric, attribute in (("C: crash", "crash"), ("MF: mission failed", "mission_failure"))
+}
 plots.metric_bars(table, ylabel="% of test episodes",
                   title=f"aggressive HVs, {TEST_EPISODES} test episodes per bar (95 % Wilson CI)");
 

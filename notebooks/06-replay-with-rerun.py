@@ -73,7 +73,8 @@ for time, level, text in event_log(path):
 # cursor, click a vehicle, pick another AV's tab.
 #
 # *No internet in the room?* The viewer's web assets come from `app.rerun.io` by default. Set
-# `RERUN_NOTEBOOK_ASSET=inline` (assets embedded in the notebook) or `RERUN_NOTEBOOK_ASSET=serve-local`
+# `RERUN_NOTEBOOK_ASSET=inline` (assets embedded in the notebook) or
+# `RERUN_NOTEBOOK_ASSET=serve-local`
 # (a local asset server) in the environment before starting Jupyter.
 
 # %%
@@ -94,4 +95,5 @@ mixedtraffic_cli(["replay", str(path), "--dry-run"])
 # 1. Record the `Blocking` policy on the same seed and open both files: where does the mission fail?
 # 2. Find the first intervention in the event log, then the `safety/av_*` plots at that time:
 #    which action's TTC fell below the threshold?
-# 3. Record with `substeps=False`. How much smaller is the file, and what do you lose when scrubbing?
+# 3. Record with `substeps=False`. How much smaller is the file, and what do you lose when
+#    scrubbing?

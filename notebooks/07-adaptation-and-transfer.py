@@ -149,15 +149,20 @@ print("skipped:", again.skipped)
 
 # %%
 transfer_budget = study_budget("transfer", BUDGET)
-merge_tasks = [job for job in transfer.jobs(transfer_budget) if job.name.split("_")[0] in ("T1", "T2", "T3")]
+merge_tasks = [
+    job for job in transfer.jobs(transfer_budget) if job.name.split("_")[0] in ("T1", "T2", "T3")
+]
 folder = OUT / "transfer"
 run_jobs(merge_tasks, folder, workers=WORKERS, progress=True)
 print(transfer.aggregate(folder, transfer_budget).split("![")[0])
 
 # %%
 curves = json.loads((folder / "transfer.json").read_text())["curves"]
-plots.learning_curves({task: (runs[0]["episode"], runs[0]["return"]) for task, runs in curves.items()},
-                      xlabel="target-phase episode", ylabel="training return");
+plots.learning_curves(
+    {task: (runs[0]["episode"], runs[0]["return"]) for task, runs in curves.items()},
+    xlabel="target-phase episode",
+    ylabel="training return",
+);
 
 # %% [markdown]
 # ## Exercises

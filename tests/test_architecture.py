@@ -20,11 +20,32 @@ PACKAGE = Path(mixedtraffic.__file__).parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     # vocabulary and data every stage reads; the human drivers and the road
-    ("_version", "gym_ids", "actions", "validation", "scene", "traffic", "traffic.behaviours", "traffic.road"),
+    (
+        "_version",
+        "gym_ids",
+        "actions",
+        "validation",
+        "scene",
+        "traffic",
+        "traffic.behaviours",
+        "traffic.road",
+    ),
     # the stages of the method: scenarios and the exact speed-ups, observations, rewards, the mask
     # (and its wrapper), scripted policies
-    ("traffic.scenarios", "traffic.scenarios.*", "sim", "sim.*", "observations", "observations.*", "rewards",
-     "rewards.*", "safety", "safety.*", "policies", "policies.*"),  # fmt: skip
+    (
+        "traffic.scenarios",
+        "traffic.scenarios.*",
+        "sim",
+        "sim.*",
+        "observations",
+        "observations.*",
+        "rewards",
+        "rewards.*",
+        "safety",
+        "safety.*",
+        "policies",
+        "policies.*",
+    ),
     ("env", "env.*"),  # the env
     # learner, training and PettingZoo views; evaluation (the driver classifier included)
     ("views", "views.*", "evaluation", "evaluation.*"),
@@ -65,7 +86,11 @@ def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
             short = _short(target)
             while short is not None and short not in modules:
                 short = short.rpartition(".")[0] if "." in short else ("" if short else None)
-            if short is not None and short != name and (target == "mixedtraffic" or target.startswith("mixedtraffic.")):
+            if (
+                short is not None
+                and short != name
+                and (target == "mixedtraffic" or target.startswith("mixedtraffic."))
+            ):
                 found.add(short)
     return found
 
@@ -97,7 +122,8 @@ def test_every_module_has_a_layer() -> None:
 
 
 def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
-    """One import cycle of ``graph`` (its modules in order, the first repeated at the end), or None."""
+    """One import cycle of ``graph`` (its modules in order, the first repeated at the end), or
+    None."""
     state: dict[str, int] = {}  # 1: on the current path, 2: done
     path: list[str] = []
 
@@ -143,13 +169,22 @@ def _upward(graph: dict[str, set[str]]) -> list[str]:
 def test_the_checker_sees_an_upward_import_and_a_cycle(tmp_path: Path) -> None:
     """The checks above can fail: a module importing the CLI (in a function, or for annotations
     only), and a pair importing each other."""
-    modules = {"scene": tmp_path / "scene.py", "cli": tmp_path / "cli.py", "env": tmp_path / "env.py"}
+    modules = {
+        "scene": tmp_path / "scene.py",
+        "cli": tmp_path / "cli.py",
+        "env": tmp_path / "env.py",
+    }
     modules["scene"].write_text("def f():\n    from mixedtraffic.cli import main\n")
     modules["cli"].write_text("from mixedtraffic import scene\n")
-    modules["env"].write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from mixedtraffic import cli\n")
+    modules["env"].write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from mixedtraffic import cli\n"
+    )
     graph = {name: _imports(name, path, modules) for name, path in modules.items()}
     assert graph == {"scene": {"cli"}, "cli": {"scene"}, "env": {"cli"}}
-    assert _upward(graph) == ["env (layer 2) imports cli (layer 6)", "scene (layer 0) imports cli (layer 6)"]
+    assert _upward(graph) == [
+        "env (layer 2) imports cli (layer 6)",
+        "scene (layer 0) imports cli (layer 6)",
+    ]
     assert _cycle(graph) == ["cli", "scene", "cli"]
     assert _cycle({"scene": set(), "env": {"scene"}}) is None
 

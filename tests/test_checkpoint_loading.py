@@ -50,16 +50,21 @@ def test_weights_only_model_predicts_as_the_full_model(name: str) -> None:
     assert light.num_timesteps == full.num_timesteps == card["progress"]["timesteps"]
     assert light.observation_config is not None
     assert light.observation_config["type"] == full.observation_config["type"]
-    env = gym.make(mixedtraffic.SCENARIO_IDS[card["config"]["scenario"]], config=env_config_for(light, {}))
+    env = gym.make(
+        mixedtraffic.SCENARIO_IDS[card["config"]["scenario"]], config=env_config_for(light, {})
+    )
     for seed in range(3):
         observations, _ = env.reset(seed=seed)
         batch = np.stack(observations)
-        np.testing.assert_allclose(light.q_values(batch), full.q_values(batch), rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(
+            light.q_values(batch), full.q_values(batch), rtol=1e-6, atol=1e-6
+        )
         masks = np.ones((len(batch), 5), bool)
         masks[:, 3] = False
-        assert light.predict(batch, deterministic=True, action_masks=masks)[0].tolist() == full.predict(
-            batch, deterministic=True, action_masks=masks
-        )[0].tolist()
+        assert (
+            light.predict(batch, deterministic=True, action_masks=masks)[0].tolist()
+            == full.predict(batch, deterministic=True, action_masks=masks)[0].tolist()
+        )
     env.close()
 
 
@@ -76,7 +81,9 @@ def test_a_crafted_model_runs_no_code_unless_pickles_are_allowed(tmp_path: Path)
     _rewrite(folder / "model.zip", "data", json.dumps(data).encode())
     model, _ = load_policy(folder)  # the card and the weights only
     assert not planted.exists()
-    assert model.predict(np.zeros(model.observation_space.shape, np.float32), deterministic=True)[0] in range(5)
+    assert model.predict(np.zeros(model.observation_space.shape, np.float32), deterministic=True)[
+        0
+    ] in range(5)
     assert main(["evaluate", str(folder), "--smoke", "--no-progress"]) == 0
     assert not planted.exists()
     with pytest.raises(Exception):  # noqa: B017  SB3 unpickles the field (and then fails on it)
@@ -84,7 +91,9 @@ def test_a_crafted_model_runs_no_code_unless_pickles_are_allowed(tmp_path: Path)
     assert planted.is_dir(), "the crafted field does run code when unpickled"
 
 
-def test_crafted_weights_are_refused_without_running_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_crafted_weights_are_refused_without_running_them(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     folder = tmp_path / "crafted"
     shutil.copytree(checkpoints.pretrained_path("exit-social"), folder)
     planted = tmp_path / "planted"

@@ -1,4 +1,5 @@
-"""The pretrained checkpoints shipped in ``mixedtraffic/checkpoints`` and the demo that uses them."""
+"""The pretrained checkpoints shipped in ``mixedtraffic/checkpoints`` and the demo that uses
+them."""
 
 from __future__ import annotations
 
@@ -80,11 +81,18 @@ def test_evaluators_and_rollouts_feed_a_learned_policy_its_own_observation() -> 
     small = {"humans_count": 6, "duration": 2}
     report = evaluate(model, "mixedtraffic/merge-v0", small, episodes=1, seed=3)
     assert report.records[0].steps > 0
-    rows = compare_policies({"egoistic": model, "gap-opening": GapOpening()}, behaviours=("aggressive",),
-                            episodes=1, seed=3, config=small)  # fmt: skip
+    rows = compare_policies(
+        {"egoistic": model, "gap-opening": GapOpening()},
+        behaviours=("aggressive",),
+        episodes=1,
+        seed=3,
+        config=small,
+    )
     assert [row["policy"] for row in rows] == ["egoistic", "gap-opening"]
     kinematics = gym.make("mixedtraffic/merge-v0", config=small)
-    with pytest.raises(ValueError, match="reads observation type 'velocity_map' but the env gives 'kinematics'"):
+    with pytest.raises(
+        ValueError, match="reads observation type 'velocity_map' but the env gives 'kinematics'"
+    ):
         run_rollout(kinematics, model, seed=3)
     kinematics.close()
 

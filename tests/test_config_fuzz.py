@@ -21,7 +21,9 @@ from hypothesis import strategies as st
 
 from mixedtraffic.env import MixedTrafficEnv
 
-ODD = st.sampled_from([None, "1", [], {}, [1.0], float("nan"), float("inf"), -float("inf"), True, -1, 0, 1e308])
+ODD = st.sampled_from(
+    [None, "1", [], {}, [1.0], float("nan"), float("inf"), -float("inf"), True, -1, 0, 1e308]
+)
 
 
 def numbers(low: float, high: float) -> st.SearchStrategy[Any]:
@@ -45,17 +47,28 @@ CONFIGS = st.fixed_dictionaries(
         "speed_limit": numbers(5.0, 40.0),
         "spawn_spacing": numbers(12.0, 60.0),
         "duration": numbers(1.0, 4.0),
-        "behaviour": st.sampled_from(["aggressive", "moderate", "conservative", "mixed", 0.5, "reckless", None, 3]),
+        "behaviour": st.sampled_from(
+            ["aggressive", "moderate", "conservative", "mixed", 0.5, "reckless", None, 3]
+        ),
         "terminate_on": st.sampled_from(["av_crash", "any_crash", "never", "sometimes", None]),
         "av_target_speeds": st.one_of(
-            st.lists(st.floats(0.0, 40.0), min_size=2, max_size=5).map(sorted), ODD, st.just(["a", "b"])
+            st.lists(st.floats(0.0, 40.0), min_size=2, max_size=5).map(sorted),
+            ODD,
+            st.just(["a", "b"]),
         ),
         "safety": st.one_of(
             st.none(),
-            st.fixed_dictionaries({}, optional={"threshold": numbers(0.0, 3.0), "horizon": numbers(0.5, 4.0)}),
+            st.fixed_dictionaries(
+                {}, optional={"threshold": numbers(0.0, 3.0), "horizon": numbers(0.5, 4.0)}
+            ),
         ),
         "observation": st.sampled_from(
-            [{"type": "kinematics"}, {"type": "velocity_map", "resolution": 2.0}, {"type": []}, {"type": "lidar"}]
+            [
+                {"type": "kinematics"},
+                {"type": "velocity_map", "resolution": 2.0},
+                {"type": []},
+                {"type": "lidar"},
+            ]
         ),
     },
 )
@@ -68,7 +81,9 @@ CONFIGS = st.fixed_dictionaries(
     suppress_health_check=[HealthCheck.too_slow],
 )
 @given(config=CONFIGS, scenario=st.sampled_from(["merge", "exit"]), seed=st.integers(0, 2**16))
-def test_every_config_gives_an_episode_or_one_clear_error(config: dict[str, Any], scenario: str, seed: int) -> None:
+def test_every_config_gives_an_episode_or_one_clear_error(
+    config: dict[str, Any], scenario: str, seed: int
+) -> None:
     try:
         env = MixedTrafficEnv(scenario, config=config)
         observations, _ = env.reset(seed=seed)
@@ -83,7 +98,9 @@ def test_every_config_gives_an_episode_or_one_clear_error(config: dict[str, Any]
     for observation in observations:
         assert np.all(np.isfinite(observation))
     for _ in range(3):
-        observations, reward, terminated, truncated, info = env.step(tuple(int(a) for a in rng.integers(5, size=agents)))
+        observations, reward, terminated, truncated, info = env.step(
+            tuple(int(a) for a in rng.integers(5, size=agents))
+        )
         assert np.isfinite(reward) and all(np.isfinite(r) for r in info["agents_rewards"])
         for observation in observations:
             assert np.all(np.isfinite(observation))

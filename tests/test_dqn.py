@@ -41,7 +41,9 @@ class MaskedCorridor(gym.Env[np.ndarray, int]):
     def _observation(self) -> np.ndarray:
         return np.eye(4, dtype=np.float32)[self.state]
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self.t = self.state = 0
         return self._observation(), {}
@@ -83,7 +85,12 @@ class Table(nn.Module):
 
 
 def corridor_model(env: gym.Env[Any, Any] | None = None, **kwargs: Any) -> SafeDQN:
-    settings: dict[str, Any] = {"prefill_episodes": 2, "buffer_size": 500, "batch_size": 8, "seed": 0}
+    settings: dict[str, Any] = {
+        "prefill_episodes": 2,
+        "buffer_size": 500,
+        "batch_size": 8,
+        "seed": 0,
+    }
     settings.update(kwargs)
     return SafeDQN("MlpPolicy", env or MaskedCorridor(), **settings)
 
@@ -113,7 +120,9 @@ def test_double_q_target_matches_a_hand_computed_batch() -> None:
     assert got == pytest.approx(expected_double)
     model.double_q = False  # plain DQN: y = r + γ (1 - done) max_a' ŵ(s', a')
     expected_plain = [1.0 + gamma * 9, -1.0 + gamma * 8, 0.5]
-    assert model.td_target(rewards, dones, next_obs).flatten().tolist() == pytest.approx(expected_plain)
+    assert model.td_target(rewards, dones, next_obs).flatten().tolist() == pytest.approx(
+        expected_plain
+    )
 
 
 def test_training_executes_only_safe_actions_and_falls_back_on_the_best_score() -> None:
@@ -130,14 +139,17 @@ def test_training_executes_only_safe_actions_and_falls_back_on_the_best_score() 
 
 
 def test_exploration_draws_uniformly_among_the_safe_actions() -> None:
-    """Algorithm 3 in training: an ε-draw is a random action; an unsafe one becomes a random safe one."""
+    """Algorithm 3 in training: an ε-draw is a random action; an unsafe one becomes a random safe
+    one."""
     model = corridor_model()
     masks = np.tile([False, True, False, False, True], (2000, 1))  # only 1 and 4 are safe
     proposed, executed = model._choose(None, 1.0, masks, np.zeros(masks.shape))
     assert set(proposed.tolist()) == {0, 1, 2, 3, 4}
     assert set(executed.tolist()) == {1, 4}
     assert 0.4 < np.mean(executed == 1) < 0.6
-    np.testing.assert_array_equal(executed[np.isin(proposed, [1, 4])], proposed[np.isin(proposed, [1, 4])])
+    np.testing.assert_array_equal(
+        executed[np.isin(proposed, [1, 4])], proposed[np.isin(proposed, [1, 4])]
+    )
 
 
 def test_every_intervention_stores_an_unsafe_terminal_pair() -> None:
@@ -247,15 +259,21 @@ def test_float16_replay_halves_memory_and_samples_float32() -> None:
     space = spaces.Box(0.0, 1.5, (5, 2, 4, 6), np.float32)
     rng = np.random.default_rng(0)
     observations = rng.uniform(0.0, 1.5, (20, *space.shape)).astype(np.float32)
-    half = BalancedReplayBuffer(20, space, spaces.Discrete(5), device="cpu", observation_dtype="float16")
+    half = BalancedReplayBuffer(
+        20, space, spaces.Discrete(5), device="cpu", observation_dtype="float16"
+    )
     full = BalancedReplayBuffer(20, space, spaces.Discrete(5), device="cpu")
     assert half.observations.nbytes * 2 == full.observations.nbytes
     assert half.rare.observations.dtype == np.float16
     for i in range(20):
-        half.add_transition(observations[i], observations[(i + 1) % 20], 1, float(i), False, rare=i == 3)
+        half.add_transition(
+            observations[i], observations[(i + 1) % 20], 1, float(i), False, rare=i == 3
+        )
     sample = half.sample(16)
     assert sample.observations.dtype == th.float32 and sample.next_observations.dtype == th.float32
-    for obs, next_obs, reward in zip(sample.observations, sample.next_observations, sample.rewards, strict=True):
+    for obs, next_obs, reward in zip(
+        sample.observations, sample.next_observations, sample.rewards, strict=True
+    ):
         i = int(reward.item())  # the reward is the row's index
         assert np.allclose(obs.numpy(), observations[i], atol=1e-3)
         assert np.allclose(next_obs.numpy(), observations[(i + 1) % 20], atol=1e-3)
@@ -264,44 +282,66 @@ def test_float16_replay_halves_memory_and_samples_float32() -> None:
 
 
 @pytest.mark.parametrize("dtype", ["float16", None])
-def test_channels_last_storage_samples_the_same_batches_as_the_plain_layout(dtype: str | None) -> None:
+def test_channels_last_storage_samples_the_same_batches_as_the_plain_layout(
+    dtype: str | None,
+) -> None:
     space = spaces.Box(0.0, 1.5, (5, 2, 4, 6), np.float32)
     rng = np.random.default_rng(1)
     observations = rng.uniform(0.0, 1.5, (30, *space.shape)).astype(np.float32)
     buffers = [
-        BalancedReplayBuffer(25, space, spaces.Discrete(5), device="cpu", observation_dtype=dtype, channels_last=last)
+        BalancedReplayBuffer(
+            25, space, spaces.Discrete(5), device="cpu", observation_dtype=dtype, channels_last=last
+        )
         for last in (False, True)
     ]
     assert buffers[1].observations.shape[2:] == (2, 4, 6, 5)  # the channel axis is stored last
     for buffer in buffers:
         for i in range(30):  # wraps around the 25 rows; rows 4 and 7 are rare
-            buffer.add_transition(observations[i], observations[(i + 1) % 30], i % 5, float(i), i % 3 == 0, rare=i in (4, 7))
+            buffer.add_transition(
+                observations[i],
+                observations[(i + 1) % 30],
+                i % 5,
+                float(i),
+                i % 3 == 0,
+                rare=i in (4, 7),
+            )
     samples = []
     for buffer in buffers:
         np.random.seed(5)  # noqa: NPY002  # SB3 samples with numpy's global generator
         samples.append(buffer.sample_stacked(16))
     (plain, plain_both), (last, last_both) = samples
-    assert last_both.shape == plain_both.shape == (32, *space.shape) and last_both.dtype == th.float32
+    assert (
+        last_both.shape == plain_both.shape == (32, *space.shape) and last_both.dtype == th.float32
+    )
     assert last_both.is_contiguous(memory_format=th.channels_last_3d)
     assert th.equal(last_both, plain_both)  # a copy of the same stored numbers, no arithmetic
     for a, b in zip(plain[:5], last[:5], strict=True):
         assert th.equal(a, b)
-    assert th.equal(last.observations, last_both[:16]) and th.equal(last.next_observations, last_both[16:])
-    assert (last.rewards[-4:] == 4.0).logical_or(last.rewards[-4:] == 7.0).all()  # 0.25 * 16 rare rows
-    for obs, next_obs, reward, done in zip(last.observations, last.next_observations, last.rewards, last.dones, strict=True):
+    assert th.equal(last.observations, last_both[:16]) and th.equal(
+        last.next_observations, last_both[16:]
+    )
+    # 0.25 * 16 rare rows
+    assert (last.rewards[-4:] == 4.0).logical_or(last.rewards[-4:] == 7.0).all()
+    for obs, next_obs, reward, done in zip(
+        last.observations, last.next_observations, last.rewards, last.dones, strict=True
+    ):
         i = int(reward.item())  # the reward is the row's index
         assert np.allclose(obs.numpy(), observations[i], atol=1e-3)
         assert np.allclose(next_obs.numpy(), observations[(i + 1) % 30], atol=1e-3)
         assert bool(done.item()) == (i % 3 == 0)
     with pytest.raises(ValueError, match="channels_last"):
-        BalancedReplayBuffer(20, spaces.Box(0.0, 1.0, (11, 8), np.float32), spaces.Discrete(5), channels_last=True)
+        BalancedReplayBuffer(
+            20, spaces.Box(0.0, 1.0, (11, 8), np.float32), spaces.Discrete(5), channels_last=True
+        )
 
 
 def test_stacked_samples_match_sb3s_draws() -> None:
     space = spaces.Box(0.0, 1.0, (3,), np.float32)
     buffer = BalancedReplayBuffer(50, space, spaces.Discrete(5), device="cpu", rare_fraction=0.0)
     for i in range(40):
-        buffer.add_transition(np.full(3, i, np.float32), np.full(3, i + 1, np.float32), 0, float(i), False)
+        buffer.add_transition(
+            np.full(3, i, np.float32), np.full(3, i + 1, np.float32), 0, float(i), False
+        )
     np.random.seed(9)  # noqa: NPY002
     ours = buffer.sample(8)
     np.random.seed(9)  # noqa: NPY002
@@ -312,7 +352,11 @@ def test_stacked_samples_match_sb3s_draws() -> None:
 
 @pytest.mark.parametrize(
     ("shape", "replay_dtype", "stored"),
-    [((5, 3, 8, 12), "auto", np.float16), ((11, 8), "auto", np.float32), ((5, 3, 8, 12), "float32", np.float32)],
+    [
+        ((5, 3, 8, 12), "auto", np.float16),
+        ((11, 8), "auto", np.float32),
+        ((5, 3, 8, 12), "float32", np.float32),
+    ],
 )
 def test_replay_dtype_auto_stores_image_observations_in_float16(
     shape: tuple[int, ...], replay_dtype: str, stored: type
@@ -330,7 +374,9 @@ def test_replay_dtype_must_be_known() -> None:
 
 def test_kept_partition_holds_unsafe_pairs_past_the_fifo() -> None:
     space = spaces.Box(0.0, 1.0, (2,), np.float32)
-    buffer = BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu", rare_fraction=0.0, kept_size=3)
+    buffer = BalancedReplayBuffer(
+        10, space, spaces.Discrete(5), device="cpu", rare_fraction=0.0, kept_size=3
+    )
     zero = np.zeros(2, np.float32)
     for _ in range(2):
         buffer.add_transition(zero, zero, 4, -5.0, True, kept=True)
@@ -344,7 +390,8 @@ def test_kept_partition_holds_unsafe_pairs_past_the_fifo() -> None:
         buffer.add_transition(zero, zero, 4, -5.0, True, kept=True)
     assert buffer.kept.size() == 3 and buffer.kept_overflow == 2
     assert (buffer.rewards[:, 0] == -5.0).sum() == 2
-    fifo = BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu")  # kept_size 0: ordinary rows
+    # kept_size 0: ordinary rows
+    fifo = BalancedReplayBuffer(10, space, spaces.Discrete(5), device="cpu")
     fifo.add_transition(zero, zero, 4, -5.0, True, kept=True)
     assert fifo.kept is None and fifo.size() == 1
     with pytest.raises(ValueError, match="kept_size"):
@@ -382,7 +429,11 @@ def test_loss_is_the_named_one(loss: str, monkeypatch: pytest.MonkeyPatch) -> No
     assert model._n_updates > 0
     assert set(called) == {"mse_loss" if loss == "mse" else "smooth_l1_loss"}
     stats = model.take_train_stats()
-    assert stats["updates"] == model._n_updates and np.isfinite(stats["q_mean"]) and stats["grad_norm"] > 0
+    assert (
+        stats["updates"] == model._n_updates
+        and np.isfinite(stats["q_mean"])
+        and stats["grad_norm"] > 0
+    )
     assert model.take_train_stats()["updates"] == 0  # read once
     with pytest.raises(ValueError, match="loss"):
         corridor_model(loss="l1")

@@ -107,7 +107,9 @@ def test_a_crash_terminates_as_configured() -> None:
     terminated, info = run("av_crash")
     assert terminated and any(info["agents_crashed"])
     assert any(vid.startswith("av_") for vid in info["crashed"])
-    assert all(t for t, c in zip(info["agents_terminated"], info["agents_crashed"], strict=True) if c)
+    assert all(
+        t for t, c in zip(info["agents_terminated"], info["agents_crashed"], strict=True) if c
+    )
     terminated, info = run("never")
     assert not terminated and info["crashed"]
 
@@ -243,13 +245,16 @@ def test_graded_behaviour_and_custom_counts() -> None:
     env = make("exit", behaviour=0.7, controlled_vehicles=2, humans_count=10, lanes_count=3)
     obs, _ = env.reset(seed=0)
     assert len(obs) == 2
-    others = {h.behaviour.name for h in env.unwrapped.humans if h is not env.unwrapped.mission_vehicle}
+    others = {
+        h.behaviour.name for h in env.unwrapped.humans if h is not env.unwrapped.mission_vehicle
+    }
     assert others == {"graded(lateral=0.7, longitudinal=0.7)"}
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_the_mission_driver_has_its_own_behaviour(scenario: str) -> None:
-    """By default a moderate driver, whatever the traffic draws; "traffic" draws it like the rest."""
+    """By default a moderate driver, whatever the traffic draws; "traffic" draws it like the
+    rest."""
     for seed in range(3):
         env = make(scenario, behaviour="conservative")
         env.reset(seed=seed)
@@ -356,7 +361,9 @@ def test_numpy_scalars_are_accepted_where_python_numbers_are() -> None:
 def test_a_reward_that_returns_no_finite_number_is_named(value: Any, error: type) -> None:
     env = make("merge", reward=lambda ctx, agent: value, duration=3)
     env.reset(seed=0)
-    with pytest.raises(error, match="the reward returned .* for agent 0; it must return a finite number"):
+    with pytest.raises(
+        error, match="the reward returned .* for agent 0; it must return a finite number"
+    ):
         env.step((1, 1, 1, 1))
 
 
@@ -381,7 +388,9 @@ def test_a_config_that_is_not_a_dict_is_refused(config: Any) -> None:
     [("merge", "interleaved", range(40, 60, 2)), ("exit", "interleaved", range(40, 60, 2)),
      ("merge", "avs_ahead", range(18, 34, 2)), ("exit", "avs_ahead", range(14, 30, 2))],
 )  # fmt: skip
-def test_a_config_that_fits_the_road_fits_it_for_every_seed(scenario: str, spawn: str, humans_range: range) -> None:
+def test_a_config_that_fits_the_road_fits_it_for_every_seed(
+    scenario: str, spawn: str, humans_range: range
+) -> None:
     """Near the road's capacity the construction refuses the config, or every seed resets."""
     refused = accepted = 0
     for humans in humans_range:
@@ -399,7 +408,9 @@ def test_a_config_that_fits_the_road_fits_it_for_every_seed(scenario: str, spawn
 
 
 @pytest.mark.parametrize("scenario", ["merge", "exit"])
-def test_a_scenario_needs_only_the_config_random_generator_and_road_of_its_host(scenario: str) -> None:
+def test_a_scenario_needs_only_the_config_random_generator_and_road_of_its_host(
+    scenario: str,
+) -> None:
     """A stand-in host with the three things of ``ScenarioHost`` gets the env's own traffic."""
     from types import SimpleNamespace
 
@@ -416,8 +427,14 @@ def test_a_scenario_needs_only_the_config_random_generator_and_road_of_its_host(
         resolve_behaviour(host.config["behaviour"]), host.config["humans_count"], host.np_random
     )
     avs, humans, mission = multi_agent.scenario.make_vehicles(host, behaviours)
-    np.testing.assert_allclose([v.position for v in avs], [v.position for v in multi_agent.agents_vehicles])
-    assert [h.behaviour for h in humans] == [v.behaviour for v in multi_agent.road.vehicles if isinstance(v, HumanDriver) and v is not multi_agent.mission_vehicle]
+    np.testing.assert_allclose(
+        [v.position for v in avs], [v.position for v in multi_agent.agents_vehicles]
+    )
+    assert [h.behaviour for h in humans] == [
+        v.behaviour
+        for v in multi_agent.road.vehicles
+        if isinstance(v, HumanDriver) and v is not multi_agent.mission_vehicle
+    ]
     np.testing.assert_allclose(mission.position, multi_agent.mission_vehicle.position)
 
 

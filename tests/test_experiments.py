@@ -1,4 +1,5 @@
-"""The studies of paper §9: their job lists, their arithmetic, and one real sweep through the CLI."""
+"""The studies of paper §9: their job lists, their arithmetic, and one real sweep through the
+CLI."""
 
 from __future__ import annotations
 
@@ -36,7 +37,9 @@ def test_adaptation_trains_in_each_pair_and_tests_in_all_eight() -> None:
 
 
 def test_comparison_isolates_the_mask() -> None:
-    jobs = {j.name.rsplit("_s", 1)[0]: j for j in comparison.jobs(study_budget("comparison", "smoke"))}
+    jobs = {
+        j.name.rsplit("_s", 1)[0]: j for j in comparison.jobs(study_budget("comparison", "smoke"))
+    }
     full, no_mask = jobs["full"].kwargs["training"], jobs["full_threshold0"].kwargs["training"]
     assert full["safety_threshold"] > 0 and no_mask["safety_threshold"] == 0
     assert {k: v for k, v in full.items() if k != "safety_threshold"} == {
@@ -50,16 +53,26 @@ def test_transfer_pretrains_on_plain_highway_driving_without_social_reward() -> 
     jobs = {j.name.split("_")[0]: j for j in transfer.jobs(study_budget("transfer", "smoke"))}
     assert jobs["T1"].kwargs["source"] is None and jobs["T4"].kwargs["source"] is None
     assert jobs["T2"].kwargs["source"]["phi_degrees"] == 0.0
-    assert jobs["T3"].kwargs["source"]["scenario"] == "exit" and jobs["T3"].kwargs["training"]["scenario"] == "merge"
-    assert jobs["T6"].kwargs["source"]["scenario"] == "merge" and jobs["T6"].kwargs["training"]["scenario"] == "exit"
+    assert (
+        jobs["T3"].kwargs["source"]["scenario"] == "exit"
+        and jobs["T3"].kwargs["training"]["scenario"] == "merge"
+    )
+    assert (
+        jobs["T6"].kwargs["source"]["scenario"] == "merge"
+        and jobs["T6"].kwargs["training"]["scenario"] == "exit"
+    )
 
 
 def test_steps_to_target_uses_the_moving_average() -> None:
     curve = {"return": [0.0, 1.0, 0.0, 1.0, 1.0], "timesteps": [10.0, 20.0, 30.0, 40.0, 50.0]}
     assert transfer.steps_to_target(curve, 1.0, window=1) == 20.0
-    assert transfer.steps_to_target(curve, 1.0, window=2) == 50.0  # needs two good episodes in a row
+    # needs two good episodes in a row
+    assert transfer.steps_to_target(curve, 1.0, window=2) == 50.0
     assert np.isnan(transfer.steps_to_target(curve, 2.0, window=1))
-    lucky_start = {"return": [4.0, 0.0, 0.0, 2.0, 2.0, 2.0], "timesteps": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]}
+    lucky_start = {
+        "return": [4.0, 0.0, 0.0, 2.0, 2.0, 2.0],
+        "timesteps": [10.0, 20.0, 30.0, 40.0, 50.0, 60.0],
+    }
     assert transfer.steps_to_target(lucky_start, 2.0, window=3) == 60.0  # full windows only
     assert np.isnan(transfer.steps_to_target(lucky_start, 2.0, window=7))  # no full window yet
 
@@ -77,14 +90,27 @@ def test_smoke_sweep_through_the_cli_writes_results_figures_report_and_resumes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "sensitivity"
-    args = ["sweep", "sensitivity", "--budget", "smoke", "--out", str(out), "--workers", "2", "--no-progress",
-            "--test-episodes", "1"]  # fmt: skip
+    args = [
+        "sweep",
+        "sensitivity",
+        "--budget",
+        "smoke",
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+        "--no-progress",
+        "--test-episodes",
+        "1",
+    ]
     assert main(args) == 0
     jobs = len(sensitivity.jobs(study_budget("sensitivity", "smoke")))
     assert len(list(out.glob("jobs/*/result.json"))) == jobs
     assert (out / "jobs" / "social_n4_s0" / "train" / "final" / "model.zip").exists()
     assert (out / "jobs" / "social_n4_s0" / "train" / "checkpoint" / "model.zip").exists()
-    assert not list(out.glob("jobs/*/*/checkpoint/replay.pkl")), "a finished job keeps no replay buffer"
+    assert not list(out.glob("jobs/*/*/checkpoint/replay.pkl")), (
+        "a finished job keeps no replay buffer"
+    )
     rows = json.loads((out / "sensitivity.json").read_text())["1d"]
     assert {r["agents"] for r in rows} == {2, 4} and all(np.isfinite(r["PG_safety"]) for r in rows)
     assert (out / "sensitivity_2d_PG_safety.png").stat().st_size > 1_000
@@ -109,7 +135,10 @@ def test_adaptation_reports_each_seed_and_intervals_over_seeds(tmp_path: Path) -
         error = np.full((n, n), 10.0) + np.arange(n)[:, None]  # later rows adapt worse
         np.fill_diagonal(error, diagonal)
         for r, pair in enumerate(adaptation.PAIRS):
-            tests = {t: {"A_error": error[r, c], "C": 1.0, "DT": 300.0, "MF": 50.0} for c, t in enumerate(adaptation.PAIRS)}
+            tests = {
+                t: {"A_error": error[r, c], "C": 1.0, "DT": 300.0, "MF": 50.0}
+                for c, t in enumerate(adaptation.PAIRS)
+            }
             _write_result(tmp_path, adaptation._name(pair, seed), {"tests": tests})
     by_seed = adaptation.seed_matrices(tmp_path, budget)
     assert sorted(by_seed) == [0, 1]
@@ -117,13 +146,22 @@ def test_adaptation_reports_each_seed_and_intervals_over_seeds(tmp_path: Path) -
     assert stats["diagonal_best_columns"] == {0: n, 1: n}
     gaps = stats["diagonal_gap"]["per_seed"]
     assert gaps[0] < gaps[1] < 0  # seed 1's diagonal is worse, both beat the off-diagonal cells
-    assert stats["diagonal_gap"]["low"] < stats["diagonal_gap"]["mean"] < stats["diagonal_gap"]["high"] < 0
+    assert (
+        stats["diagonal_gap"]["low"]
+        < stats["diagonal_gap"]["mean"]
+        < stats["diagonal_gap"]["high"]
+        < 0
+    )
     rows = stats["by_training_pair"]
     assert rows["merge/mixed"]["mean"] < rows["exit/conservative"]["mean"]
-    assert stats["moderate_mixed_gap"]["mean"] < 0  # the mixed and moderate rows (0, 2, 4, 6) lie below the others
-    # same-scenario cells: 8 diagonal ones and 3 per row at 10 + row; the other scenario's: 4 per row
+    # the mixed and moderate rows (0, 2, 4, 6) lie below the others
+    assert stats["moderate_mixed_gap"]["mean"] < 0
+    # same-scenario cells: 8 diagonal ones and 3 per row at 10 + row; the other scenario's: 4 per
+    # row
     same = {seed: (8 * d + 3 * sum(range(10, 18))) / 32 for seed, d in ((0, 2.0), (1, 2.5))}
-    assert stats["same_scenario_gap"]["per_seed"] == pytest.approx({k: v - 4 * sum(range(10, 18)) / 32 for k, v in same.items()})
+    assert stats["same_scenario_gap"]["per_seed"] == pytest.approx(
+        {k: v - 4 * sum(range(10, 18)) / 32 for k, v in same.items()}
+    )
     report = adaptation.aggregate(tmp_path, budget)
     assert "### A_error over seeds (0, 1" in report and "### MF over seeds (0, 1" in report
     assert "| merge/mixed |" in report
@@ -132,14 +170,16 @@ def test_adaptation_reports_each_seed_and_intervals_over_seeds(tmp_path: Path) -
     assert saved["MF"]["diagonal_gap"]["mean"] == pytest.approx(0.0)  # MF is 50 % in every cell
     assert (tmp_path / "adaptation_MF.png").stat().st_size > 1_000
     (tmp_path / "jobs" / adaptation._name("exit/moderate", 1) / "result.json").unlink()
-    assert sorted(adaptation.seed_matrices(tmp_path, budget)) == [0]  # an unfinished seed is left out
+    # an unfinished seed is left out
+    assert sorted(adaptation.seed_matrices(tmp_path, budget)) == [0]
 
 
 def test_transfer_reports_steps_to_target_per_seed(tmp_path: Path) -> None:
     budget = study_budget("transfer", "smoke").scaled(seeds=(0, 1), window=2)
     for task in transfer.TASKS:
         for seed in (0, 1):
-            fast = task not in transfer.SCRATCH.values()  # pre-trained tasks reach the target sooner
+            # pre-trained tasks reach the target sooner
+            fast = task not in transfer.SCRATCH.values()
             returns = [1.0, 1.0, 1.0, 1.0] if fast else [0.0, 0.0, 1.0, 1.0]
             curve = {"episode": [1, 2, 3, 4], "timesteps": [10, 20, 30, 40], "return": returns}
             tests = {"t": {"C": 0.0, "MF": 10.0 * (seed + 1), "DT": 300.0}}

@@ -43,7 +43,9 @@ def test_four_agents_forward_to_128_features(extractor: type, space) -> None:
     features = net(batch)
     assert features.shape == (4, 128)
     assert th.isfinite(features).all()
-    print(f"{extractor.__name__}: {forward_ms(net, batch):.2f} ms for 4 agents, input {space.shape}")
+    print(
+        f"{extractor.__name__}: {forward_ms(net, batch):.2f} ms for 4 agents, input {space.shape}"
+    )
 
 
 def test_conv3d_sees_the_order_of_frames() -> None:
@@ -97,5 +99,7 @@ def test_average_pool_matches_adaptive_pooling_values_and_gradients(
     (gradient,) = th.autograd.grad((ours * weights).sum(), x)
     (expected,) = th.autograd.grad((theirs * weights).sum(), x)
     th.testing.assert_close(gradient, expected, rtol=1e-6, atol=1e-6)
-    channels_last = x.detach().contiguous(memory_format=th.channels_last_3d if x.dim() == 5 else th.channels_last)
+    channels_last = x.detach().contiguous(
+        memory_format=th.channels_last_3d if x.dim() == 5 else th.channels_last
+    )
     th.testing.assert_close(AveragePool(size)(channels_last), theirs.detach(), rtol=1e-6, atol=1e-6)

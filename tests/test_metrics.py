@@ -42,7 +42,10 @@ def record(crashed: bool, mission: str, distance: float) -> EpisodeRecord:
 
 def report(crashes: int, failures: int, distance: float, n: int = 10) -> EvaluationReport:
     return EvaluationReport(
-        [record(i < crashes, "failed" if i < failures else "accomplished", distance) for i in range(n)]
+        [
+            record(i < crashes, "failed" if i < failures else "accomplished", distance)
+            for i in range(n)
+        ]
     )
 
 
@@ -69,7 +72,9 @@ def test_rates_gains_and_adaptation_error_follow_section_8() -> None:
     assert safety_gain(social, egoistic) == pytest.approx(30.0)  # C(AV_E) - C(AV_S), pp
     assert efficiency_gain(social, egoistic) == pytest.approx(100 * 20 / 380)  # %
     # A_error = 2/3 C + 1/3 · 100 (1 - DT / DT_max)
-    assert adaptation_error(social, 600.0) == pytest.approx(2 / 3 * 10 + 1 / 3 * 100 * (1 - 400 / 600))
+    assert adaptation_error(social, 600.0) == pytest.approx(
+        2 / 3 * 10 + 1 / 3 * 100 * (1 - 400 / 600)
+    )
     assert max_distance({"duration": 20, "speed_limit": 30.0}) == 600.0
     with pytest.raises(ValueError, match="dt_max"):
         adaptation_error(social, 0.0)
@@ -87,7 +92,9 @@ def test_evaluate_records_consistent_episodes_with_a_scripted_policy() -> None:
         assert r.mission in ("accomplished", "failed") and len(r.returns) == 2
     assert result.crash.value == 100 * np.mean([r.crashed for r in result.records])
     rows = result.to_frame()
-    assert len(rows) == 3 and {"distance_av", "mean_speed_all", "mission", "mean_return"} <= set(rows[0])
+    assert len(rows) == 3 and {"distance_av", "mean_speed_all", "mission", "mean_return"} <= set(
+        rows[0]
+    )
     again = evaluate(Blocking(), "mixedtraffic/merge-v0", SMALL, episodes=3, seed=5)
     assert again.to_frame() == rows  # one seed, one rollout
 
@@ -109,9 +116,12 @@ def test_a_rollout_and_evaluate_measure_the_same_distance_travelled() -> None:
     report = evaluate(GapOpening(), "mixedtraffic/merge-v0", config, episodes=2, seed=5, safe=False)
     env = gym.make("mixedtraffic/merge-v0", config=config)
     for record in report.records:
-        for substeps in (False, True):  # DT is the path through the decision-time positions either way
+        # DT is the path through the decision-time positions either way
+        for substeps in (False, True):
             rollout = run_rollout(env, GapOpening(), record.seed, substeps=substeps)
-            assert rollout.metrics()["distance_m"] == pytest.approx(record.distance["all"], rel=1e-9)
+            assert rollout.metrics()["distance_m"] == pytest.approx(
+                record.distance["all"], rel=1e-9
+            )
     env.close()
 
 
@@ -131,10 +141,13 @@ def test_policy_adapters() -> None:
     assert not is_learned(Blocking()) and not getattr(as_policy(Blocking()), "honours_mask", False)
     unmasked = evaluate(Constant(), "mixedtraffic/merge-v0", SMALL, episodes=2, seed=0, safe=False)
     assert unmasked.interventions == 0
-    masked = evaluate(Constant(), "mixedtraffic/merge-v0", SMALL, episodes=2, seed=0)  # learned: masked
+    # learned: masked
+    masked = evaluate(Constant(), "mixedtraffic/merge-v0", SMALL, episodes=2, seed=0)
     env = gym.make("mixedtraffic/merge-v0", config=SMALL)
     rollouts = [run_rollout(env, Constant(), seed, mask=True, substeps=False) for seed in (0, 1)]
-    assert masked.interventions == np.mean([sum(len(s.interventions) for s in r.steps) for r in rollouts])
+    assert masked.interventions == np.mean(
+        [sum(len(s.interventions) for s in r.steps) for r in rollouts]
+    )
     for step in rollouts[0].steps:  # the mask replaces exactly the unsafe FASTER choices
         assert step.safety_scores is not None
         safe = step.safety_scores >= rollouts[0].safety_threshold
@@ -165,10 +178,14 @@ def test_one_av_crash_predicate_from_the_env_flags() -> None:
     from mixedtraffic.evaluation.rollout import run_rollout
     from mixedtraffic.viz.human_driving import RandomPolicy
 
-    assert av_crashed({"agents_crashed": (False, True)}) and not av_crashed({"agents_crashed": (False, False)})
+    assert av_crashed({"agents_crashed": (False, True)}) and not av_crashed(
+        {"agents_crashed": (False, False)}
+    )
     env = gym.make("mixedtraffic/merge-v0", config={**SMALL, "behaviour": "aggressive"})
     rollout = run_rollout(env, RandomPolicy(0), seed=0)  # no mask: random AVs crash at once
     last = rollout.steps[-1]
     assert last.av_crashed and any(last.agents_crashed)
-    assert any(rollout.ids[rollout.agents[i]] in last.crashed for i in np.flatnonzero(last.agents_crashed))
+    assert any(
+        rollout.ids[rollout.agents[i]] in last.crashed for i in np.flatnonzero(last.agents_crashed)
+    )
     assert rollout.metrics()["av_crash"] is True and episode_record(rollout).av_crashed is True

@@ -19,12 +19,19 @@ from mixedtraffic.traffic.scenarios import MissionDriver
 MERGE_END = 630.0  # [m] the obstacle at the merge lane's end
 
 
-def scene(lane_end: str, fast: bool, mission_x: float, mission_v: float, hv: tuple[float, float] | None) -> Any:
+def scene(
+    lane_end: str, fast: bool, mission_x: float, mission_v: float, hv: tuple[float, float] | None
+) -> Any:
     """A merge env with the mission car at ``mission_x`` [m], ``mission_v`` [m/s] on the merge lane
     and, if given, one aggressive HV at (x [m], v [m/s]) in the rightmost highway lane."""
     env = gym.make(
         "mixedtraffic/merge-v0",
-        config={"mission_lane_end": lane_end, "fast": fast, "behaviour": "aggressive", "safety": None},
+        config={
+            "mission_lane_end": lane_end,
+            "fast": fast,
+            "behaviour": "aggressive",
+            "safety": None,
+        },
     )
     env.reset(seed=3)
     unwrapped: Any = env.unwrapped
@@ -42,7 +49,9 @@ def scene(lane_end: str, fast: bool, mission_x: float, mission_v: float, hv: tup
     return env
 
 
-def place(road: Any, vehicle: Any, lane_index: tuple[str, str, int], x: float, speed: float) -> None:
+def place(
+    road: Any, vehicle: Any, lane_index: tuple[str, str, int], x: float, speed: float
+) -> None:
     lane = road.network.get_lane(lane_index)
     vehicle.position = lane.position(x - lane.start[0], 0.0)
     vehicle.heading = lane.heading_at(0.0)
@@ -63,7 +72,13 @@ def test_a_waiting_driver_stops_before_the_lane_end_and_does_not_roll_back(fast:
     assert mission.waits and mission.MIN_SPEED == 0.0
     speeds, xs = [], []
     for _ in range(8):  # the HV is held beside the mission car: no gap comes
-        place(unwrapped.road, hv, ("b", "c", unwrapped.config["lanes_count"] - 1), mission.position[0], 15.0)
+        place(
+            unwrapped.road,
+            hv,
+            ("b", "c", unwrapped.config["lanes_count"] - 1),
+            mission.position[0],
+            15.0,
+        )
         unwrapped._scene_cache = None
         _, _, terminated, truncated, info = env.step((IDLE,) * len(unwrapped.agents_vehicles))
         speeds.append(mission.speed)
@@ -72,7 +87,8 @@ def test_a_waiting_driver_stops_before_the_lane_end_and_does_not_roll_back(fast:
         assert mission.lane_index[2] == unwrapped.config["lanes_count"]  # still on the merge lane
     assert info["mission"]["status"] == "failed"  # it had to stop: the AVs did not let it in
     # never backwards (highway-env bounds the speed softly, through the acceleration, so it can
-    # undershoot 0 by a few cm/s for a frame; with highway-env's MIN_SPEED it backs away at -0.7 m/s)
+    # undershoot 0 by a few cm/s for a frame; with highway-env's MIN_SPEED it backs away at -0.7
+    # m/s)
     assert min(speeds) > -0.1
     assert np.all(np.diff(xs) > -0.05)
     assert speeds[-1] < 1.0 and max(xs) < MERGE_END - mission.LENGTH / 2  # stopped before the end
@@ -116,7 +132,13 @@ def test_a_forcing_driver_that_halts_on_the_merge_lane_has_failed(fast: bool) ->
     status = "pending"
     for _ in range(15):
         if mission.lane_index[2] == unwrapped.config["lanes_count"]:
-            place(unwrapped.road, hv, ("b", "c", unwrapped.config["lanes_count"] - 1), mission.position[0], 15.0)
+            place(
+                unwrapped.road,
+                hv,
+                ("b", "c", unwrapped.config["lanes_count"] - 1),
+                mission.position[0],
+                15.0,
+            )
         unwrapped._scene_cache = None
         _, _, terminated, truncated, info = env.step((IDLE,) * len(unwrapped.agents_vehicles))
         status = info["mission"]["status"]

@@ -18,7 +18,8 @@ import pytest
 from nbclient import NotebookClient
 
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("[0-9][0-9]-*.ipynb"))
-CELL_TIMEOUT_S = 600  # [s] a hung cell fails the run; notebook times are a benchmark's, not a test's
+# [s] a hung cell fails the run; notebook times are a benchmark's, not a test's
+CELL_TIMEOUT_S = 600
 
 
 def test_there_are_notebooks() -> None:
@@ -52,7 +53,9 @@ def test_notebook_and_its_percent_script_hold_the_same_cells(path: Path) -> None
     def cells(nb: nbformat.NotebookNode) -> list[tuple[str, str, list[str]]]:
         return [(c.cell_type, c.source, list(c.metadata.get("tags", []))) for c in nb.cells]
 
-    assert cells(paired) == cells(notebook), f"{path.name} and {script.name} differ: run `jupytext --sync {path.name}`"
+    assert cells(paired) == cells(notebook), (
+        f"{path.name} and {script.name} differ: run `jupytext --sync {path.name}`"
+    )
 
 
 @pytest.mark.slow

@@ -160,7 +160,10 @@ def test_road_raster_is_computed_once_per_road_and_reused_across_maps() -> None:
 
     def layout(shift: float) -> RoadLayout:
         return RoadLayout(
-            centrelines=(np.array([[0.0, shift], [300.0, shift]]),), widths=(4.0,), lane_slots=(0,), lanes_count=1
+            centrelines=(np.array([[0.0, shift], [300.0, shift]]),),
+            widths=(4.0,),
+            lane_slots=(0,),
+            lanes_count=1,
         )
 
     base = make_scene([[120, 0]], [25], [AV])
@@ -171,7 +174,11 @@ def test_road_raster_is_computed_once_per_road_and_reused_across_maps() -> None:
     again = small_map()  # a new model, as the env builds at each reset, on an equal but new road
     equal = type(base)(**{**base.__dict__, "road": layout(0.0)})
     np.testing.assert_array_equal(again.frame(equal)[0, ROAD_C], first)
-    cached = [value for key, value in velocity_map._RASTERS.items() if key[2][0][1] == equal.road.centrelines[0].tobytes()]
+    cached = [
+        value
+        for key, value in velocity_map._RASTERS.items()
+        if key[2][0][1] == equal.road.centrelines[0].tobytes()
+    ]
     assert len(cached) == 1 and again._road_raster is cached[0][0]  # the same array, not recomputed
     assert not again._road_raster.flags.writeable
     moved = type(base)(**{**base.__dict__, "road": layout(2.0)})  # another road gets its own raster

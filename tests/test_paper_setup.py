@@ -82,7 +82,11 @@ def test_paper_setup_is_in_the_public_api() -> None:
 def test_in_the_paper_setup_cooperation_decides_the_mission(scenario: str) -> None:
     """AVs that keep their speed leave the mission failed; the AVs behind it dropping back let it
     merge or exit (the conflict the paper studies still happens with the AVs ahead)."""
-    yielding = (FASTER, FASTER, FASTER, SLOWER) if scenario == "merge" else (FASTER, SLOWER, SLOWER, SLOWER)
+    yielding = (
+        (FASTER, FASTER, FASTER, SLOWER)
+        if scenario == "merge"
+        else (FASTER, SLOWER, SLOWER, SLOWER)
+    )
     for seed in range(3):
         env = make(scenario, **mixedtraffic.paper_setup(scenario))
         assert run_episode(env, seed, lambda e: (IDLE,) * 4)[-1]["mission"]["status"] == "failed"
@@ -91,7 +95,9 @@ def test_in_the_paper_setup_cooperation_decides_the_mission(scenario: str) -> No
 
 
 def _states(scenario: str, fast: bool, seed: int, steps: int = 12) -> list[dict[str, Any]]:
-    env = MixedTrafficEnv(config={**mixedtraffic.paper_setup(scenario), "fast": fast, "terminate_on": "never"})
+    env = MixedTrafficEnv(
+        config={**mixedtraffic.paper_setup(scenario), "fast": fast, "terminate_on": "never"}
+    )
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     states = []
@@ -118,7 +124,9 @@ def test_fast_and_plain_paths_agree_on_the_paper_setup(scenario: str) -> None:
         plain, fast = _states(scenario, False, seed), _states(scenario, True, seed)
         for step, (expected, actual) in enumerate(zip(plain, fast, strict=True)):
             for key in ("position", "speed"):
-                np.testing.assert_allclose(actual[key], expected[key], rtol=0, atol=1e-9, err_msg=f"{key} {step}")
+                np.testing.assert_allclose(
+                    actual[key], expected[key], rtol=0, atol=1e-9, err_msg=f"{key} {step}"
+                )
             for key in ("lane", "crashed", "mission", "can_change", "mask"):
                 assert actual[key] == expected[key], f"{key} differs at step {step}"
 
@@ -134,7 +142,9 @@ def test_without_human_lane_changes_only_the_mission_hv_changes_lane(scenario: s
         history = run_episode(env, seed, lambda e: (SLOWER,) * 4)
         for vid in history[0]:
             if vid.startswith("hv_"):
-                assert {lanes[vid] for lanes in history[:-1] if vid in lanes} == {history[0][vid]}, vid
+                assert {lanes[vid] for lanes in history[:-1] if vid in lanes} == {
+                    history[0][vid]
+                }, vid
         statuses.append(history[-1]["mission"]["status"])
         assert all(h.enable_lane_change for h in env.humans if h is env.mission_vehicle)
     assert "accomplished" in statuses  # the mission HV still changes lane
@@ -152,7 +162,10 @@ def test_longitudinal_avs_stay_in_their_lane_and_the_mask_knows_it() -> None:
     env.reset(seed=4)
     start = [av.lane_index[2] for av in env.agents_vehicles]
     scene = env.scene()
-    assert not scene.can_change_left[scene.agents].any() and not scene.can_change_right[scene.agents].any()
+    assert (
+        not scene.can_change_left[scene.agents].any()
+        and not scene.can_change_right[scene.agents].any()
+    )
     assert scene.can_change_left[scene.kind == HV].any()  # HVs keep their side lanes
     mask = env.action_masks()
     np.testing.assert_array_equal(mask[:, LANE_LEFT], mask[:, IDLE])  # predicted as IDLE
@@ -161,12 +174,17 @@ def test_longitudinal_avs_stay_in_their_lane_and_the_mask_knows_it() -> None:
         _, _, _, _, info = env.step((action,) * 4)
         assert info["action"] == (IDLE,) * 4  # executed (and rewarded) as IDLE
     assert [av.lane_index[2] for av in env.agents_vehicles] == start
-    assert all(av.target_lane_index[2] == lane for av, lane in zip(env.agents_vehicles, start, strict=True))
+    assert all(
+        av.target_lane_index[2] == lane for av, lane in zip(env.agents_vehicles, start, strict=True)
+    )
     # with every action (the default) the same LANE_LEFT does change lane
     env = make("merge", lanes_count=3, terminate_on="never")
     env.reset(seed=4)
     env.step((LANE_LEFT,) * 4)
-    assert any(av.target_lane_index[2] != av.lane_index[2] or av.lane_index[2] < 2 for av in env.agents_vehicles)
+    assert any(
+        av.target_lane_index[2] != av.lane_index[2] or av.lane_index[2] < 2
+        for av in env.agents_vehicles
+    )
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
@@ -188,7 +206,9 @@ def test_av_spacing_sets_the_av_gaps() -> None:
     env = make("merge", spawn="avs_ahead", av_spacing=40.0)
     env.reset(seed=0)
     scene = env.scene()
-    np.testing.assert_allclose(np.diff(np.sort(scene.position[scene.kind == AV, 0])), 40.0, atol=1e-9)
+    np.testing.assert_allclose(
+        np.diff(np.sort(scene.position[scene.kind == AV, 0])), 40.0, atol=1e-9
+    )
 
 
 def test_merge_with_one_lane_runs_and_the_mission_hv_merges() -> None:
@@ -196,7 +216,9 @@ def test_merge_with_one_lane_runs_and_the_mission_hv_merges() -> None:
     accomplished = 0
     for seed in range(3):
         history = run_episode(env, seed, lambda e: (SLOWER,) * 4)
-        assert set().union(*({lane for vid, lane in s.items() if vid != "mission"} for s in history[:-1])) == {0}
+        assert set().union(
+            *({lane for vid, lane in s.items() if vid != "mission"} for s in history[:-1])
+        ) == {0}
         accomplished += history[-1]["mission"]["status"] == "accomplished"
     assert accomplished >= 1
 
@@ -251,16 +273,32 @@ def test_paper_aggressive_preset() -> None:
     ("scenario", "config", "match"),
     [
         ("merge", {"human_lane_changes": "no"}, "human_lane_changes='no' must be True or False"),
-        ("merge", {"av_actions": "lateral"}, "av_actions='lateral' is unknown; choose one of \\['all', 'longitudinal'\\]"),
-        ("merge", {"spawn": "random"}, "spawn='random' is unknown; choose one of \\['interleaved', 'avs_ahead'\\]"),
+        (
+            "merge",
+            {"av_actions": "lateral"},
+            "av_actions='lateral' is unknown; choose one of \\['all', 'longitudinal'\\]",
+        ),
+        (
+            "merge",
+            {"spawn": "random"},
+            "spawn='random' is unknown; choose one of \\['interleaved', 'avs_ahead'\\]",
+        ),
         ("merge", {"av_spacing": 5}, "av_spacing=5 must be a number >= 12"),
-        ("merge", {"ramp_lengths": [100, 120]}, "ramp_lengths=\\[100, 120\\] must list three lengths"),
+        (
+            "merge",
+            {"ramp_lengths": [100, 120]},
+            "ramp_lengths=\\[100, 120\\] must list three lengths",
+        ),
         ("merge", {"ramp_lengths": [10, 120, 110]}, "ramp_lengths=\\[10, 120, 110\\]"),
         ("merge", {"ramp_lengths": "long"}, "ramp_lengths='long'"),
         ("exit", {"exit_length": 0}, "exit_length=0 must be a number in \\[10, 500\\]"),
         ("exit", {"lanes_count": 1}, "lanes_count=1 must be in \\[2, 6\\] in exit"),
         ("merge", {"lanes_count": 0}, "lanes_count=0 must be in \\[1, 6\\]"),
-        ("merge", {"spawn": "avs_ahead", "humans_count": 40, "lanes_count": 1}, "too many vehicles"),
+        (
+            "merge",
+            {"spawn": "avs_ahead", "humans_count": 40, "lanes_count": 1},
+            "too many vehicles",
+        ),
     ],
 )
 def test_bad_values_name_the_key(scenario: str, config: dict[str, Any], match: str) -> None:

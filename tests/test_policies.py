@@ -153,7 +153,11 @@ def mission_status(policy: object, seed: int, scenario: str) -> str:
     return record.mission
 
 
-@pytest.mark.parametrize(("scenario", "seed"), [("merge", 2), ("merge", 3), ("exit", 0), ("exit", 2)])
-def test_gap_opening_accomplishes_the_mission_where_blocking_fails(scenario: str, seed: int) -> None:
+@pytest.mark.parametrize(
+    ("scenario", "seed"), [("merge", 2), ("merge", 3), ("exit", 0), ("exit", 2)]
+)
+def test_gap_opening_accomplishes_the_mission_where_blocking_fails(
+    scenario: str, seed: int
+) -> None:
     assert mission_status(GapOpening(), seed, scenario) == "accomplished"
     assert mission_status(Blocking(), seed, scenario) == "failed"

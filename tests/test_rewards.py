@@ -129,7 +129,9 @@ def test_average_is_the_mean_over_observed_vehicles_and_ignores_their_number() -
     one = make_scene([[0, 0], [20, 0]], [25, 30], [AV, HV])
     three = make_scene([[0, 0], [20, 0], [20, 4], [-20, 0]], [25, 30, 30, 30], [AV, HV, HV, HV])
     for scene in (one, three):
-        assert Sympathy(distance_exponent=0.0, average=True)(context(scene), 0) == pytest.approx(1.0)
+        assert Sympathy(distance_exponent=0.0, average=True)(context(scene), 0) == pytest.approx(
+            1.0
+        )
     assert Sympathy(distance_exponent=0.0)(context(three), 0) == pytest.approx(3.0)
     mixed = make_scene([[0, 0], [20, 0], [40, 0]], [25, 30, 20], [AV, HV, HV])
     d_hat = np.array([4.0, 8.0])

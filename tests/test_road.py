@@ -1,4 +1,5 @@
-"""Neighbour search along lane lines (mixedtraffic.traffic.road): no blind spot at a segment boundary."""
+"""Neighbour search along lane lines (mixedtraffic.traffic.road): no blind spot at a segment
+boundary."""
 
 from __future__ import annotations
 
@@ -18,7 +19,9 @@ BOUNDARY = 480.0  # [m] merge's node b: segment a→b ends, b→c begins
 
 def empty_merge(fast: bool, search: str = "lane_line") -> tuple[MixedRoad, type[HumanDriver]]:
     """The merge road with no traffic, and the HV class that drives on it."""
-    env = MixedTrafficEnv("merge", config={"fast": fast, "neighbour_search": search, "lanes_count": 2})
+    env = MixedTrafficEnv(
+        "merge", config={"fast": fast, "neighbour_search": search, "lanes_count": 2}
+    )
     env.reset(seed=0)
     road = env.road
     assert isinstance(road, MixedRoad)
@@ -26,7 +29,9 @@ def empty_merge(fast: bool, search: str = "lane_line") -> tuple[MixedRoad, type[
     return road, FastHumanDriver if fast else HumanDriver
 
 
-def place(road: MixedRoad, cls: type[HumanDriver], lane: int, x: float, speed: float) -> HumanDriver:
+def place(
+    road: MixedRoad, cls: type[HumanDriver], lane: int, x: float, speed: float
+) -> HumanDriver:
     segment = ("a", "b", lane) if x < BOUNDARY else ("b", "c", lane)
     position = road.network.get_lane(segment).position(x - (0.0 if x < BOUNDARY else BOUNDARY), 0.0)
     vehicle = cls(road, position, 0.0, speed, behaviour=AGGRESSIVE)
@@ -84,7 +89,9 @@ def test_mobil_sees_the_new_follower_behind_the_boundary(fast: bool, search: str
     place(road, cls, 0, BOUNDARY + 25.0, 10.0)  # the slow car ahead: an incentive to leave
     fast_follower = place(road, cls, 1, BOUNDARY - 8.0, 30.0)
     new_lane = ("b", "c", 1)
-    assert road.neighbour_vehicles(driver, new_lane)[1] is (fast_follower if search == "lane_line" else None)
+    assert road.neighbour_vehicles(driver, new_lane)[1] is (
+        fast_follower if search == "lane_line" else None
+    )
     road.act()
     changed = driver.target_lane_index == new_lane
     assert changed == (search == "segment")

@@ -169,7 +169,8 @@ def test_idm_follower_brakes_for_a_slowing_av() -> None:
 
 
 def test_default_target_speeds_are_the_envs() -> None:
-    # a SafetyMask() passed to the default env is accepted, and predicts with the AVs' real set-points
+    # a SafetyMask() passed to the default env is accepted, and predicts with the AVs' real
+    # set-points
     speeds = MixedTrafficEnv.default_config()["av_target_speeds"]
     assert SafetyMask().target_speeds == tuple(speeds)
     env = gym.make("mixedtraffic/merge-v0", config={"safety": SafetyMask()})  # raised before
@@ -205,10 +206,13 @@ def test_bad_parameters_name_the_parameter() -> None:
         ({"others": ["idm"]}, "others=\\['idm'\\]"),
     ],
 )
-def test_wrong_types_and_unbounded_plans_are_refused_before_any_work(parameters: dict[str, Any], match: str) -> None:
+def test_wrong_types_and_unbounded_plans_are_refused_before_any_work(
+    parameters: dict[str, Any], match: str
+) -> None:
     with pytest.raises(ValueError, match=match):
         SafetyMask(**parameters)
-    assert SafetyMask(threshold=np.float32(1.5), horizon=np.int64(3)).steps == 12  # numpy numbers are fine
+    # numpy numbers are fine
+    assert SafetyMask(threshold=np.float32(1.5), horizon=np.int64(3)).steps == 12
 
 
 # -- Algorithm 3 --------------------------------------------------------------------------------
@@ -327,7 +331,8 @@ def test_wrapper_replaces_unsafe_actions_and_reports_them() -> None:
 
 
 def traffic_scenes() -> list[Scene]:
-    """Scenes of seeded random-action episodes: both scenarios, every behaviour, crashes included."""
+    """Scenes of seeded random-action episodes: both scenarios, every behaviour, crashes
+    included."""
     scenes = []
     for scenario in ("merge", "exit"):
         for k, behaviour in enumerate(("aggressive", "moderate", "conservative", "mixed")):
@@ -336,7 +341,9 @@ def traffic_scenes() -> list[Scene]:
             rng = np.random.default_rng(k)
             for _ in range(8):
                 scenes.append(env.scene())
-                _, _, terminated, truncated, _ = env.step(tuple(int(a) for a in rng.integers(5, size=4)))
+                _, _, terminated, truncated, _ = env.step(
+                    tuple(int(a) for a in rng.integers(5, size=4))
+                )
                 if terminated or truncated:
                     env.reset(seed=k + 10)
     return scenes
@@ -346,7 +353,9 @@ def traffic_scenes() -> list[Scene]:
 def test_compiled_scores_equal_the_numpy_path(others: str) -> None:
     scenes = [*traffic_scenes(), closing_on_slow_leader(), tailgater(6.0), tailgater(30.0)]
     crashed = traffic_scenes()[3]
-    scenes.append(type(crashed)(**{**crashed.__dict__, "crashed": np.arange(crashed.count) % 3 == 0}))
+    scenes.append(
+        type(crashed)(**{**crashed.__dict__, "crashed": np.arange(crashed.count) % 3 == 0})
+    )
     assert any(scene.crashed.any() for scene in scenes)
     compiled, plain = SafetyMask(others=others), SafetyMask(others=others, compiled=False)
     for scene in scenes:
@@ -365,7 +374,11 @@ def stopped_traffic(gap: float, speed: float) -> Scene:
     """An AV at ``speed`` [m/s] ``gap`` metres (bumper to bumper) behind a standing HV, on a
     one-lane road (no way round it)."""
     return make_scene(
-        [[0.0, 0.0], [gap + 5.0, 0.0]], [speed, 0.0], [AV, HV], target_speed=[speed, 0.0], lanes_count=1
+        [[0.0, 0.0], [gap + 5.0, 0.0]],
+        [speed, 0.0],
+        [AV, HV],
+        target_speed=[speed, 0.0],
+        lanes_count=1,
     )
 
 
@@ -414,9 +427,13 @@ def test_dead_end_rule_agrees_between_the_compiled_and_numpy_paths(look_ahead: f
     scenes = [stopped_traffic(50.0, 10.0), stopped_traffic(90.2, 20.0), *traffic_scenes()[::4]]
     for others in ("reactive", "constant"):
         compiled = SafetyMask(others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL)
-        plain = SafetyMask(others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL, compiled=False)
+        plain = SafetyMask(
+            others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL, compiled=False
+        )
         for scene in scenes:
-            np.testing.assert_allclose(compiled.evaluate(scene).scores, plain.evaluate(scene).scores, rtol=1e-9)
+            np.testing.assert_allclose(
+                compiled.evaluate(scene).scores, plain.evaluate(scene).scores, rtol=1e-9
+            )
 
 
 def test_module_doctests() -> None:
@@ -429,11 +446,21 @@ def test_one_mask_factory_for_every_caller() -> None:
     from mixedtraffic.viz.widgets import PanelSettings
 
     speeds = (12.0, 18.0, 24.0, 30.0)
-    mask = safety_mask({"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}})
-    assert mask is not None and mask.threshold == 2.0 and mask.target_speeds == speeds and mask.others == "constant"
+    mask = safety_mask(
+        {"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}
+    )
+    assert (
+        mask is not None
+        and mask.threshold == 2.0
+        and mask.target_speeds == speeds
+        and mask.others == "constant"
+    )
     assert mask.look_ahead == 1.0  # the decision period of the default 1 Hz
-    changed = safety_mask({"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}, 0.5)
-    assert changed is not None and changed.threshold == 0.5 and changed.others == "constant"  # the rest stays
+    changed = safety_mask(
+        {"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}, 0.5
+    )
+    # the rest stays
+    assert changed is not None and changed.threshold == 0.5 and changed.others == "constant"
     assert safety_mask({"av_target_speeds": speeds, "safety": mask}, 3.0).threshold == 3.0  # type: ignore[union-attr]
     assert safety_mask(None, 0.0) is None and safety_mask({"safety": None}) is None
     assert safety_mask({"safety": None}, 1.5).threshold == 1.5  # type: ignore[union-attr]

@@ -1,4 +1,5 @@
-"""Semi-sequential training (paper §6): frozen partners, syncs, learner rotation, shared experience."""
+"""Semi-sequential training (paper §6): frozen partners, syncs, learner rotation, shared
+experience."""
 
 from __future__ import annotations
 
@@ -76,7 +77,9 @@ def test_learner_role_rotates_only_at_episode_starts() -> None:
 
 
 def test_partners_act_in_one_batched_forward_pass_greedy_among_safe_actions() -> None:
-    trainer = SemiSequentialTrainer("mixedtraffic/merge-v0", SMALL, AGENT, rotation_steps=50, seed=3)
+    trainer = SemiSequentialTrainer(
+        "mixedtraffic/merge-v0", SMALL, AGENT, rotation_steps=50, seed=3
+    )
 
     class Counting(nn.Module):
         def __init__(self, inner: nn.Module) -> None:
@@ -98,7 +101,10 @@ def test_partners_act_in_one_batched_forward_pass_greedy_among_safe_actions() ->
     assert counting.calls == 1 and counting.batch == 2
     q = trainer.frozen_network(th.as_tensor(np.stack(observations[1:]))).detach().numpy()
     mask = env.action_masks()[1:]
-    expected = [int(np.where(m, row, -np.inf).argmax()) if m.any() else None for row, m in zip(q, mask, strict=True)]
+    expected = [
+        int(np.where(m, row, -np.inf).argmax()) if m.any() else None
+        for row, m in zip(q, mask, strict=True)
+    ]
     for action, wanted in zip(actions, expected, strict=True):
         if wanted is not None:
             assert action == wanted

@@ -1,6 +1,7 @@
 """The fast simulation (mixedtraffic.sim.fast_road) drives highway-env's trajectories.
 
-The contract (mixedtraffic.sim.fast_road's "Exactness"): the same discrete events (lane changes, crashes, mission
+The contract (mixedtraffic.sim.fast_road's "Exactness"): the same discrete events (lane changes,
+crashes, mission
 outcome) at the same policy steps, and positions, speeds and headings within ``ATOL`` at every
 policy step, on any CPU (the compiled kernels' ``asin``, ``atan``, ``pow`` may differ from numpy's
 in the last bit).
@@ -23,7 +24,12 @@ BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
 
 
 def rollout(
-    scenario: str, behaviour: str, fast: bool, seed: int = 7, lanes: int = 3, search: str = "lane_line"
+    scenario: str,
+    behaviour: str,
+    fast: bool,
+    seed: int = 7,
+    lanes: int = 3,
+    search: str = "lane_line",
 ) -> list[dict[str, Any]]:
     """States after each step of a long episode driven by seeded random actions."""
     env = MixedTrafficEnv(
@@ -113,8 +119,11 @@ def test_fast_must_be_a_bool() -> None:
 
 
 def _random_traffic(rng: np.random.Generator, m: int) -> tuple[Any, ...]:
-    """Rectangles packed close together (many pairs touching or nearly), as the collision stage sees them."""
-    points = np.stack([rng.uniform(0, 4 * m, m), rng.choice([0.0, 4.0, 8.0], m) + rng.normal(0, 1.2, m)], axis=1)
+    """Rectangles packed close together (many pairs touching or nearly), as the collision stage sees
+    them."""
+    points = np.stack(
+        [rng.uniform(0, 4 * m, m), rng.choice([0.0, 4.0, 8.0], m) + rng.normal(0, 1.2, m)], axis=1
+    )
     heading = rng.normal(0, 0.2, m)
     speed = rng.uniform(0, 35, m)
     length, width = rng.choice([5.0, 2.0], m), rng.choice([2.0, 1.8], m)
@@ -123,9 +132,9 @@ def _random_traffic(rng: np.random.Generator, m: int) -> tuple[Any, ...]:
 
 
 def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
-    """The pre-filter keeps every pair highway-env's ``_is_colliding`` finds touching, in Road.step's
-    order, and the polygon test gives its verdicts exactly and its translations to rounding
-    (numpy's SIMD kernels may differ in the last bit between CPUs)."""
+    """The pre-filter keeps every pair highway-env's ``_is_colliding`` finds touching, in
+    Road.step's order, and the polygon test gives its verdicts exactly and its translations to
+    rounding (numpy's SIMD kernels may differ in the last bit between CPUs)."""
     from highway_env.vehicle.objects import Obstacle
 
     from mixedtraffic.sim.collisions import collision_pairs, polygons_intersecting
@@ -165,7 +174,11 @@ def test_collision_stage_matches_highway_env_pair_by_pair() -> None:
                 assert got[pair][:2] == (now, soon)
                 if soon:
                     np.testing.assert_allclose(
-                        got[pair][2], translation, rtol=0, atol=1e-12, err_msg=f"translation of {pair}"
+                        got[pair][2],
+                        translation,
+                        rtol=0,
+                        atol=1e-12,
+                        err_msg=f"translation of {pair}",
                     )
     assert touching_pairs > 50, "the random traffic should exercise intersecting pairs"
 
@@ -186,7 +199,9 @@ def test_compiled_mobil_decides_as_highway_env_mobil(monkeypatch: pytest.MonkeyP
     for scenario, behaviour in (("merge", "aggressive"), ("exit", "mixed")):
         rollout(scenario, behaviour, fast=True)
     assert all(compiled == own for compiled, own in decisions)
-    assert {own for _, own in decisions} == {True, False}, "the rollouts should change lanes and refuse to"
+    assert {own for _, own in decisions} == {True, False}, (
+        "the rollouts should change lanes and refuse to"
+    )
 
 
 def test_fast_and_plain_agree_with_an_obstacle_and_a_landmark_on_the_road() -> None:
@@ -197,7 +212,13 @@ def test_fast_and_plain_agree_with_an_obstacle_and_a_landmark_on_the_road() -> N
     for fast in (False, True):
         env = MixedTrafficEnv(
             "merge",
-            config={"fast": fast, "behaviour": "aggressive", "terminate_on": "never", "duration": 1000, "lanes_count": 3},
+            config={
+                "fast": fast,
+                "behaviour": "aggressive",
+                "terminate_on": "never",
+                "duration": 1000,
+                "lanes_count": 3,
+            },
         )
         env.reset(seed=3)
         road = env.road
@@ -230,12 +251,16 @@ def test_a_changed_behaviour_is_read_again_by_the_fast_road() -> None:
     from mixedtraffic.sim.controllers import VEHICLE_COLUMNS
     from mixedtraffic.traffic.behaviours import AGGRESSIVE, CONSERVATIVE, HumanDriver
 
-    env = MixedTrafficEnv("merge", config={"humans_count": 6, "duration": 3, "behaviour": "aggressive"})
+    env = MixedTrafficEnv(
+        "merge", config={"humans_count": 6, "duration": 3, "behaviour": "aggressive"}
+    )
     env.reset(seed=0)
     road: Any = env.road
     assert isinstance(road, FastRoad)
     env.step((1,) * 4)
-    human = next(v for v in road.vehicles if isinstance(v, HumanDriver) and v.behaviour is AGGRESSIVE)
+    human = next(
+        v for v in road.vehicles if isinstance(v, HumanDriver) and v.behaviour is AGGRESSIVE
+    )
     slot = road.vehicles.index(human)
     column = list(VEHICLE_COLUMNS).index("time_wanted")
     assert road._params["constants"][slot, column] == AGGRESSIVE.time_gap

@@ -78,7 +78,9 @@ def test_ray_backend_runs_the_same_jobs_into_the_same_layout(
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses Linux's parent-death signal")
 def test_each_job_runs_in_a_process_of_its_own(tmp_path: Path) -> None:
     """A worker reused job after job would keep each training's memory (see ``_run_local``)."""
-    report = run_jobs(jobs("a", "b", "c", "d", fn="_sweep_jobs:process_id"), tmp_path, workers=2, progress=False)
+    report = run_jobs(
+        jobs("a", "b", "c", "d", fn="_sweep_jobs:process_id"), tmp_path, workers=2, progress=False
+    )
     pids = [r["pid"] for r in report.results.values()]
     assert report.ok and len(set(pids)) == 4 and os.getpid() not in pids
 
@@ -122,13 +124,16 @@ def test_a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one(tmp_path:
     import time
 
     names = [f"job{k}" for k in range(8)]
-    whole = run_jobs(jobs(*names, fn="_sweep_jobs:slow_square"), tmp_path / "whole", workers=2, progress=False)
+    whole = run_jobs(
+        jobs(*names, fn="_sweep_jobs:slow_square"), tmp_path / "whole", workers=2, progress=False
+    )
     script = tmp_path / "sweep.py"
     script.write_text(
         "import sys\n"
         f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "from mixedtraffic.experiments import Job, run_jobs\n"
-        f"jobs = [Job(name=n, fn='_sweep_jobs:slow_square', kwargs={{'x': i}}) for i, n in enumerate({names!r})]\n"
+        f"jobs = [Job(name=n, fn='_sweep_jobs:slow_square', kwargs={{'x': i}}) for i, n in "
+        f"enumerate({names!r})]\n"
         "run_jobs(jobs, sys.argv[1], workers=2, progress=False)\n"
     )
     out = tmp_path / "killed"
@@ -146,7 +151,9 @@ def test_a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one(tmp_path:
     assert resumed.ok and resumed.results == whole.results
 
 
-def test_report_of_a_damaged_study_card_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_report_of_a_damaged_study_card_names_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from mixedtraffic.cli import main
     from mixedtraffic.experiments.studies import STUDY_CARD
 
@@ -184,14 +191,32 @@ def test_sweep_seeds_and_settings_reach_the_budget(monkeypatch: pytest.MonkeyPat
     from mixedtraffic.experiments.studies import study_budget
 
     seen = _capture_sweep(monkeypatch)
-    argv = ["sweep", "transfer", "--budget", "paper", "--out", "x", "--train-episodes", "1000", "--seeds", "3", "1",
-            "--set", "source_episodes=500", "--set", "window=100", "--set", "phi_degrees=30"]  # fmt: skip
+    argv = [
+        "sweep",
+        "transfer",
+        "--budget",
+        "paper",
+        "--out",
+        "x",
+        "--train-episodes",
+        "1000",
+        "--seeds",
+        "3",
+        "1",
+        "--set",
+        "source_episodes=500",
+        "--set",
+        "window=100",
+        "--set",
+        "phi_degrees=30",
+    ]
     assert main(argv) == 0
     expected = study_budget("transfer", "paper").scaled(
         train_episodes=1000, seeds=(3, 1), source_episodes=500, window=100, phi_degrees=30.0
     )
     assert seen["budget"] == expected
-    assert main(["sweep", "adaptation", "--out", "x"]) == 0  # nothing given: the named budget as it is
+    # nothing given: the named budget as it is
+    assert main(["sweep", "adaptation", "--out", "x"]) == 0
     assert seen["budget"] == study_budget("adaptation", "course")
 
 
@@ -209,7 +234,11 @@ def test_sweep_seeds_and_settings_reach_the_budget(monkeypatch: pytest.MonkeyPat
     ],
 )
 def test_bad_sweep_settings_name_the_field_and_run_nothing(
-    option: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    option: list[str],
+    message: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     import mixedtraffic.experiments.studies as studies
     from mixedtraffic.cli import main
@@ -222,8 +251,12 @@ def test_bad_sweep_settings_name_the_field_and_run_nothing(
     assert ran == [] and not out.exists()  # nothing ran, no folder or card was written
 
 
-@pytest.mark.parametrize(("option", "message"), [("--seeds", "must be >= 0, got -1"), ("--set", "is not FIELD=VALUE")])
-def test_malformed_sweep_options_are_usage_errors(option: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    ("option", "message"), [("--seeds", "must be >= 0, got -1"), ("--set", "is not FIELD=VALUE")]
+)
+def test_malformed_sweep_options_are_usage_errors(
+    option: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     from mixedtraffic.cli import main
 
     with pytest.raises(SystemExit):
@@ -249,9 +282,15 @@ def test_a_study_resumes_with_more_seeds_but_not_with_other_settings(
     studies.run_study("adaptation", budget.scaled(seeds=(0, 1)), tmp_path, "smoke", progress=False)
     assert len(ran[1]) == 2 * len(ran[0])
     assert json.loads((tmp_path / studies.STUDY_CARD).read_text())["settings"]["seeds"] == [0, 1]
-    with pytest.raises(ValueError, match=r"train_episodes=2 \(now 5\); resume it with the same settings"):
-        studies.run_study("adaptation", budget.scaled(train_episodes=5, seeds=(0, 1)), tmp_path, "smoke")
+    with pytest.raises(
+        ValueError, match=r"train_episodes=2 \(now 5\); resume it with the same settings"
+    ):
+        studies.run_study(
+            "adaptation", budget.scaled(train_episodes=5, seeds=(0, 1)), tmp_path, "smoke"
+        )
     with pytest.raises(ValueError, match="holds a study of adaptation, not of transfer"):
         studies.run_study("transfer", studies.study_budget("transfer", "smoke"), tmp_path, "smoke")
     assert len(ran) == 2  # the refused resumes ran nothing
-    assert json.loads((tmp_path / studies.STUDY_CARD).read_text())["settings"]["train_episodes"] == 2
+    assert (
+        json.loads((tmp_path / studies.STUDY_CARD).read_text())["settings"]["train_episodes"] == 2
+    )

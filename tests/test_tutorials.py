@@ -74,7 +74,8 @@ def notebook_exercises() -> dict[str, set[int]]:
 
 
 def solved_exercises(module: Path) -> tuple[str, set[int]]:
-    """(notebook, exercise numbers) from a solution's docstring, "Notebook NN, exercise(s) N[ and M]"."""
+    """(notebook, exercise numbers) from a solution's docstring, "Notebook NN, exercise(s) N[ and
+    M]"."""
     doc = ast.get_docstring(ast.parse(module.read_text())) or ""
     match = re.match(r"Notebook (\d\d), exercises? (\d+)(?: and (\d+))?:", doc)
     assert match, f"{module.name}: the docstring must open with 'Notebook NN, exercise N: ...'"
@@ -110,8 +111,11 @@ def test_every_exercise_has_a_solution_module_with_a_main() -> None:
         assert 'if __name__ == "__main__":\n    main()' in source, f"{module.name} must run main()"
         loaded = solution(module.stem)
         assert callable(getattr(loaded, "main", None)), f"{module.name} has no main()"
-        assert not [p for p in inspect.signature(loaded.main).parameters.values()
-                    if p.default is inspect.Parameter.empty], f"{module.name}: main() needs arguments"  # fmt: skip
+        assert not [
+            p
+            for p in inspect.signature(loaded.main).parameters.values()
+            if p.default is inspect.Parameter.empty
+        ], f"{module.name}: main() needs arguments"
     assert solved == exercises
 
 
@@ -125,7 +129,9 @@ def test_lesson_plan_timings_add_up() -> None:
         (total,) = minutes(heading)
         timing = [b for b in bullets(section) if b.startswith("**Timing:**")]
         assert len(timing) == 1, f"plan {notebook} needs one Timing line"
-        assert sum(minutes(timing[0])) == total, f"plan {notebook}: {timing[0]} does not make {total} min"
+        assert sum(minutes(timing[0])) == total, (
+            f"plan {notebook}: {timing[0]} does not make {total} min"
+        )
         totals[notebook] = total
     schedules = bullets(sections["schedules"])
     assert len(schedules) == 3
@@ -135,11 +141,17 @@ def test_lesson_plan_timings_add_up() -> None:
         hours = re.search(r"= (\d+) h(?: (\d+))?\)", label)
         if hours:  # "(150 min = 2 h 30)"
             assert total == 60 * int(hours.group(1)) + int(hours.group(2) or 0), label
-        assert sum(minutes(parts)) == total, f"{label}: the parts add up to {sum(minutes(parts))} min"
+        assert sum(minutes(parts)) == total, (
+            f"{label}: the parts add up to {sum(minutes(parts))} min"
+        )
         for length, notebook in re.findall(r"(\d+) min notebook (\d\d)", parts):
-            assert int(length) == totals[notebook], f"{label}: notebook {notebook} takes {totals[notebook]} min"
+            assert int(length) == totals[notebook], (
+                f"{label}: notebook {notebook} takes {totals[notebook]} min"
+            )
     day = " ".join(schedules[:2])
-    assert sorted(re.findall(r"min notebook (\d\d)", day)) == sorted(totals), "the day covers every notebook"
+    assert sorted(re.findall(r"min notebook (\d\d)", day)) == sorted(totals), (
+        "the day covers every notebook"
+    )
 
 
 def test_merge_failures_are_one_bool_per_seed_and_reproducible() -> None:
@@ -154,7 +166,9 @@ def test_comfort_term_penalises_acceleration_in_the_decomposition() -> None:
     ex02 = solution("ex02_comfort_term")
     reward = ex02.comfortable_reward(0.1)
     assert "comfort" in repr(reward)
-    env = gym.make("mixedtraffic/merge-v0", config={"reward": reward, "humans_count": 6, "duration": 3})
+    env = gym.make(
+        "mixedtraffic/merge-v0", config={"reward": reward, "humans_count": 6, "duration": 3}
+    )
     env.reset(seed=0)
     _, _, _, _, info = env.step((4, 4, 4, 4))  # all AVs brake: |a| > 0
     comfort = [terms["comfort"] for terms in info["reward_terms"]]
@@ -204,7 +218,8 @@ def test_the_safety_test_keeps_conservative_drivers_in_their_lane() -> None:
     assert changes["none"] == changes["politeness"] == changes["min_acc_gain"] == 0
     assert changes["max_braking_imposed"] > 0
     assert ex01.lane_change_brake(changes) == "max_braking_imposed"
-    # highway-env's segment search: drivers near a boundary see no leader, and Δa_th = 0 lets them go
+    # highway-env's segment search: drivers near a boundary see no leader, and Δa_th = 0 lets them
+    # go
     blind = ex01.lane_changes_by_parameter([0], {"neighbour_search": "segment"})
     assert blind["min_acc_gain"] > blind["max_braking_imposed"]
 
@@ -228,7 +243,9 @@ def test_at_35_m_keeping_the_speed_is_safe_again_but_speeding_up_is_not() -> Non
         assert ACTIONS[action] in ex04.safe_actions(ahead + 0.05)
 
 
-def test_the_first_intervention_replaced_an_action_recorded_below_the_threshold(tmp_path: Path) -> None:
+def test_the_first_intervention_replaced_an_action_recorded_below_the_threshold(
+    tmp_path: Path,
+) -> None:
     ex06 = solution("ex06_first_intervention")
     small = {"duration": 4, "humans_count": 12, "controlled_vehicles": 3}
     path = tmp_path / "merge.rrd"
@@ -307,7 +324,9 @@ def test_the_mission_bonus_against_the_speed_term_makes_the_gap_between_the_curv
     gaps = ex02.term_gaps(seed=0)  # the notebook's aggressive episodes
     assert max(gaps, key=gaps.get) == "social/mission_bonus" and gaps["ego/speed"] < 0
     assert sum(v for k, v in gaps.items() if k.startswith("ego/")) == pytest.approx(gaps["ego"])
-    assert sum(v for k, v in gaps.items() if k.startswith("social/")) == pytest.approx(gaps["social"])
+    assert sum(v for k, v in gaps.items() if k.startswith("social/")) == pytest.approx(
+        gaps["social"]
+    )
     angle = ex02.crossing_angle(gaps)
     assert 0 < angle < 45 and ex02.gap_at(gaps, angle) == pytest.approx(0, abs=1e-9)
     assert ex02.gap_at(gaps, 0) < 0 < ex02.gap_at(gaps, 45)
@@ -318,7 +337,10 @@ def test_gap_opening_earns_more_just_above_the_break_even_weight() -> None:
     ex02 = solution("ex02_mission_weight")
     weight = ex02.break_even_weight("follower", seeds=[0])
     assert 0 < weight < 200
-    below, above = ex02.mean_returns(weight - 1, seeds=[0]), ex02.mean_returns(weight + 1, seeds=[0])
+    below, above = (
+        ex02.mean_returns(weight - 1, seeds=[0]),
+        ex02.mean_returns(weight + 1, seeds=[0]),
+    )
     assert below["gap-opening"] < below["blocking"] and above["gap-opening"] > above["blocking"]
     assert ex02.break_even_weight("follower", seeds=[0], config=SMALL) is None  # no merge in 3 s
 
@@ -335,11 +357,17 @@ def test_the_axis_table_holds_each_policy_under_each_axis(merge_pair: dict[str, 
     assert set(table) == {"lateral", "longitudinal"}
     for row in table.values():
         assert set(row) == {"social", "egoistic"}
-        assert all(share in (0.0, 100.0) and low <= share <= high for share, low, high in row.values())
-    exit_table = ex03.axis_table({"social": GapOpening(), "egoistic": Blocking()}, "exit", 1, config=SMALL)
+        assert all(
+            share in (0.0, 100.0) and low <= share <= high for share, low, high in row.values()
+        )
+    exit_table = ex03.axis_table(
+        {"social": GapOpening(), "egoistic": Blocking()}, "exit", 1, config=SMALL
+    )
     assert set(exit_table) == {"lateral", "longitudinal"}
-    made_up = {"lateral": {"social": (20.0, 6.0, 51.0), "egoistic": (50.0, 24.0, 76.0)},
-               "longitudinal": {"social": (40.0, 17.0, 69.0), "egoistic": (100.0, 72.0, 100.0)}}  # fmt: skip
+    made_up = {
+        "lateral": {"social": (20.0, 6.0, 51.0), "egoistic": (50.0, 24.0, 76.0)},
+        "longitudinal": {"social": (40.0, 17.0, 69.0), "egoistic": (100.0, 72.0, 100.0)},
+    }
     assert ex03.harder_axis(made_up) == "longitudinal"
     assert ex03.cooperation_gain(made_up) == {"lateral": 30.0, "longitudinal": 60.0}
     assert not ex03.separated(made_up["lateral"]["egoistic"], made_up["longitudinal"]["egoistic"])
@@ -362,7 +390,13 @@ def test_any_mask_removes_the_random_avs_crashes() -> None:
     rates, counts = ex04.crash_rates(rows), ex04.interventions(rows)
     assert rates[0.0][0] == 100.0 and rates[3.0][0] < rates[0.0][0]
     assert counts[0.0] == 0 and counts[3.0] > 0
-    made_up = {0.0: (100.0, 0, 0), 0.5: (7.0, 0, 0), 1.0: (0.0, 0, 0), 1.5: (6.0, 0, 0), 3.0: (3.0, 0, 0)}
+    made_up = {
+        0.0: (100.0, 0, 0),
+        0.5: (7.0, 0, 0),
+        1.0: (0.0, 0, 0),
+        1.5: (6.0, 0, 0),
+        3.0: (3.0, 0, 0),
+    }
     assert ex04.flattens_at(made_up) == 0.5 and ex04.flattens_at(made_up, tolerance=1.0) == 3.0
 
 
@@ -394,7 +428,9 @@ def test_a_long_rotation_never_syncs_and_keeps_av_0_learning(tmp_path: Path) -> 
     assert len(runs[5].learners) == SMOKE["episodes"]
 
 
-def test_the_egoistic_run_trains_at_phi_zero_and_is_tested_like_the_social_one(tmp_path: Path) -> None:
+def test_the_egoistic_run_trains_at_phi_zero_and_is_tested_like_the_social_one(
+    tmp_path: Path,
+) -> None:
     ex05 = solution("ex05_egoistic_run")
     config = smoke_config()
     models = ex05.train_pair(config, tmp_path)
@@ -403,11 +439,15 @@ def test_the_egoistic_run_trains_at_phi_zero_and_is_tested_like_the_social_one(t
         assert models[name].completed_episodes == SMOKE["episodes"]
     failures = ex05.mission_failures(models, config, episodes=1)
     assert all(estimate.value in (0.0, 100.0) for estimate in failures.values())
-    assert ex05.episodes_to_separate(10.0, 20.0) == solution("ex07_separation").episodes_to_separate(0.1, 0.2)
+    assert ex05.episodes_to_separate(10.0, 20.0) == solution(
+        "ex07_separation"
+    ).episodes_to_separate(0.1, 0.2)
     assert ex05.episodes_to_separate(100.0, 100.0) is None
 
 
-def test_behind_blocking_avs_the_merging_car_halts_at_the_end_of_the_merge_lane(tmp_path: Path) -> None:
+def test_behind_blocking_avs_the_merging_car_halts_at_the_end_of_the_merge_lane(
+    tmp_path: Path,
+) -> None:
     ex06 = solution("ex06_blocking_replay")
     recorded = ex06.record_policies(tmp_path, seed=0)  # the notebook's aggressive episode
     for path, rollout in recorded.values():
@@ -427,7 +467,9 @@ def test_without_substeps_only_the_world_loses_rows(tmp_path: Path) -> None:
     (full_size, full_rows), (slim_size, slim_rows) = both[True], both[False]
     assert slim_size < full_size
     full, slim = ex06.rows_by_group(full_rows), ex06.rows_by_group(slim_rows)
-    assert {g: n for g, n in full.items() if g != "world"} == {g: n for g, n in slim.items() if g != "world"}
+    assert {g: n for g, n in full.items() if g != "world"} == {
+        g: n for g, n in slim.items() if g != "world"
+    }
     frames_full, frames_slim = 3 * 15 + 1, 3 + 1  # 3 decisions of 15 simulation frames
     assert full["world"] * frames_slim == slim["world"] * frames_full
 
@@ -439,8 +481,13 @@ def test_the_course_adaptation_study_is_at_most_54000_env_steps() -> None:
     assert ex07.study_env_steps(study_budget("adaptation", "course")) == {
         "train": 8 * 250 * 15, "test": 8 * 8 * 25 * 15, "total": 54_000,
     }  # fmt: skip
-    assert ex07.study_env_steps(study_budget("adaptation", "smoke"))["total"] == 8 * 2 * 3 + 8 * 8 * 1 * 3
-    speed = ex07.measure_training_speed(episodes=2, humans=SMOKE["humans"], duration=2.0, dqn=SMOKE["dqn"])
+    assert (
+        ex07.study_env_steps(study_budget("adaptation", "smoke"))["total"]
+        == 8 * 2 * 3 + 8 * 8 * 1 * 3
+    )
+    speed = ex07.measure_training_speed(
+        episodes=2, humans=SMOKE["humans"], duration=2.0, dqn=SMOKE["dqn"]
+    )
     assert speed > 0 and ex07.study_hours(3600, 1.0) == 1.0
 
 

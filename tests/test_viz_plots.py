@@ -38,7 +38,9 @@ def test_tables_take_their_intervals_from_the_evaluation_module() -> None:
     from mixedtraffic.viz.compare import mean_table, share_table
 
     assert not hasattr(plots, "wilson_interval") and not hasattr(plots, "mean_interval")
-    rows = [{"behaviour": "b", "policy": "p", "crash": i < 3, "distance_m": float(i)} for i in range(10)]
+    rows = [
+        {"behaviour": "b", "policy": "p", "crash": i < 3, "distance_m": float(i)} for i in range(10)
+    ]
     share = share_table(rows, "crash")["b"]["p"]
     assert share == wilson_interval(3, 10).interval() and share[0] == 30.0  # in %
     assert 0 < share[1] < 30 < share[2] < 100

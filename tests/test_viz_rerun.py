@@ -120,10 +120,13 @@ def test_predict_policy_gets_each_observation_and_mask() -> None:
     assert all(r.chosen == (4, 4, 4) for r in rollout.steps)
     masked = [c for c in calls if c[1] is not None]  # the others are the unmasked proposals
     assert len(masked) == 3 * len(rollout.steps)
-    assert len(calls) - len(masked) == 3 * sum(not (r.safety_scores >= 1.5).all() for r in rollout.steps)
+    assert len(calls) - len(masked) == 3 * sum(
+        not (r.safety_scores >= 1.5).all() for r in rollout.steps
+    )
     assert any(not c[1].all() for c in masked)
     calls.clear()
-    unmasked = run_rollout(env, Model(), seed=0, substeps=False)  # no mask applied: all actions allowed
+    # no mask applied: all actions allowed
+    unmasked = run_rollout(env, Model(), seed=0, substeps=False)
     assert len(calls) == 3 * len(unmasked.steps) and all(c[1].all() for c in calls)
     observations, info = env.reset(seed=0)
     state = PolicyInput(multi_agent_env(env).scene(), tuple(observations), np.ones((3, 5), bool))
@@ -144,7 +147,8 @@ def test_replay_command_dry_run(
     masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = masked_recording[0]
-    assert replay_command(path)[-4:] == ["rerun", "--bind", "127.0.0.1", str(path)]  # this machine only
+    # this machine only
+    assert replay_command(path)[-4:] == ["rerun", "--bind", "127.0.0.1", str(path)]
     assert main(["replay", str(path), "--dry-run"]) == 0
     assert "-m rerun" in capsys.readouterr().out
     assert main(["replay", "missing.rrd", "--dry-run"]) == 2
@@ -156,7 +160,9 @@ def test_replay_command_dry_run(
         assert "is not a rerun recording" in capsys.readouterr().err
 
 
-def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(tmp_path: Path) -> None:
+def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(
+    tmp_path: Path,
+) -> None:
     from mixedtraffic import checkpoints
     from mixedtraffic.evaluation.metrics import evaluate
 
@@ -171,18 +177,27 @@ def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_re
         counts.append(sum(len(step.interventions) for step in rollout.steps))
         assert counts[-1] == record.interventions  # what evaluate counts, the rollout records
         for step in rollout.steps:
-            for intervention in step.interventions:  # the greedy action was unsafe, the executed one is not
-                assert intervention.original_score < rollout.safety_threshold <= intervention.replacement_score
+            # the greedy action was unsafe, the executed one is not
+            for intervention in step.interventions:
+                assert (
+                    intervention.original_score
+                    < rollout.safety_threshold
+                    <= intervention.replacement_score
+                )
                 assert step.executed[intervention.agent] == intervention.replacement
     assert sum(counts) > 0
     path = tmp_path / "learned.rrd"
     record_rollout(env, model, path, seed=100_000, mask=True, substeps=False)
-    logged = [text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")]
+    logged = [
+        text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")
+    ]
     assert len(logged) == counts[0]
 
 
 def test_replay_without_a_display_says_how_to_view_the_file(
-    masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    masked_recording: tuple[Path, object],
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -190,4 +205,6 @@ def test_replay_without_a_display_says_how_to_view_the_file(
     path = masked_recording[0]
     assert main(["replay", str(path)]) == 1  # no viewer started
     err = capsys.readouterr().err
-    assert "no display" in err and f"rerun {path}" in err and "--web-viewer" in err and "show(" in err
+    assert (
+        "no display" in err and f"rerun {path}" in err and "--web-viewer" in err and "show(" in err
+    )

@@ -33,9 +33,13 @@ def test_settings_make_the_env_config_and_the_mask() -> None:
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"policy": "nobody"}, "policy"), ({"behaviour": "angry"}, "behaviour"), ({"threshold": -1.0}, "threshold"),
-     ({"scenario": "roundabout"}, "scenario")],
-)  # fmt: skip
+    [
+        ({"policy": "nobody"}, "policy"),
+        ({"behaviour": "angry"}, "behaviour"),
+        ({"threshold": -1.0}, "threshold"),
+        ({"scenario": "roundabout"}, "scenario"),
+    ],
+)
 def test_bad_settings_name_the_parameter(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         widgets.PanelSettings(**kwargs)  # type: ignore[arg-type]
@@ -98,9 +102,16 @@ def test_compare_policies_runs_the_same_seeds_for_each_pair() -> None:
 
 
 def test_each_run_says_whether_the_mask_was_on_and_what_phi_does() -> None:
-    on = widgets.settings_html(widgets.PanelSettings(policy="yielding", threshold=1.5), {"interventions": 3})
-    assert "mask on (TTC ≥ 1.5 s): 3 interventions" in on and "does not change what yielding does" in on
-    off = widgets.settings_html(widgets.PanelSettings(policy="blocking", threshold=0.0, phi_degrees=30), {})
+    on = widgets.settings_html(
+        widgets.PanelSettings(policy="yielding", threshold=1.5), {"interventions": 3}
+    )
+    assert (
+        "mask on (TTC ≥ 1.5 s): 3 interventions" in on
+        and "does not change what yielding does" in on
+    )
+    off = widgets.settings_html(
+        widgets.PanelSettings(policy="blocking", threshold=0.0, phi_degrees=30), {}
+    )
     assert "mask off" in off and "φ = 30° scores the reward" in off
 
 
@@ -113,8 +124,11 @@ def test_a_failed_run_says_what_went_wrong_in_the_panel(monkeypatch: pytest.Monk
 
     import IPython.display
 
-    shown: list[str] = []  # what the panel displays (outside a kernel the Output widget keeps nothing)
-    monkeypatch.setattr(IPython.display, "display", lambda item: shown.append(getattr(item, "data", str(item))))
+    # what the panel displays (outside a kernel the Output widget keeps nothing)
+    shown: list[str] = []
+    monkeypatch.setattr(
+        IPython.display, "display", lambda item: shown.append(getattr(item, "data", str(item)))
+    )
     monkeypatch.setattr(widgets, "run_panel", broken)
     assert panel.on_run() is None
     assert isinstance(panel.last_error, ValueError)

@@ -9,9 +9,9 @@ that made it and how long it took). ``README.md`` gives the budgets and the test
 
     from mixedtraffic import checkpoints
 
-    checkpoints.list_pretrained()             # ['exit-egoistic', 'exit-social', 'merge-egoistic', ...]
-    model = checkpoints.pretrained("merge-social")           # a SafeDQN, ready to predict
-    config = checkpoints.training_config("merge-social")     # the run's TrainingConfig
+    checkpoints.list_pretrained()  # ['exit-egoistic', 'exit-social', 'merge-egoistic', ...]
+    model = checkpoints.pretrained("merge-social")  # a SafeDQN, ready to predict
+    config = checkpoints.training_config("merge-social")  # the run's TrainingConfig
 
 Loading checks nothing about the env unless one is given: ``pretrained(name, env)`` raises
 :class:`~mixedtraffic.learning.checkpoint_io.IncompatibleCheckpointError` when the env's
@@ -60,8 +60,8 @@ def card(name: str) -> dict[str, Any]:
 
 
 def training_config(name: str) -> TrainingConfig:
-    """The :class:`~mixedtraffic.learning.training_config.TrainingConfig` the checkpoint was trained with;
-    ``training_config(name).env_config()`` is its env config."""
+    """The :class:`~mixedtraffic.learning.training_config.TrainingConfig` the checkpoint was trained
+    with; ``training_config(name).env_config()`` is its env config."""
     from mixedtraffic.learning.training_config import TrainingConfig
 
     return TrainingConfig.from_json(card(name)["config"])

@@ -5,7 +5,8 @@
 
 Examples::
 
-    mixedtraffic train --scenario merge --behaviour aggressive --phi 45 --episodes 2000 --out runs/social
+    mixedtraffic train --scenario merge --behaviour aggressive --phi 45 --episodes 2000 \
+        --out runs/social
     mixedtraffic train --out runs/social --resume          # after an interruption
     mixedtraffic evaluate runs/social --episodes 200 --out runs/social/test   # its best/
     mixedtraffic evaluate --scripted yielding --behaviour aggressive --episodes 200
@@ -23,7 +24,8 @@ from mixedtraffic.learning.training_config import PRESETS, SMOKE, TrainingConfig
 
 __all__ = ["add_evaluate_parser", "add_train_parser", "json_object", "positive_int"]
 
-SCRIPTED = ("gap-opening", "yielding", "keep-headway", "blocking")  # policies.BY_NAME (not imported here)
+# policies.BY_NAME (not imported here)
+SCRIPTED = ("gap-opening", "yielding", "keep-headway", "blocking")
 
 
 BEHAVIOURS = ("aggressive", "moderate", "conservative", "mixed")
@@ -37,16 +39,26 @@ def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True)
     def default(value: Any) -> Any:
         return value if defaults else None
 
-    parser.add_argument("--scenario", choices=("merge", "exit"), default=default(d.scenario), help="the human driver's mission")
+    parser.add_argument(
+        "--scenario",
+        choices=("merge", "exit"),
+        default=default(d.scenario),
+        help="the human driver's mission",
+    )
     parser.add_argument(
         "--behaviour",
         choices=BEHAVIOURS,
         default=default(d.behaviour),
         help="HV behaviour",
     )
-    parser.add_argument("--phi", type=float, default=default(d.phi_degrees), help="SVO angle φ [°], 0 = egoistic")
     parser.add_argument(
-        "--safety-threshold", type=float, default=default(d.safety_threshold), help="TTC threshold [s], 0 = no mask"
+        "--phi", type=float, default=default(d.phi_degrees), help="SVO angle φ [°], 0 = egoistic"
+    )
+    parser.add_argument(
+        "--safety-threshold",
+        type=float,
+        default=default(d.safety_threshold),
+        help="TTC threshold [s], 0 = no mask",
     )
     parser.add_argument(
         "--observation",
@@ -55,8 +67,12 @@ def _environment_options(parser: argparse.ArgumentParser, defaults: bool = True)
         help="what each AV sees: the kinematics vector or the VelocityMap image (paper §4)",
     )
     parser.add_argument("--agents", type=int, default=default(d.agents), help="number of AVs")
-    parser.add_argument("--humans", type=int, default=default(d.humans), help="number of HVs, mission HV included")
-    parser.add_argument("--duration", type=float, default=default(d.duration), help="episode length [s]")
+    parser.add_argument(
+        "--humans", type=int, default=default(d.humans), help="number of HVs, mission HV included"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=default(d.duration), help="episode length [s]"
+    )
 
 
 def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -69,7 +85,8 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--extractor",
         choices=("auto", "mlp", "conv3d", "conv2d"),
         default="auto",
-        help="network reading the observation; auto: conv3d for the VelocityMap, mlp for kinematics",
+        help="network reading the observation; auto: conv3d for the VelocityMap, mlp for "
+        "kinematics",
     )
     parser.add_argument(
         "--channels",
@@ -78,7 +95,10 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="output channels of the two convolutions, e.g. 16,32 (default: the extractor's)",
     )
     parser.add_argument(
-        "--resolution", type=float, default=None, help="VelocityMap pixel size [m/px] (default: the map's, 1.0)"
+        "--resolution",
+        type=float,
+        default=None,
+        help="VelocityMap pixel size [m/px] (default: the map's, 1.0)",
     )
     parser.add_argument(
         "--train-freq",
@@ -89,12 +109,24 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="budget in episodes (default 10000)")
     budget.add_argument("--steps", type=int, help="budget in env steps")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the learner and the training episodes")
-    parser.add_argument("--rotation-steps", type=int, default=1_000, help="env steps between learner rotations")
-    parser.add_argument("--share-experience", action="store_true", help="store the partners' transitions too")
-    parser.add_argument("--prefill-episodes", type=int, default=None, help="episodes before learning (default 50)")
-    parser.add_argument("--unsafe-reward", type=float, default=None, help="r_unsafe of unsafe pairs (default -5)")
-    parser.add_argument("--checkpoint-every", type=int, default=500, help="episodes between checkpoints")
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the learner and the training episodes"
+    )
+    parser.add_argument(
+        "--rotation-steps", type=int, default=1_000, help="env steps between learner rotations"
+    )
+    parser.add_argument(
+        "--share-experience", action="store_true", help="store the partners' transitions too"
+    )
+    parser.add_argument(
+        "--prefill-episodes", type=int, default=None, help="episodes before learning (default 50)"
+    )
+    parser.add_argument(
+        "--unsafe-reward", type=float, default=None, help="r_unsafe of unsafe pairs (default -5)"
+    )
+    parser.add_argument(
+        "--checkpoint-every", type=int, default=500, help="episodes between checkpoints"
+    )
     parser.add_argument(
         "--keep-snapshots",
         action="store_true",
@@ -105,8 +137,8 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--preset",
         choices=tuple(PRESETS),
         default=TrainingConfig(episodes=1).preset,
-        help="SafeDQN hyper-parameters: default (chosen by measurement: today the paper's table), paper "
-        "(the paper's table) or mean (squared error, rewards x 0.01)",
+        help="SafeDQN hyper-parameters: default (chosen by measurement: today the paper's "
+        "table), paper (the paper's table) or mean (squared error, rewards x 0.01)",
     )
     parser.add_argument(
         "--validation-episodes",
@@ -121,7 +153,8 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         choices=BEHAVIOURS,
         default=list(TrainingConfig(episodes=1).validation_behaviours),
         metavar="BEHAVIOUR",
-        help="HV behaviours validated on, each --validation-episodes (aggressive, moderate, conservative, mixed)",
+        help="HV behaviours validated on, each --validation-episodes (aggressive, moderate, "
+        "conservative, mixed)",
     )
     parser.add_argument(
         "--validation-seed",
@@ -138,7 +171,9 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, required=True, help="run folder")
     parser.add_argument("--resume", action="store_true", help="continue from <out>/checkpoint")
     parser.add_argument(
-        "--overwrite", action="store_true", help="replace the run <out> holds (without it or --resume, refused)"
+        "--overwrite",
+        action="store_true",
+        help="replace the run <out> holds (without it or --resume, refused)",
     )
     parser.add_argument("--smoke", action="store_true", help="a tiny budget (seconds), for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -234,7 +269,11 @@ def train_command(args: argparse.Namespace) -> int:
     from mixedtraffic.learning.training_run import run_training
 
     config = training_config(args)
-    budget = f"{config.episodes:,} episodes" if config.episodes is not None else f"{config.steps:,} env steps"
+    budget = (
+        f"{config.episodes:,} episodes"
+        if config.episodes is not None
+        else f"{config.steps:,} env steps"
+    )
     chosen = args.smoke or args.episodes is not None or args.steps is not None
     default = "" if chosen else " (the paper's budget; --episodes N for fewer)"
     print(f"training {budget}{default} into {args.out}", flush=True)
@@ -242,7 +281,11 @@ def train_command(args: argparse.Namespace) -> int:
         raise SystemExit("train: give --resume or --overwrite, not both")
     try:
         trainer = run_training(
-            config, args.out, resume=args.resume, overwrite=args.overwrite, progress=not args.no_progress
+            config,
+            args.out,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            progress=not args.no_progress,
         )
     except FileExistsError as error:
         raise SystemExit(f"train: {error}") from None
@@ -263,29 +306,36 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         "checkpoint",
         nargs="?",
         type=Path,
-        help="checkpoint folder (a run folder stands for its best/, the policy chosen on validation, else "
-        "its final/), or the name of a shipped one (merge-social, merge-egoistic, exit-social, "
-        "exit-egoistic); or use --scripted",
+        help="checkpoint folder (a run folder stands for its best/, the policy chosen on "
+        "validation, else its final/), or the name of a shipped one (merge-social, "
+        "merge-egoistic, exit-social, exit-egoistic); or use --scripted",
     )
     parser.add_argument("--scripted", choices=SCRIPTED, help="evaluate a scripted policy instead")
     _environment_options(parser, defaults=False)
     parser.add_argument("--episodes", type=int, default=200, help="test episodes")
-    parser.add_argument("--seed", type=non_negative_int, default=100_000, help="seed of the first test episode")
-    parser.add_argument("--no-mask", action="store_true", help="do not apply the safety mask at test time")
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=100_000, help="seed of the first test episode"
+    )
+    parser.add_argument(
+        "--no-mask", action="store_true", help="do not apply the safety mask at test time"
+    )
     parser.add_argument(
         "--force",
         action="store_true",
-        help="test a checkpoint in another scenario or with another number of AVs than it was trained for",
+        help="test a checkpoint in another scenario or with another number of AVs than it was "
+        "trained for",
     )
     parser.add_argument(
         "--allow-pickle",
         action="store_true",
-        help="load the whole SB3 model, unpickling its serialized fields (only for a checkpoint you trust); "
-        "by default only the JSON card and the network weights are read",
+        help="load the whole SB3 model, unpickling its serialized fields (only for a checkpoint "
+        "you trust); by default only the JSON card and the network weights are read",
     )
     parser.add_argument("--out", type=Path, help="folder for summary.json and episodes.csv")
     parser.add_argument(
-        "--overwrite", action="store_true", help="replace the results --out holds (without it, refused)"
+        "--overwrite",
+        action="store_true",
+        help="replace the results --out holds (without it, refused)",
     )
     parser.add_argument("--smoke", action="store_true", help="3 short episodes, for tests")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -321,7 +371,8 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
         for key, option in (("scenario", "--scenario"), ("agents", "--agents")):
             if values[key] != getattr(saved, key):
                 raise ValueError(
-                    f"{option} {values[key]} differs from the checkpoint's {key} ({getattr(saved, key)}): a policy "
+                    f"{option} {values[key]} differs from the checkpoint's {key} "
+                    f"({getattr(saved, key)}): a policy "
                     f"is tested where it was trained unless --force is given"
                 )
     if args.smoke:
@@ -333,7 +384,8 @@ def _evaluation_config(args: argparse.Namespace) -> tuple[TrainingConfig, Any]:
 
     env = gym.make(config.env_id, config=config.env_config())
     assert folder is not None  # a checkpoint, not --scripted
-    model, _ = load_policy(folder, env, allow_pickle=args.allow_pickle)  # raises if the shapes do not fit
+    # raises if the shapes do not fit
+    model, _ = load_policy(folder, env, allow_pickle=args.allow_pickle)
     env.close()
     return config, model
 
@@ -347,7 +399,9 @@ def _checkpoint_folder(path: Path) -> Path:
     shipped = checkpoints.list_pretrained()
     if str(path) in shipped:
         return checkpoints.pretrained_path(str(path))
-    raise FileNotFoundError(f"checkpoint={str(path)!r} is neither a folder nor a shipped checkpoint; shipped: {shipped}")
+    raise FileNotFoundError(
+        f"checkpoint={str(path)!r} is neither a folder nor a shipped checkpoint; shipped: {shipped}"
+    )
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
@@ -366,8 +420,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
         held = [name for name in REPORT_FILES if (args.out / name).is_file()]
         if held and not args.overwrite:
             raise FileExistsError(
-                f"--out {str(args.out)!r} already holds results ({', '.join(held)}); pass --overwrite to replace "
-                "them, or choose another folder"
+                f"--out {str(args.out)!r} already holds results ({', '.join(held)}); pass "
+                "--overwrite to replace them, or choose another folder"
             )
         return _evaluate(args, config, policy)
 
@@ -386,7 +440,13 @@ def _evaluate(args: argparse.Namespace, config: TrainingConfig, policy: Any) -> 
         env_config["safety"] = None
     safe = None if args.scripted is None else not args.no_mask
     report = evaluate(
-        policy, config.env_id, env_config, episodes, args.seed, safe=safe, progress=not args.no_progress
+        policy,
+        config.env_id,
+        env_config,
+        episodes,
+        args.seed,
+        safe=safe,
+        progress=not args.no_progress,
     )
     print(report)
     if args.out is not None:

@@ -89,7 +89,12 @@ def demo(args: argparse.Namespace) -> int:
         print(f"{name}: φ = {trained.phi_degrees:g}°, trained on {trained.behaviour} HVs, "
               f"{checkpoints.card(name)['progress']['episodes']} episodes")  # fmt: skip
         report = evaluate(
-            model, config.env_id, env_config, args.episodes, args.seed, progress=not args.no_progress
+            model,
+            config.env_id,
+            env_config,
+            args.episodes,
+            args.seed,
+            progress=not args.no_progress,
         )
         rows.append(_demo_row(name, report))
         summaries.append({"policy": name, **report.summary()})
@@ -102,20 +107,32 @@ def demo(args: argparse.Namespace) -> int:
         print(f"  recorded seed {args.seed}: mission {rollout.mission['status']} -> {path}")
     for name in ("gap-opening", "blocking"):  # the scripted references, on the same episodes
         report = evaluate(
-            scripted[name], config.env_id, env_config, args.episodes, args.seed, safe=args.threshold > 0,
+            scripted[name],
+            config.env_id,
+            env_config,
+            args.episodes,
+            args.seed,
+            safe=args.threshold > 0,
             progress=not args.no_progress,
-        )  # fmt: skip
+        )
         rows.append(_demo_row(f"{name} (scripted)", report))
         summaries.append({"policy": f"{name} (scripted)", **report.summary()})
     mask_text = f"TTC mask {args.threshold:g} s" if args.threshold > 0 else "no safety mask"
     print(f"\n{args.scenario}, {args.behaviour} human drivers, {mask_text}, test seeds "
           f"{args.seed}..{args.seed + args.episodes - 1} (95 % intervals)")  # fmt: skip
     _print_table(rows, list(rows[0]))
-    situation = {"scenario": args.scenario, "behaviour": args.behaviour, "threshold": args.threshold,
-                 "seeds": [args.seed, args.seed + args.episodes - 1]}  # fmt: skip
-    (out / "demo_summary.json").write_text(json.dumps({**situation, "policies": summaries}, indent=2))
+    situation = {
+        "scenario": args.scenario,
+        "behaviour": args.behaviour,
+        "threshold": args.threshold,
+        "seeds": [args.seed, args.seed + args.episodes - 1],
+    }
+    (out / "demo_summary.json").write_text(
+        json.dumps({**situation, "policies": summaries}, indent=2)
+    )
     print(f"\n{len(rows) * args.episodes} test episodes and {len(recordings)} recordings in "
-          f"{time.perf_counter() - started:.0f} s; table in {out / 'demo_summary.json'}")  # fmt: skip
+          f"{time.perf_counter() - started:.0f} s; table in "
+          f"{out / 'demo_summary.json'}")  # fmt: skip
     print("replay a recording in rerun's viewer:")
     for path in recordings:
         print(f"  mixedtraffic replay {path}")
@@ -142,7 +159,9 @@ class _HelpFormatter(argparse.HelpFormatter):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mixedtraffic", description=DESCRIPTION, formatter_class=_HelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="mixedtraffic", description=DESCRIPTION, formatter_class=_HelpFormatter
+    )
     parser.add_argument("--version", action="version", version=__version__)
     parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -150,7 +169,10 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="the main job: shipped social vs egoistic AVs, metrics and .rrd recordings"
     )
     demo_parser.add_argument(
-        "--scenario", choices=sorted(SCENARIO_IDS), default="merge", help="the human driver's mission"
+        "--scenario",
+        choices=sorted(SCENARIO_IDS),
+        default="merge",
+        help="the human driver's mission",
     )
     demo_parser.add_argument(
         "--behaviour",
@@ -158,15 +180,29 @@ def build_parser() -> argparse.ArgumentParser:
         default="aggressive",
         help="how the human drivers drive",
     )
-    demo_parser.add_argument("--episodes", type=positive_int, default=40, help="test episodes per policy")
-    demo_parser.add_argument("--seed", type=int, default=100_000, help="seed of the first test episode")
-    demo_parser.add_argument("--threshold", type=float, default=1.5, help="TTC threshold [s]; 0 = off")
-    demo_parser.add_argument("--out", default="demo-output", help="folder for the .rrd recordings and the table")
+    demo_parser.add_argument(
+        "--episodes", type=positive_int, default=40, help="test episodes per policy"
+    )
+    demo_parser.add_argument(
+        "--seed", type=int, default=100_000, help="seed of the first test episode"
+    )
+    demo_parser.add_argument(
+        "--threshold", type=float, default=1.5, help="TTC threshold [s]; 0 = off"
+    )
+    demo_parser.add_argument(
+        "--out", default="demo-output", help="folder for the .rrd recordings and the table"
+    )
     demo_parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     demo_parser.set_defaults(func=demo)
-    replay_parser = commands.add_parser("replay", help="open a recorded rollout (.rrd) in rerun's viewer")
-    replay_parser.add_argument("file", help="a .rrd written by mixedtraffic.viz.rerun.record_rollout")
-    replay_parser.add_argument("--dry-run", action="store_true", help="print the viewer command only")
+    replay_parser = commands.add_parser(
+        "replay", help="open a recorded rollout (.rrd) in rerun's viewer"
+    )
+    replay_parser.add_argument(
+        "file", help="a .rrd written by mixedtraffic.viz.rerun.record_rollout"
+    )
+    replay_parser.add_argument(
+        "--dry-run", action="store_true", help="print the viewer command only"
+    )
     replay_parser.set_defaults(
         func=lambda args: importlib.import_module("mixedtraffic.viz.rerun").replay_main(args)
     )

@@ -197,7 +197,9 @@ def validate(config: dict[str, Any]) -> None:
         observation_from_config(config["observation"])
     except ValueError as error:
         message = str(error)
-        raise ValueError(message if message.startswith("observation") else f"observation.{message}") from None
+        raise ValueError(
+            message if message.startswith("observation") else f"observation.{message}"
+        ) from None
     reward = config["reward"]
     if reward is not None and not callable(reward):
         raise ValueError(f"reward={reward!r} must be a callable reward(ctx, agent) or None")
@@ -240,7 +242,9 @@ def mission_behaviour(config: dict[str, Any]) -> DriverBehaviour | None:
     assert isinstance(behaviour, DriverBehaviour)
     return behaviour
 
-def safety_mask(config: Mapping[str, Any] | None = None, threshold: float | None = None) -> SafetyMask | None:
+def safety_mask(
+    config: Mapping[str, Any] | None = None, threshold: float | None = None
+) -> SafetyMask | None:
     """The one safety-mask factory: the mask an env with ``config`` applies (its ``safety``, with
     the AVs' target speeds and the decision period as look-ahead), or None without one.
 
@@ -262,7 +266,10 @@ def safety_mask(config: Mapping[str, Any] | None = None, threshold: float | None
         elif isinstance(spec, SafetyMask):
             full["safety"] = replace(spec, threshold=float(threshold))
         else:
-            full["safety"] = {**(spec if isinstance(spec, dict) else {}), "threshold": float(threshold)}
+            full["safety"] = {
+                **(spec if isinstance(spec, dict) else {}),
+                "threshold": float(threshold),
+            }
     return safety_from_config(full)
 
 
@@ -278,7 +285,9 @@ def safety_from_config(config: dict[str, Any]) -> SafetyMask | None:
     if spec is None or isinstance(spec, SafetyMask):
         return spec
     if not isinstance(spec, dict):
-        raise ValueError(f"safety={spec!r} must be a dict of SafetyMask parameters, a SafetyMask or None")
+        raise ValueError(
+            f"safety={spec!r} must be a dict of SafetyMask parameters, a SafetyMask or None"
+        )
     allowed = {f for f in SafetyMask.__dataclass_fields__ if f != "target_speeds"}
     unknown = sorted(set(spec) - allowed)
     if unknown:
@@ -302,9 +311,9 @@ def paper_setup(scenario: str, behaviour: Any = "paper_aggressive") -> dict[str,
       exits) and all start behind the AVs (``spawn="avs_ahead"``: AVs 30 m apart, everyone at
       30 m/s);
     - AVs with longitudinal actions only and three speed set-points, 20, 25 and 30 m/s;
-    - one fixed mission driver (moderate) with highway-env's own MOBIL (``mission_lane_end="force"``)
-      and aggressive HVs with a comfort acceleration of
-      9 m/s² and every command clipped at ±6 m/s² (:data:`~mixedtraffic.traffic.behaviours.PAPER_AGGRESSIVE`);
+    - one fixed mission driver (moderate) with highway-env's own MOBIL
+      (``mission_lane_end="force"``) and aggressive HVs with a comfort acceleration of 9 m/s² and
+      every command clipped at ±6 m/s² (:data:`~mixedtraffic.traffic.behaviours.PAPER_AGGRESSIVE`);
     - a shorter ramp (100 m straight, 120 m converging, 110 m merge lane) and exit lane (35 m);
     - 18 s episodes, ended by any crash.
 

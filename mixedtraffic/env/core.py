@@ -71,7 +71,9 @@ class _ObservationAdapter:
         self.env, self.model = env, model
 
     def space(self) -> spaces.Tuple:
-        return spaces.Tuple([self.model.space() for _ in range(self.env.config["controlled_vehicles"])])
+        return spaces.Tuple(
+            [self.model.space() for _ in range(self.env.config["controlled_vehicles"])]
+        )
 
     def observe(self) -> tuple[np.ndarray, ...]:
         return tuple(self.model.observe(self.env.scene()))
@@ -193,7 +195,9 @@ class MixedTrafficEnv(AbstractEnv):
             ramp_lengths=ramp_lengths(config),
             exit_length=float(config["exit_length"]),
         )
-        self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
+        self.reward_function = (
+            config["reward"] if config["reward"] is not None else default_reward()
+        )
         self.scenario.check_capacity(config)  # the worst draw of any seed, before this seed's
         self.road = self.scenario.make_road(self)
         behaviours = sample_behaviours(
@@ -228,7 +232,9 @@ class MixedTrafficEnv(AbstractEnv):
                     centrelines.append(np.array([lane.position(si, 0.0) for si in s]))
                     widths.append(float(lane.width_at(0.0)))
                     slots.append(self.scenario.lane_slot((_from, _to, _id)))
-        return RoadLayout(tuple(centrelines), tuple(widths), tuple(slots), self.config["lanes_count"])
+        return RoadLayout(
+            tuple(centrelines), tuple(widths), tuple(slots), self.config["lanes_count"]
+        )
 
     def step(
         self, action: Any
@@ -247,7 +253,9 @@ class MixedTrafficEnv(AbstractEnv):
         ctx = RewardContext(
             scene=scene,
             actions=np.asarray(actions, dtype=int),
-            mission_accomplished_at=self._mission_time if self._mission_status == "accomplished" else None,
+            mission_accomplished_at=self._mission_time
+            if self._mission_status == "accomplished"
+            else None,
             new_crashes=scene.crashed & ~previous_scene.crashed,
             dt=1 / self.config["policy_frequency"],
             previous_scene=previous_scene,
@@ -278,10 +286,16 @@ class MixedTrafficEnv(AbstractEnv):
                 f"action={action!r} must be a tuple of {n} meta-actions in 0..{len(ACTIONS) - 1}"
             ) from None
         if len(values) != n:
-            raise ValueError(f"action={action!r} has {len(values)} entries; expected {n} (one per AV)")
+            raise ValueError(
+                f"action={action!r} has {len(values)} entries; expected {n} (one per AV)"
+            )
         checked = []
         for i, value in enumerate(values):
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 0 <= value < len(ACTIONS):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | np.integer)
+                or not 0 <= value < len(ACTIONS)
+            ):
                 raise ValueError(
                     f"action[{i}]={value!r} must be an integer in 0..{len(ACTIONS) - 1} {ACTIONS}"
                 )
@@ -291,11 +305,22 @@ class MixedTrafficEnv(AbstractEnv):
     def _reward(self, ctx: RewardContext, agent: int) -> float:
         """AV ``agent``'s reward, checked: a reward must return a finite real number."""
         value = self.reward_function(ctx, agent)
-        number = np.asarray(value) if isinstance(value, np.ndarray | np.generic | int | float) else None
-        if number is None or isinstance(value, bool) or number.shape != () or number.dtype.kind not in "iuf":
-            raise TypeError(f"the reward returned {value!r} for agent {agent}; it must return a finite number")
+        number = (
+            np.asarray(value) if isinstance(value, np.ndarray | np.generic | int | float) else None
+        )
+        if (
+            number is None
+            or isinstance(value, bool)
+            or number.shape != ()
+            or number.dtype.kind not in "iuf"
+        ):
+            raise TypeError(
+                f"the reward returned {value!r} for agent {agent}; it must return a finite number"
+            )
         if not np.isfinite(number):
-            raise ValueError(f"the reward returned {value!r} for agent {agent}; it must return a finite number")
+            raise ValueError(
+                f"the reward returned {value!r} for agent {agent}; it must return a finite number"
+            )
         return float(number)
 
     def _executed(self, actions: tuple[int, ...]) -> tuple[int, ...]:
@@ -338,7 +363,9 @@ class MixedTrafficEnv(AbstractEnv):
             "agents_rewards": self._last_rewards,
             "agents_terminated": tuple(c or terminated for c in crashed_avs),
             "agents_crashed": crashed_avs,
-            "crashed": tuple(sorted(self._crash_step, key=lambda vid: (self._crash_step[vid], vid))),
+            "crashed": tuple(
+                sorted(self._crash_step, key=lambda vid: (self._crash_step[vid], vid))
+            ),
             "mission": {
                 "status": self._mission_status,
                 "step": self._mission_step,
@@ -399,7 +426,9 @@ class MixedTrafficEnv(AbstractEnv):
                 can_left = lanes[lane_index[2] - 1].is_reachable_from(v.position)
             if lane_index[2] + 1 < len(lanes):
                 target = (lane_index[0], lane_index[1], lane_index[2] + 1)
-                can_right = target not in restricted and lanes[lane_index[2] + 1].is_reachable_from(v.position)
+                can_right = target not in restricted and lanes[lane_index[2] + 1].is_reachable_from(
+                    v.position
+                )
             left.append(can_left)
             right.append(can_right)
         if sides is not None:
@@ -412,7 +441,9 @@ class MixedTrafficEnv(AbstractEnv):
         heading = np.array([v.heading for v in vehicles], dtype=float)
         speed = np.array([v.speed for v in vehicles], dtype=float)
         # v.velocity (speed * [cos, sin] of the heading, elementwise), for all vehicles at once
-        velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1).reshape(-1, 2)
+        velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1).reshape(
+            -1, 2
+        )
         self._scene_cache = Scene(
             position=np.array([v.position for v in vehicles], dtype=float),
             velocity=velocity,

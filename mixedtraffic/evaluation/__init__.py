@@ -10,9 +10,11 @@
   :func:`episode_record`, the §8 :class:`EpisodeRecord` of one episode (``Rollout.metrics()`` is a
   few of its fields).
 - :mod:`~mixedtraffic.evaluation.metrics`: :func:`evaluate` runs seeded test episodes and
-  reports C, MF and DT with 95 % intervals; PG_safety, PG_efficiency, A_error and the aggregates over training seeds.
+  reports C, MF and DT with 95 % intervals; PG_safety, PG_efficiency, A_error and the aggregates
+  over training seeds.
 
-Evaluation takes a policy (:mod:`mixedtraffic.policies`) and never imports :mod:`mixedtraffic.learning`.
+Evaluation takes a policy (:mod:`mixedtraffic.policies`) and never imports
+:mod:`mixedtraffic.learning`.
 """
 
 from mixedtraffic.evaluation.metrics import (

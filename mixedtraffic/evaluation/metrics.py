@@ -1,4 +1,5 @@
-"""Evaluation metrics, paper §8: per-episode records and C, MF, DT, PG_safety, PG_efficiency and A_error with 95% CIs.
+"""Evaluation metrics, paper §8: per-episode records and C, MF, DT, PG_safety, PG_efficiency and
+A_error with 95% CIs.
 
 ``evaluate(policy, env_id, config, episodes, seed)`` runs ``episodes`` test episodes with seeds
 ``seed, seed + 1, ...`` (one seed, one rollout), all AVs driven by ``policy``, and returns an
@@ -127,7 +128,9 @@ def run_episode(
         ones; see :func:`evaluate`)
     """
     apply = is_learned(policy) if safe is None else safe
-    return episode_record(run_rollout(env, policy, seed, mask=apply, substeps=False), episode, gamma)
+    return episode_record(
+        run_rollout(env, policy, seed, mask=apply, substeps=False), episode, gamma
+    )
 
 
 # ------------------------------------------------------------------ report
@@ -195,7 +198,9 @@ class EvaluationReport:
             ("DT_av", self.distance_of("av")),
             ("no_safe_action", self.no_safe_action),
         ):
-            out.update({name: estimate.value, f"{name}_low": estimate.low, f"{name}_high": estimate.high})
+            out.update(
+                {name: estimate.value, f"{name}_low": estimate.low, f"{name}_high": estimate.high}
+            )
         out["interventions_per_episode"] = self.interventions
         return out
 

@@ -95,7 +95,8 @@ class StepRecord:
 
     @property
     def av_crashed(self) -> bool:
-        """Whether an AV has crashed by the end of this step (:func:`mixedtraffic.env.core.av_crashed`)."""
+        """Whether an AV has crashed by the end of this step
+        (:func:`mixedtraffic.env.core.av_crashed`)."""
         return av_crashed({"agents_crashed": self.agents_crashed})
 
 
@@ -267,7 +268,9 @@ def episode_record(rollout: Rollout, episode: int = 0, gamma: float = 0.95) -> E
     kinds = np.array([_KIND_OF_CLASS.get(c, HV) for c in rollout.classes])
     decisions = _decision_frames(rollout)
     steps = len(rollout.steps)
-    speed_sum = np.sum([f.speed for f in decisions[1:]], axis=0) if steps else np.zeros(len(rollout.ids))
+    speed_sum = (
+        np.sum([f.speed for f in decisions[1:]], axis=0) if steps else np.zeros(len(rollout.ids))
+    )
     returns = np.zeros(len(rollout.agents))
     discounted: dict[str, np.ndarray] = {}
     crash_step: int | None = None

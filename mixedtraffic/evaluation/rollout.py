@@ -53,7 +53,8 @@ def check_observation(policy: Any, observation: Any) -> None:
     given = observation.get("type") if isinstance(observation, dict) else type(observation).__name__
     if needed is not None and needed.get("type") != given:
         raise ValueError(
-            f"the policy reads observation type {needed.get('type')!r} but the env gives {given!r}; "
+            f"the policy reads observation type {needed.get('type')!r} but the env gives "
+            f"{given!r}; "
             "build the env with mixedtraffic.observations.env_config_for(policy, config)"
         )
 
@@ -122,7 +123,9 @@ def run_rollout(
         while not done:
             scene = unwrapped.scene()
             assessment: SafetyAssessment | None = (
-                mask.evaluate(scene) if isinstance(mask, SafetyMask) else unwrapped.safety_assessment()
+                mask.evaluate(scene)
+                if isinstance(mask, SafetyMask)
+                else unwrapped.safety_assessment()
             )
             chosen, executed, interventions = _decide(
                 actor, scene, tuple(observations), assessment if applied else None
@@ -130,7 +133,9 @@ def run_rollout(
             observations, _, terminated, truncated, info = env.step(executed)
             after = unwrapped.scene()
             if after.ids != scene.ids:
-                raise RuntimeError("vehicles appeared or left during an episode; cannot track distances")
+                raise RuntimeError(
+                    "vehicles appeared or left during an episode; cannot track distances"
+                )
             assert rollout.distance is not None
             rollout.distance += np.hypot(*(after.position - scene.position).T)
             if "executed_action" in info:  # a SafeActions wrapper replaced them
@@ -167,7 +172,8 @@ def run_rollout(
 
 
 def _new_rollout(unwrapped: MixedTrafficEnv, seed: int, shown: SafetyMask | None) -> Rollout:
-    """An empty record of the episode the env was just reset to (``shown``: the mask that scores)."""
+    """An empty record of the episode the env was just reset to (``shown``: the mask that
+    scores)."""
     vehicles = list(unwrapped.road.vehicles)
     return Rollout(
         scenario=str(unwrapped.config["scenario"]),
@@ -189,9 +195,13 @@ def _new_rollout(unwrapped: MixedTrafficEnv, seed: int, shown: SafetyMask | None
 
 
 def _decide(
-    actor: Any, scene: Any, observations: tuple[np.ndarray, ...], assessment: SafetyAssessment | None
+    actor: Any,
+    scene: Any,
+    observations: tuple[np.ndarray, ...],
+    assessment: SafetyAssessment | None,
 ) -> tuple[tuple[int, ...], tuple[int, ...], tuple[Intervention, ...]]:
-    """One decision: (chosen, executed, interventions), the mask applied when ``assessment`` is given.
+    """One decision: (chosen, executed, interventions), the mask applied when ``assessment`` is
+    given.
 
     A policy that honours the mask reads its rows and scores and picks among the safe actions;
     the interventions are then the actions it gave up (its ``propose``). Any other policy's

@@ -9,4 +9,13 @@ highway-env or matplotlib.
 from mixedtraffic.experiments.studies import STUDIES, run_study, study_budget, write_report
 from mixedtraffic.experiments.sweep import Job, SweepReport, load_result, run_jobs
 
-__all__ = ["STUDIES", "Job", "SweepReport", "load_result", "run_jobs", "run_study", "study_budget", "write_report"]
+__all__ = [
+    "STUDIES",
+    "Job",
+    "SweepReport",
+    "load_result",
+    "run_jobs",
+    "run_study",
+    "study_budget",
+    "write_report",
+]

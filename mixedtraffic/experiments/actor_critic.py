@@ -23,8 +23,8 @@ __all__ = ["train_a2c_and_test"]
 
 
 class EpisodeLog(BaseCallback):
-    """Writes ``episodes.csv`` (the columns :func:`~mixedtraffic.experiments.runs.learning_curve` reads)
-    and stops after ``episodes`` episodes."""
+    """Writes ``episodes.csv`` (the columns :func:`~mixedtraffic.experiments.runs.learning_curve`
+    reads) and stops after ``episodes`` episodes."""
 
     def __init__(self, path: Path, episodes: int) -> None:
         super().__init__()
@@ -42,8 +42,15 @@ class EpisodeLog(BaseCallback):
         if self.locals["dones"][0]:
             info = self.locals["infos"][0]
             self.done_episodes += 1
-            self.writer.writerow([self.done_episodes, self.num_timesteps, f"{self.episode_return:.4f}",
-                                  int(bool(info["crashed"])), info["mission"]["status"]])  # fmt: skip
+            self.writer.writerow(
+                [
+                    self.done_episodes,
+                    self.num_timesteps,
+                    f"{self.episode_return:.4f}",
+                    int(bool(info["crashed"])),
+                    info["mission"]["status"],
+                ]
+            )
             self.episode_return = 0.0
         return self.done_episodes < self.episodes
 
@@ -90,16 +97,36 @@ def train_a2c_and_test(
             return [int(a) for a in np.atleast_1d(actions)]
 
         view = LearnerView(env, learner=0, partner_policy=partners)
-        extractor = extractor_for(view.observation_space, "conv3d" if config.observation == "velocity_map" else "auto")
-        settings: dict[str, Any] = {"gamma": 0.95, "learning_rate": 5e-4, "n_steps": 5, **(a2c or {})}
-        model = A2C("MlpPolicy", view, policy_kwargs={"features_extractor_class": extractor}, seed=config.seed,
-                    device="cpu", **settings)  # fmt: skip
+        extractor = extractor_for(
+            view.observation_space, "conv3d" if config.observation == "velocity_map" else "auto"
+        )
+        settings: dict[str, Any] = {
+            "gamma": 0.95,
+            "learning_rate": 5e-4,
+            "n_steps": 5,
+            **(a2c or {}),
+        }
+        model = A2C(
+            "MlpPolicy",
+            view,
+            policy_kwargs={"features_extractor_class": extractor},
+            seed=config.seed,
+            device="cpu",
+            **settings,
+        )
         holder["model"] = model
         episodes = int(config.episodes or 1)
         model.learn(total_timesteps=10**9, callback=EpisodeLog(folder / "episodes.csv", episodes))
         model.save(saved)
         view.close()
     # the most probable action of each AV, batched, no mask (as_policy wraps the SB3 model)
-    tests = {s["name"]: test_policy(model, training, s, test_episodes, safe=False) for s in situations}
+    tests = {
+        s["name"]: test_policy(model, training, s, test_episodes, safe=False) for s in situations
+    }
     (folder / "tests.json").write_text(json.dumps(tests, indent=2))
-    return {"training": training, "tests": tests, "curve": learning_curve(folder), "source_episodes": 0}
+    return {
+        "training": training,
+        "tests": tests,
+        "curve": learning_curve(folder),
+        "source_episodes": 0,
+    }

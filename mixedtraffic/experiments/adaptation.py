@@ -24,7 +24,15 @@ import numpy as np
 from mixedtraffic.experiments.runs import Budget, save_figure, training_job, write_csv
 from mixedtraffic.experiments.sweep import Job, load_result
 
-__all__ = ["BUDGETS", "PAIRS", "AdaptationBudget", "aggregate", "jobs", "seed_matrices", "seed_statistics"]
+__all__ = [
+    "BUDGETS",
+    "PAIRS",
+    "AdaptationBudget",
+    "aggregate",
+    "jobs",
+    "seed_matrices",
+    "seed_statistics",
+]
 
 SCENARIOS = ("merge", "exit")
 BEHAVIOURS = ("mixed", "aggressive", "moderate", "conservative")
@@ -40,15 +48,25 @@ class AdaptationBudget(Budget):
 
 BUDGETS: dict[str, AdaptationBudget] = {
     "smoke": AdaptationBudget(
-        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5,
+        train_episodes=2,
+        test_episodes=1,
+        duration=3.0,
+        humans=5,
+        rotation_steps=5,
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": AdaptationBudget(
-        train_episodes=250, test_episodes=25, duration=15.0, humans=12, rotation_steps=300,
+        train_episodes=250,
+        test_episodes=25,
+        duration=15.0,
+        humans=12,
+        rotation_steps=300,
         dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
-    "paper": AdaptationBudget(train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map"),
-}  # fmt: skip
+    "paper": AdaptationBudget(
+        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map"
+    ),
+}
 
 
 def _name(pair: str, seed: int) -> str:
@@ -58,20 +76,25 @@ def _name(pair: str, seed: int) -> str:
 def jobs(budget: AdaptationBudget) -> list[Job]:
     """One job per (training pair, seed), testing in all 8 pairs."""
     situations = [
-        {"name": pair, "scenario": pair.split("/")[0], "behaviour": pair.split("/")[1]} for pair in PAIRS
+        {"name": pair, "scenario": pair.split("/")[0], "behaviour": pair.split("/")[1]}
+        for pair in PAIRS
     ]
     out = []
     for pair in PAIRS:
         scenario, behaviour = pair.split("/")
         for seed in budget.seeds:
-            training = budget.training(scenario=scenario, behaviour=behaviour, phi_degrees=budget.phi_degrees, seed=seed)
+            training = budget.training(
+                scenario=scenario, behaviour=behaviour, phi_degrees=budget.phi_degrees, seed=seed
+            )
             out.append(training_job(_name(pair, seed), training, situations, budget.test_episodes))
     return out
 
 
 def matrices(out: Path, budget: AdaptationBudget) -> dict[str, np.ndarray]:
     """The 8×8 matrices (mean over the finished seeds; NaN where a job has not finished)."""
-    result: dict[str, np.ndarray] = {m: np.full((len(PAIRS), len(PAIRS)), np.nan) for m in ("A_error", "C", "DT", "MF")}
+    result: dict[str, np.ndarray] = {
+        m: np.full((len(PAIRS), len(PAIRS)), np.nan) for m in ("A_error", "C", "DT", "MF")
+    }
     for r, pair in enumerate(PAIRS):
         found = [load_result(out, _name(pair, seed)) for seed in budget.seeds]
         tests = [f["tests"] for f in found if f is not None]
@@ -83,14 +106,18 @@ def matrices(out: Path, budget: AdaptationBudget) -> dict[str, np.ndarray]:
     return result
 
 
-def seed_matrices(out: Path, budget: AdaptationBudget, metric: str = "A_error") -> dict[int, np.ndarray]:
+def seed_matrices(
+    out: Path, budget: AdaptationBudget, metric: str = "A_error"
+) -> dict[int, np.ndarray]:
     """One 8×8 ``metric`` matrix per seed whose 8 training jobs have all finished."""
     result: dict[int, np.ndarray] = {}
     for seed in budget.seeds:
         found = [load_result(out, _name(pair, seed)) for pair in PAIRS]
         tests = [f["tests"] for f in found if f is not None]
         if len(tests) == len(PAIRS):
-            result[seed] = np.array([[t[test][metric] for test in PAIRS] for t in tests], dtype=np.float64)
+            result[seed] = np.array(
+                [[t[test][metric] for test in PAIRS] for t in tests], dtype=np.float64
+            )
     return result
 
 
@@ -112,12 +139,17 @@ def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
     scenario = np.array([p.split("/")[0] for p in PAIRS])
     same = scenario[:, None] == scenario[None, :]
     per_seed: dict[str, dict[int, Any]] = {
-        "diagonal_gap": {}, "diagonal_best_columns": {}, "moderate_mixed_gap": {}, "same_scenario_gap": {}
-    }  # fmt: skip
+        "diagonal_gap": {},
+        "diagonal_best_columns": {},
+        "moderate_mixed_gap": {},
+        "same_scenario_gap": {},
+    }
     rows: dict[str, dict[int, float]] = {p: {} for p in PAIRS}
     for seed, m in by_seed.items():
         per_seed["diagonal_gap"][seed] = float(np.mean(np.diag(m)) - np.mean(m[off]))
-        per_seed["diagonal_best_columns"][seed] = int(sum(m[c, c] <= m[:, c].min() + 1e-9 for c in range(len(PAIRS))))
+        per_seed["diagonal_best_columns"][seed] = int(
+            sum(m[c, c] <= m[:, c].min() + 1e-9 for c in range(len(PAIRS)))
+        )
         by_row = m.mean(axis=1)
         per_seed["moderate_mixed_gap"][seed] = float(by_row[chosen].mean() - by_row[~chosen].mean())
         per_seed["same_scenario_gap"][seed] = float(m[same].mean() - m[~same].mean())
@@ -126,7 +158,12 @@ def seed_statistics(by_seed: dict[int, np.ndarray]) -> dict[str, Any]:
 
     def summary(values: dict[int, float]) -> dict[str, Any]:
         estimate = mean_interval(values.values())
-        return {"per_seed": values, "mean": estimate.value, "low": estimate.low, "high": estimate.high}
+        return {
+            "per_seed": values,
+            "mean": estimate.value,
+            "low": estimate.low,
+            "high": estimate.high,
+        }
 
     return {
         "seeds": sorted(by_seed),
@@ -147,20 +184,27 @@ def _seed_lines(stats: dict[str, Any], metric: str) -> list[str]:
     def mean(s: dict[str, Any]) -> str:
         return f"{s['mean']:.1f} [{s['low']:.1f}, {s['high']:.1f}]"
 
-    gap, mixed, same = stats["diagonal_gap"], stats["moderate_mixed_gap"], stats["same_scenario_gap"]
+    gap, mixed, same = (
+        stats["diagonal_gap"],
+        stats["moderate_mixed_gap"],
+        stats["same_scenario_gap"],
+    )
     best = " / ".join(str(stats["diagonal_best_columns"][k]) for k in seeds)
     return [
-        f"### {metric} over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over seeds)",
+        f"### {metric} over seeds ({', '.join(map(str, seeds))}; mean with a 95 % t interval over "
+        "seeds)",
         "",
-        f"- Diagonal minus off-diagonal mean {metric} (negative: trained-in pairs are tested best): "
-        f"{values(gap)} per seed; mean {mean(gap)} pp.",
-        f"- Test pairs whose best training pair is the pair itself: {best} of {len(PAIRS)} per seed.",
+        f"- Diagonal minus off-diagonal mean {metric} (negative: trained-in pairs are tested "
+        f"best): {values(gap)} per seed; mean {mean(gap)} pp.",
+        f"- Test pairs whose best training pair is the pair itself: {best} of {len(PAIRS)} per "
+        "seed.",
         f"- Mixed and moderate training rows minus the other rows (negative: they adapt better): "
         f"{values(mixed)} per seed; mean {mean(mixed)} pp.",
-        f"- Trained and tested in the same scenario minus tested in the other (negative: a scenario is "
-        f"learnt for itself): {values(same)} per seed; mean {mean(same)} pp.",
+        "- Trained and tested in the same scenario minus tested in the other (negative: a "
+        f"scenario is learnt for itself): {values(same)} per seed; mean {mean(same)} pp.",
         "",
-        f"| trained in | mean {metric} % per seed ({' / '.join(map(str, seeds))}) | mean over seeds [95 %] |",
+        f"| trained in | mean {metric} % per seed ({' / '.join(map(str, seeds))}) | mean over "
+        "seeds [95 %] |",
         "|---|---|---|",
         *(f"| {p} | {values(s)} | {mean(s)} |" for p, s in stats["by_training_pair"].items()),
         "",
@@ -175,17 +219,33 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
 
     found = matrices(out, budget)
     stats = {}
-    for metric in ("A_error", "MF"):  # the paper's score, and the mission (which A_error leaves out)
+    # the paper's score, and the mission (which A_error leaves out)
+    for metric in ("A_error", "MF"):
         by_seed = seed_matrices(out, budget, metric)
         if by_seed:
             stats[metric] = seed_statistics(by_seed)
     (out / "adaptation.json").write_text(
-        json.dumps({"pairs": list(PAIRS), **{k: v.tolist() for k, v in found.items()}, "over_seeds": stats}, indent=2)
+        json.dumps(
+            {
+                "pairs": list(PAIRS),
+                **{k: v.tolist() for k, v in found.items()},
+                "over_seeds": stats,
+            },
+            indent=2,
+        )
     )
     figures = []
-    metrics = (("A_error", "A_error [%]", True), ("C", "C [%]", False), ("DT", "DT [m]", False), ("MF", "MF [%]", False))
+    metrics = (
+        ("A_error", "A_error [%]", True),
+        ("C", "C [%]", False),
+        ("DT", "DT [m]", False),
+        ("MF", "MF [%]", False),
+    )
     for metric, label, log in metrics:
-        rows = [{"trained_in": p, **{q: found[metric][r, c] for c, q in enumerate(PAIRS)}} for r, p in enumerate(PAIRS)]
+        rows = [
+            {"trained_in": p, **{q: found[metric][r, c] for c, q in enumerate(PAIRS)}}
+            for r, p in enumerate(PAIRS)
+        ]
         write_csv(out / f"adaptation_{metric}.csv", rows)
         fig = plots.adaptation_matrix(found[metric], PAIRS, metric=label, log=log)
         figures.append(save_figure(fig, out, f"adaptation_{metric}.png"))
@@ -199,7 +259,8 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
         best = PAIRS[int(np.argmin(by_row))]
         lines += [
             f"Mean A_error on the diagonal {diagonal:.1f} %, off the diagonal {off:.1f} %; "
-            f"best-adapting training pair (lowest mean A_error): **{best}** ({by_row.min():.1f} %).",
+            f"best-adapting training pair (lowest mean A_error): **{best}** ({by_row.min():.1f} "
+            "%).",
             "",
             "| trained in | mean A_error % over the 8 test pairs |",
             "|---|---|",
@@ -207,7 +268,8 @@ def aggregate(out: Path, budget: AdaptationBudget) -> str:
             "",
         ]
     else:
-        lines += [f"{int(np.isnan(error).any(axis=1).sum())} of {len(PAIRS)} training pairs have not finished.", ""]
+        unfinished = int(np.isnan(error).any(axis=1).sum())
+        lines += [f"{unfinished} of {len(PAIRS)} training pairs have not finished.", ""]
     for metric, values in stats.items():
         lines += _seed_lines(values, metric)
     lines += [*(f"![{f}]({f})" for f in figures), ""]
@@ -228,5 +290,7 @@ def h2_summary(out: Path) -> dict[str, Any]:
         "best_training_pair": PAIRS[int(np.argmin(by_row))],
         "mean_A_error_by_training_pair": dict(zip(PAIRS, (float(v) for v in by_row), strict=True)),
         "diagonal_mean": float(np.mean(np.diag(error))),
-        "off_diagonal_mean": float(np.mean(error[~np.eye(len(PAIRS), dtype=bool)])) if math.isfinite(error.sum()) else math.nan,
+        "off_diagonal_mean": float(np.mean(error[~np.eye(len(PAIRS), dtype=bool)]))
+        if math.isfinite(error.sum())
+        else math.nan,
     }

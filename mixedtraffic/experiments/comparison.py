@@ -26,8 +26,14 @@ from mixedtraffic.experiments.sweep import Job, load_result
 __all__ = ["APPROACHES", "BUDGETS", "TEST_BEHAVIOURS", "ComparisonBudget", "aggregate", "jobs"]
 
 TEST_BEHAVIOURS = ("aggressive", "moderate", "conservative")
-APPROACHES: dict[str, dict[str, Any]] = {  # TrainingConfig overrides; "dqn" merges with the budget's
-    "conv2d_dqn": {"extractor": "conv2d", "safety_threshold": 0.0, "behaviour": "moderate", "dqn": {"double_q": False}},
+# TrainingConfig overrides; "dqn" merges with the budget's
+APPROACHES: dict[str, dict[str, Any]] = {
+    "conv2d_dqn": {
+        "extractor": "conv2d",
+        "safety_threshold": 0.0,
+        "behaviour": "moderate",
+        "dqn": {"double_q": False},
+    },
     "conv3d_a2c": {"extractor": "conv3d", "safety_threshold": 0.0, "behaviour": "moderate"},
     "conv3d_dqn_no_mask": {"extractor": "conv3d", "safety_threshold": 0.0, "behaviour": "moderate"},
     "full": {"extractor": "conv3d", "safety_threshold": 1.5, "behaviour": "mixed"},
@@ -46,15 +52,27 @@ class ComparisonBudget(Budget):
 
 BUDGETS: dict[str, ComparisonBudget] = {
     "smoke": ComparisonBudget(
-        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5, observation="velocity_map",
+        train_episodes=2,
+        test_episodes=1,
+        duration=3.0,
+        humans=5,
+        rotation_steps=5,
+        observation="velocity_map",
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": ComparisonBudget(
-        train_episodes=200, test_episodes=30, duration=15.0, humans=12, rotation_steps=300,
-        observation="velocity_map", dqn={"prefill_episodes": 10, "buffer_size": 4_000},
+        train_episodes=200,
+        test_episodes=30,
+        duration=15.0,
+        humans=12,
+        rotation_steps=300,
+        observation="velocity_map",
+        dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
-    "paper": ComparisonBudget(train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map"),
-}  # fmt: skip
+    "paper": ComparisonBudget(
+        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map"
+    ),
+}
 
 
 def jobs(budget: ComparisonBudget) -> list[Job]:
@@ -64,12 +82,21 @@ def jobs(budget: ComparisonBudget) -> list[Job]:
     for approach, overrides in APPROACHES.items():
         for seed in budget.seeds:
             values = {**overrides, "dqn": {**dict(budget.dqn), **overrides.get("dqn", {})}}
-            training = budget.training(scenario=budget.scenario, phi_degrees=budget.phi_degrees, seed=seed, **values)
+            training = budget.training(
+                scenario=budget.scenario, phi_degrees=budget.phi_degrees, seed=seed, **values
+            )
             name = f"{approach}_s{seed}"
             if approach == "conv3d_a2c":
-                job = Job(name, "mixedtraffic.experiments.actor_critic:train_a2c_and_test",
-                          {"training": training, "situations": situations, "test_episodes": budget.test_episodes,
-                           "a2c": {"n_steps": budget.a2c_n_steps}})  # fmt: skip
+                job = Job(
+                    name,
+                    "mixedtraffic.experiments.actor_critic:train_a2c_and_test",
+                    {
+                        "training": training,
+                        "situations": situations,
+                        "test_episodes": budget.test_episodes,
+                        "a2c": {"n_steps": budget.a2c_n_steps},
+                    },
+                )
             else:
                 job = training_job(name, training, situations, budget.test_episodes)
             out.append(job)
@@ -83,7 +110,11 @@ def table(out: Path, budget: ComparisonBudget) -> list[dict[str, Any]]:
         found = [load_result(out, f"{approach}_s{seed}") for seed in budget.seeds]
         results = [f for f in found if f is not None]
         for behaviour in TEST_BEHAVIOURS:
-            row: dict[str, Any] = {"approach": approach, "behaviour": behaviour, "seeds": len(results)}
+            row: dict[str, Any] = {
+                "approach": approach,
+                "behaviour": behaviour,
+                "seeds": len(results),
+            }
             for metric in ("C", "MF", "DT", "C_av", "interventions_per_episode", "episodes"):
                 values = [r["tests"][behaviour][metric] for r in results]
                 row[metric] = sum(values) / len(values) if values else float("nan")
@@ -118,12 +149,17 @@ def aggregate(out: Path, budget: ComparisonBudget) -> str:
     lines = [
         "## Architectures and safety (H3)",
         "",
-        "| approach | HVs | C % [95% CI] | MF % [95% CI] | DT m [95% CI] | mask interventions / episode | episodes |",
+        "| approach | HVs | C % [95% CI] | MF % [95% CI] | DT m [95% CI] | mask interventions / "
+        "episode | episodes |",
         "|---|---|---|---|---|---|---|",
-        *(f"| {r['approach']} | {r['behaviour']} | {cell(r, 'C')} | {cell(r, 'MF')} | {cell(r, 'DT', 0)} | "
-          f"{r['interventions_per_episode']:.2f} | {r['episodes']:.0f} |" for r in rows),
+        *(
+            f"| {r['approach']} | {r['behaviour']} | {cell(r, 'C')} | {cell(r, 'MF')} | "
+            f"{cell(r, 'DT', 0)} | "
+            f"{r['interventions_per_episode']:.2f} | {r['episodes']:.0f} |"
+            for r in rows
+        ),
         "",
         *(f"![{f}]({f})" for f in figures),
         "",
-    ]  # fmt: skip
+    ]
     return "\n".join(lines)

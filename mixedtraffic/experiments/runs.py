@@ -2,9 +2,11 @@
 
 A study (:mod:`~mixedtraffic.experiments.sensitivity`, ``adaptation``, ``transfer``,
 ``comparison``) is a list of :class:`~mixedtraffic.experiments.sweep.Job` whose function is
-:func:`train_and_test`: train one policy with :func:`~mixedtraffic.learning.training_run.run_training`
+:func:`train_and_test`: train one policy with
+:func:`~mixedtraffic.learning.training_run.run_training`
 into ``<job folder>/train``, then test its final checkpoint in each of a list of *situations*
-(a scenario, an HV behaviour, ...) with :func:`~mixedtraffic.evaluation.metrics.evaluate`, and return the
+(a scenario, an HV behaviour, ...) with :func:`~mixedtraffic.evaluation.metrics.evaluate`, and
+return the
 paper §8 aggregates of every situation::
 
     C (%), MF (%), DT (m) with 95% CIs,  A_error (%) = 2/3 C + 1/3 · 100 (1 - DT / DT_max)
@@ -69,7 +71,8 @@ class Budget:
     dqn: Mapping[str, Any] = field(default_factory=dict)
 
     def training(self, **values: Any) -> dict[str, Any]:
-        """A :class:`~mixedtraffic.learning.training_run.TrainingConfig` (as JSON) at this budget."""
+        """A :class:`~mixedtraffic.learning.training_run.TrainingConfig` (as JSON) at this
+        budget."""
         from mixedtraffic.learning.training_run import TrainingConfig
 
         base: dict[str, Any] = {
@@ -137,7 +140,11 @@ def _train_or_resume(config: Any, folder: Path) -> Any:
 
 
 def test_policy(
-    policy: Any, training: dict[str, Any], situation: Mapping[str, Any], episodes: int, safe: bool | None = None
+    policy: Any,
+    training: dict[str, Any],
+    situation: Mapping[str, Any],
+    episodes: int,
+    safe: bool | None = None,
 ) -> dict[str, Any]:
     """Test ``policy`` in one situation; the §8 aggregates (value, low, high) and A_error.
 
@@ -159,12 +166,18 @@ def test_policy(
     dt_max = max_distance({"duration": config.duration})
     summary = report.summary()
     summary.update(
-        {"situation": situation.get("name", ""), "DT_max": dt_max, "A_error": adaptation_error(report, dt_max)}
+        {
+            "situation": situation.get("name", ""),
+            "DT_max": dt_max,
+            "A_error": adaptation_error(report, dt_max),
+        }
     )
     return summary
 
 
-def learning_curve(run_folder: str | Path, skip_episodes: int = 0, skip_steps: int = 0) -> dict[str, list[float]]:
+def learning_curve(
+    run_folder: str | Path, skip_episodes: int = 0, skip_steps: int = 0
+) -> dict[str, list[float]]:
     """A training run's curve from its ``episodes.csv``.
 
     :param run_folder: the run folder of :func:`run_training`
@@ -173,7 +186,9 @@ def learning_curve(run_folder: str | Path, skip_episodes: int = 0, skip_steps: i
     :return: ``{"episode", "timesteps", "return", "crashed", "mission_accomplished"}`` lists
     """
     path = Path(run_folder) / "episodes.csv"
-    curve: dict[str, list[float]] = {k: [] for k in ("episode", "timesteps", "return", "crashed", "mission_accomplished")}
+    curve: dict[str, list[float]] = {
+        k: [] for k in ("episode", "timesteps", "return", "crashed", "mission_accomplished")
+    }
     if not path.exists():
         return curve
     with path.open() as handle:
@@ -216,7 +231,10 @@ def train_and_test(
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="resuming")  # the source's settings differ
         _train_or_resume(TrainingConfig.from_json(target), folder / "train")
-    tests = {s["name"]: test_policy(str(folder / "train" / "final"), training, s, test_episodes) for s in situations}
+    tests = {
+        s["name"]: test_policy(str(folder / "train" / "final"), training, s, test_episodes)
+        for s in situations
+    }
     curve = learning_curve(folder / "train", skip_episodes, skip_steps)
     (folder / "tests.json").write_text(json.dumps(tests, indent=2))
     _drop_replay_buffers(folder)

@@ -1,4 +1,5 @@
-"""Sensitivity study, paper §9 H1: the altruistic gain of social over egoistic AVs vs HV aggressiveness.
+"""Sensitivity study, paper §9 H1: the altruistic gain of social over egoistic AVs vs HV
+aggressiveness.
 
 Social AVs (AV_S, φ = φ*) and egoistic AVs (AV_E, φ = 0) are trained and then tested with HVs
 of graded aggressiveness (paper §3: level 0 conservative, 1 aggressive)::
@@ -50,19 +51,33 @@ class SensitivityBudget(Budget):
 
 BUDGETS: dict[str, SensitivityBudget] = {
     "smoke": SensitivityBudget(
-        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5,
-        levels=(0.0, 1.0), grid=(0.0, 1.0),
+        train_episodes=2,
+        test_episodes=1,
+        duration=3.0,
+        humans=5,
+        rotation_steps=5,
+        levels=(0.0, 1.0),
+        grid=(0.0, 1.0),
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": SensitivityBudget(
-        train_episodes=300, test_episodes=40, duration=15.0, humans=12, rotation_steps=300,
+        train_episodes=300,
+        test_episodes=40,
+        duration=15.0,
+        humans=12,
+        rotation_steps=300,
         dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
     "paper": SensitivityBudget(
-        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map",
-        levels=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0), grid=(0.0, 0.25, 0.5, 0.75, 1.0), train_per_level=True,
+        train_episodes=10_000,
+        test_episodes=200,
+        seeds=(0, 1, 2),
+        observation="velocity_map",
+        levels=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0),
+        grid=(0.0, 0.25, 0.5, 0.75, 1.0),
+        train_per_level=True,
     ),
-}  # fmt: skip
+}
 
 POLICIES = {"social": None, "egoistic": 0.0}  # φ [°]; None = the budget's social_phi
 
@@ -73,7 +88,10 @@ def _phi(budget: SensitivityBudget, policy: str) -> float:
 
 
 def _situations(budget: SensitivityBudget, agents: int) -> list[dict[str, Any]]:
-    tests = [{"name": f"level={v:g}", "behaviour": {"lateral": v, "longitudinal": v}} for v in budget.levels]
+    tests = [
+        {"name": f"level={v:g}", "behaviour": {"lateral": v, "longitudinal": v}}
+        for v in budget.levels
+    ]
     if agents == max(budget.agents):
         tests += [
             {"name": f"lat={a:g}_lon={o:g}", "behaviour": {"lateral": a, "longitudinal": o}}
@@ -92,19 +110,36 @@ def jobs(budget: SensitivityBudget) -> list[Job]:
             for seed in budget.seeds:
                 situations = _situations(budget, agents)
                 if not budget.train_per_level:
-                    training = budget.training(phi_degrees=_phi(budget, policy), agents=agents, seed=seed,
-                                               behaviour="mixed")  # fmt: skip
-                    out.append(training_job(f"{policy}_n{agents}_s{seed}", training, situations, budget.test_episodes))
+                    training = budget.training(
+                        phi_degrees=_phi(budget, policy),
+                        agents=agents,
+                        seed=seed,
+                        behaviour="mixed",
+                    )
+                    out.append(
+                        training_job(
+                            f"{policy}_n{agents}_s{seed}",
+                            training,
+                            situations,
+                            budget.test_episodes,
+                        )
+                    )
                     continue
                 for situation in situations:
-                    training = budget.training(phi_degrees=_phi(budget, policy), agents=agents, seed=seed,
-                                               behaviour=situation["behaviour"])  # fmt: skip
+                    training = budget.training(
+                        phi_degrees=_phi(budget, policy),
+                        agents=agents,
+                        seed=seed,
+                        behaviour=situation["behaviour"],
+                    )
                     name = f"{policy}_n{agents}_s{seed}_{situation['name']}"
                     out.append(training_job(name, training, [situation], budget.test_episodes))
     return out
 
 
-def _tests(out: Path, budget: SensitivityBudget, policy: str, agents: int) -> dict[str, list[dict[str, Any]]]:
+def _tests(
+    out: Path, budget: SensitivityBudget, policy: str, agents: int
+) -> dict[str, list[dict[str, Any]]]:
     """Test summaries by situation name, one per seed (finished jobs only)."""
     found: dict[str, list[dict[str, Any]]] = {}
     for job in jobs(budget):
@@ -121,15 +156,27 @@ def _tests(out: Path, budget: SensitivityBudget, policy: str, agents: int) -> di
 def _gain(social: list[dict[str, Any]], egoistic: list[dict[str, Any]]) -> dict[str, float]:
     """PG_safety (with a conservative 95% interval) and PG_efficiency, pooled over seeds."""
     if not social or not egoistic:
-        return {"PG_safety": math.nan, "PG_safety_low": math.nan, "PG_safety_high": math.nan,
-                "PG_efficiency": math.nan, "C_social": math.nan, "C_egoistic": math.nan}  # fmt: skip
+        return {
+            "PG_safety": math.nan,
+            "PG_safety_low": math.nan,
+            "PG_safety_high": math.nan,
+            "PG_efficiency": math.nan,
+            "C_social": math.nan,
+            "C_egoistic": math.nan,
+        }
     c_s, c_e = (float(np.mean([s["C"] for s in group])) for group in (social, egoistic))
     n_s, n_e = (sum(int(s["episodes"]) for s in group) for group in (social, egoistic))
     dt_s, dt_e = (float(np.mean([s["DT"] for s in group])) for group in (social, egoistic))
     # conservative interval from the two Wilson intervals (never empty, even at 0 % vs 0 %)
-    low_s, high_s, low_e, high_e = (float(np.mean([s[k] for s in group]))
-                                    for group, k in ((social, "C_low"), (social, "C_high"),
-                                                     (egoistic, "C_low"), (egoistic, "C_high")))  # fmt: skip
+    low_s, high_s, low_e, high_e = (
+        float(np.mean([s[k] for s in group]))
+        for group, k in (
+            (social, "C_low"),
+            (social, "C_high"),
+            (egoistic, "C_low"),
+            (egoistic, "C_high"),
+        )
+    )
     return {
         "PG_safety": c_e - c_s,
         "PG_safety_low": low_e - high_s,
@@ -152,10 +199,19 @@ def aggregate(out: Path, budget: SensitivityBudget) -> str:
 
     rows_1d: list[dict[str, Any]] = []
     for agents in budget.agents:
-        social, egoistic = _tests(out, budget, "social", agents), _tests(out, budget, "egoistic", agents)
+        social, egoistic = (
+            _tests(out, budget, "social", agents),
+            _tests(out, budget, "egoistic", agents),
+        )
         for level in budget.levels:
             name = f"level={level:g}"
-            rows_1d.append({"agents": agents, "level": level, **_gain(social.get(name, []), egoistic.get(name, []))})
+            rows_1d.append(
+                {
+                    "agents": agents,
+                    "level": level,
+                    **_gain(social.get(name, []), egoistic.get(name, [])),
+                }
+            )
     many = max(budget.agents)
     social, egoistic = _tests(out, budget, "social", many), _tests(out, budget, "egoistic", many)
     rows_2d = [
@@ -170,26 +226,41 @@ def aggregate(out: Path, budget: SensitivityBudget) -> str:
     figures = []
     for metric, label in (("PG_safety", "PG_safety [pp]"), ("PG_efficiency", "PG_efficiency [%]")):
         curves = {
-            f"{n} AVs": ([r["level"] for r in rows_1d if r["agents"] == n], [r[metric] for r in rows_1d if r["agents"] == n])
+            f"{n} AVs": (
+                [r["level"] for r in rows_1d if r["agents"] == n],
+                [r[metric] for r in rows_1d if r["agents"] == n],
+            )
             for n in budget.agents
         }
         fig = plots.learning_curves(curves, xlabel="HV aggressiveness level", ylabel=label)
         fig.axes[0].axhline(0, color="grey", lw=0.8)
         figures.append(save_figure(fig, out, f"sensitivity_1d_{metric}.png"))
-        grid = np.array([[next(r[metric] for r in rows_2d if r["lateral"] == a and r["longitudinal"] == o)
-                          for a in budget.grid] for o in budget.grid])  # fmt: skip
+        grid = np.array(
+            [
+                [
+                    next(r[metric] for r in rows_2d if r["lateral"] == a and r["longitudinal"] == o)
+                    for a in budget.grid
+                ]
+                for o in budget.grid
+            ]
+        )
         fig = plots.sensitivity_grid(grid, budget.grid, budget.grid, metric=label)
         figures.append(save_figure(fig, out, f"sensitivity_2d_{metric}.png"))
     import matplotlib.pyplot as plt
 
     plt.close("all")
+    trained = (
+        "trained at each level"
+        if budget.train_per_level
+        else "trained once with mixed HVs, tested at each level"
+    )
     lines = [
         "## Sensitivity (H1)",
         "",
-        f"Social φ = {budget.social_phi:g}° vs egoistic φ = 0°; "
-        f"{'trained at each level' if budget.train_per_level else 'trained once with mixed HVs, tested at each level'}.",
+        f"Social φ = {budget.social_phi:g}° vs egoistic φ = 0°; {trained}.",
         "",
-        "| AVs | level | C egoistic % | C social % | PG_safety pp [95% CI] | PG_efficiency % | episodes |",
+        "| AVs | level | C egoistic % | C social % | PG_safety pp [95% CI] | PG_efficiency % | "
+        "episodes |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows_1d:
@@ -212,5 +283,7 @@ def h1_trend(out: Path) -> dict[str, float]:
             continue
         x = np.array([r["level"] for r in mine])
         for metric in ("PG_safety", "PG_efficiency"):
-            slopes[f"{metric}_slope_n{agents}"] = float(np.polyfit(x, [r[metric] for r in mine], 1)[0])
+            slopes[f"{metric}_slope_n{agents}"] = float(
+                np.polyfit(x, [r[metric] for r in mine], 1)[0]
+            )
     return slopes

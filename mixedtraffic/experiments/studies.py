@@ -18,7 +18,15 @@ from typing import Any
 from mixedtraffic.experiments.runs import Budget
 from mixedtraffic.experiments.sweep import run_jobs
 
-__all__ = ["BUDGET_NAMES", "STUDIES", "STUDY_CARD", "run_study", "study_budget", "study_module", "write_report"]
+__all__ = [
+    "BUDGET_NAMES",
+    "STUDIES",
+    "STUDY_CARD",
+    "run_study",
+    "study_budget",
+    "study_module",
+    "write_report",
+]
 
 STUDIES = ("sensitivity", "adaptation", "transfer", "comparison")
 BUDGET_NAMES = ("smoke", "course", "paper")
@@ -43,7 +51,9 @@ def study_budget(study: str, budget: str, **changes: Any) -> Budget:
 def _budget_from_card(study: str, card: dict[str, Any]) -> Budget:
     base = study_budget(study, card["budget"])  # the named budget; the settings hold the changes
     known = {f.name for f in fields(base)}
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in card["settings"].items() if k in known}
+    values = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in card["settings"].items() if k in known
+    }
     return base.scaled(**values)
 
 
@@ -53,7 +63,9 @@ def _read_card(card_path: Path) -> tuple[str, dict[str, Any]]:
         card = json.loads(card_path.read_text())
         study, _ = card["study"], dict(card["settings"])
     except (ValueError, KeyError, TypeError) as error:
-        raise ValueError(f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}") from None
+        raise ValueError(
+            f"{str(card_path)!r} is not a readable study card: {type(error).__name__}: {error}"
+        ) from None
     return study, card
 
 
@@ -69,14 +81,21 @@ def _check_resumable(out: Path, study: str, settings: dict[str, Any]) -> None:
     before_study, card = _read_card(card_path)
     before = dict(card["settings"])
     if before_study != study:
-        raise ValueError(f"out={str(out)!r} holds a study of {before_study}, not of {study}; choose another folder")
+        raise ValueError(
+            f"out={str(out)!r} holds a study of {before_study}, not of {study}; choose another "
+            "folder"
+        )
     now = json.loads(json.dumps(settings))  # tuples as lists, as in the card
-    changed = sorted(k for k in set(before) | set(now) if k not in RESUME_MAY_CHANGE and before.get(k) != now.get(k))
+    changed = sorted(
+        k
+        for k in set(before) | set(now)
+        if k not in RESUME_MAY_CHANGE and before.get(k) != now.get(k)
+    )
     if changed:
         listed = ", ".join(f"{k}={before.get(k)!r} (now {now.get(k)!r})" for k in changed)
         raise ValueError(
-            f"out={str(out)!r} holds a study of {study} run with {listed}; resume it with the same settings "
-            f"(only {', '.join(RESUME_MAY_CHANGE)} may change) or choose another folder"
+            f"out={str(out)!r} holds a study of {study} run with {listed}; resume it with the same "
+            f"settings (only {', '.join(RESUME_MAY_CHANGE)} may change) or choose another folder"
         )
 
 
@@ -110,7 +129,14 @@ def run_study(
     changed = sorted(k for k, v in settings.items() if named.get(k) != v)
     card = {"study": study, "budget": budget_name, "changed": changed, "settings": settings}
     (out / STUDY_CARD).write_text(json.dumps(card, indent=2))
-    report = run_jobs(jobs, out, backend=backend, workers=workers, address=address, progress=progress)  # type: ignore[arg-type]
+    report = run_jobs(
+        jobs,
+        out,
+        backend=backend,  # type: ignore[arg-type]
+        workers=workers,
+        address=address,
+        progress=progress,
+    )
     module.aggregate(out, budget)
     ran = [j.name for j in jobs if j.name not in report.skipped and j.name not in report.failures]
     return {"ran": ran, "skipped": list(report.skipped), "failures": dict(report.failures)}
@@ -121,7 +147,9 @@ def write_report(out: str | Path) -> Path:
     out = Path(out)
     card_path = out / STUDY_CARD
     if not card_path.exists():
-        raise FileNotFoundError(f"{str(out)!r} is not a study folder: no {STUDY_CARD} (run `mixedtraffic sweep` first)")
+        raise FileNotFoundError(
+            f"{str(out)!r} is not a study folder: no {STUDY_CARD} (run `mixedtraffic sweep` first)"
+        )
     study, card = _read_card(card_path)
     budget = _budget_from_card(study, card)
     section = study_module(study).aggregate(out, budget)

@@ -115,7 +115,9 @@ def load_result(out: str | Path, name: str) -> Any | None:
         return json.loads(path.read_text())["result"]
     except (ValueError, KeyError, TypeError) as error:
         path.replace(path.with_name("result.json.corrupt"))
-        warnings.warn(f"{str(path)!r} is unreadable ({error}); job {name!r} runs again", stacklevel=2)
+        warnings.warn(
+            f"{str(path)!r} is unreadable ({error}); job {name!r} runs again", stacklevel=2
+        )
         return None
 
 
@@ -155,7 +157,9 @@ def run_jobs(
             report.skipped.append(job.name)
         else:
             pending.append(job)
-    bar = tqdm(total=len(jobs), initial=len(report.skipped), desc="sweep jobs", disable=not progress)
+    bar = tqdm(
+        total=len(jobs), initial=len(report.skipped), desc="sweep jobs", disable=not progress
+    )
     if backend == "local":
         _run_local(pending, out, workers, retries, report, bar)
     else:
@@ -199,7 +203,9 @@ def _run_local(
         while waiting or running:
             while waiting and len(running) < limit:
                 job = waiting.pop(0)
-                pool = ProcessPoolExecutor(max_workers=1, initializer=_die_with_parent, initargs=(os.getpid(),))
+                pool = ProcessPoolExecutor(
+                    max_workers=1, initializer=_die_with_parent, initargs=(os.getpid(),)
+                )
                 running[pool.submit(execute_job, job, str(out))] = (job, pool)
             finished, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in finished:
@@ -239,7 +245,9 @@ def _run_ray(
     started_here = not ray.is_initialized()
     if started_here:
         if address is None:
-            ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+            ray.init(
+                num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False
+            )
         else:
             ray.init(address=address, log_to_driver=False)
     try:
@@ -247,7 +255,9 @@ def _run_ray(
         refs = {
             remote.options(
                 num_cpus=job.resources.get("num_cpus", 1),
-                resources={k: v for k, v in job.resources.items() if k not in ("num_cpus", "num_gpus")}
+                resources={
+                    k: v for k, v in job.resources.items() if k not in ("num_cpus", "num_gpus")
+                }
                 or None,
                 num_gpus=job.resources.get("num_gpus", 0),
                 max_retries=retries,

@@ -61,26 +61,47 @@ class TransferBudget(Budget):
 
 BUDGETS: dict[str, TransferBudget] = {
     "smoke": TransferBudget(
-        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5, source_episodes=2, window=1,
+        train_episodes=2,
+        test_episodes=1,
+        duration=3.0,
+        humans=5,
+        rotation_steps=5,
+        source_episodes=2,
+        window=1,
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": TransferBudget(
-        train_episodes=250, test_episodes=25, duration=15.0, humans=12, rotation_steps=300, source_episodes=150,
-        window=25, dqn={"prefill_episodes": 10, "buffer_size": 4_000},
+        train_episodes=250,
+        test_episodes=25,
+        duration=15.0,
+        humans=12,
+        rotation_steps=300,
+        source_episodes=150,
+        window=25,
+        dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
     "paper": TransferBudget(
-        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map",
-        source_episodes=5_000, window=200,
+        train_episodes=10_000,
+        test_episodes=200,
+        seeds=(0, 1, 2),
+        observation="velocity_map",
+        source_episodes=5_000,
+        window=200,
     ),
-}  # fmt: skip
+}
 
 
 def _source(budget: TransferBudget, source: str, seed: int) -> dict[str, Any]:
     if source == "highway":
         return budget.training(scenario="merge", phi_degrees=0.0, behaviour="mixed", seed=seed,
                                episodes=budget.source_episodes)  # fmt: skip
-    return budget.training(scenario=source, phi_degrees=budget.phi_degrees, behaviour="mixed", seed=seed,
-                           episodes=budget.source_episodes)  # fmt: skip
+    return budget.training(
+        scenario=source,
+        phi_degrees=budget.phi_degrees,
+        behaviour="mixed",
+        seed=seed,
+        episodes=budget.source_episodes,
+    )
 
 
 def jobs(budget: TransferBudget) -> list[Job]:
@@ -88,10 +109,16 @@ def jobs(budget: TransferBudget) -> list[Job]:
     out = []
     for task, (source, target) in TASKS.items():
         for seed in budget.seeds:
-            training = budget.training(scenario=target, phi_degrees=budget.phi_degrees, behaviour="mixed", seed=seed)
+            training = budget.training(
+                scenario=target, phi_degrees=budget.phi_degrees, behaviour="mixed", seed=seed
+            )
             situations = [{"name": target}]
             source_config = None if source is None else _source(budget, source, seed)
-            out.append(training_job(f"{task}_s{seed}", training, situations, budget.test_episodes, source_config))
+            out.append(
+                training_job(
+                    f"{task}_s{seed}", training, situations, budget.test_episodes, source_config
+                )
+            )
     return out
 
 
@@ -132,52 +159,87 @@ def aggregate(out: Path, budget: TransferBudget) -> str:
                 tests.setdefault(task, []).append(next(iter(result["tests"].values())))
     targets: dict[str, float] = {}
     for scenario, task in SCRATCH.items():
-        finals = [moving_average(c["return"], budget.window)[-1] for c in curves.get(task, []) if c["return"]]
+        finals = [
+            moving_average(c["return"], budget.window)[-1]
+            for c in curves.get(task, [])
+            if c["return"]
+        ]
         targets[scenario] = float(np.mean(finals)) if finals else math.nan
     rows = []
     for task, (source, target) in TASKS.items():
         runs, summaries = curves.get(task, []), tests.get(task, [])
         steps = [steps_to_target(c, targets[target], budget.window) for c in runs if c["return"]]
-        final = mean_interval(moving_average(c["return"], budget.window)[-1] for c in runs if c["return"])
-        rows.append({
-            "task": task, "source": source or "-", "target": target, "runs": len(runs),
-            "target_return": targets[target],
-            "steps_to_target": float(np.mean(steps)) if steps and np.isfinite(steps).all() else math.nan,
-            "steps_to_target_per_seed": " / ".join("never" if math.isnan(x) else f"{x:.0f}" for x in steps),
-            "final_return": final.value, "final_return_low": final.low, "final_return_high": final.high,
-            **{m: float(np.mean([s[m] for s in summaries])) if summaries else math.nan for m in ("C", "MF", "DT")},
-            "MF_per_seed": " / ".join(f"{s['MF']:.1f}" for s in summaries),
-        })  # fmt: skip
+        final = mean_interval(
+            moving_average(c["return"], budget.window)[-1] for c in runs if c["return"]
+        )
+        rows.append(
+            {
+                "task": task,
+                "source": source or "-",
+                "target": target,
+                "runs": len(runs),
+                "target_return": targets[target],
+                "steps_to_target": float(np.mean(steps))
+                if steps and np.isfinite(steps).all()
+                else math.nan,
+                "steps_to_target_per_seed": " / ".join(
+                    "never" if math.isnan(x) else f"{x:.0f}" for x in steps
+                ),
+                "final_return": final.value,
+                "final_return_low": final.low,
+                "final_return_high": final.high,
+                **{
+                    m: float(np.mean([s[m] for s in summaries])) if summaries else math.nan
+                    for m in ("C", "MF", "DT")
+                },
+                "MF_per_seed": " / ".join(f"{s['MF']:.1f}" for s in summaries),
+            }
+        )
     write_csv(out / "transfer.csv", rows)
     (out / "transfer.json").write_text(json.dumps({"tasks": rows, "curves": curves}, indent=2))
     figures = []
     for scenario in ("merge", "exit"):
         shown = {
-            f"{task} ({TASKS[task][0] or 'scratch'} → {scenario})": (runs[0]["episode"], runs[0]["return"])
+            f"{task} ({TASKS[task][0] or 'scratch'} → {scenario})": (
+                runs[0]["episode"],
+                runs[0]["return"],
+            )
             for task, runs in curves.items()
             if TASKS[task][1] == scenario and runs
         }
         if shown:
-            fig = plots.learning_curves(shown, smooth=max(1, budget.window), xlabel="target-phase episode",
-                                        ylabel="training return")  # fmt: skip
+            fig = plots.learning_curves(
+                shown,
+                smooth=max(1, budget.window),
+                xlabel="target-phase episode",
+                ylabel="training return",
+            )
             fig.axes[0].set_title(f"transfer to {scenario} (seed {budget.seeds[0]})", fontsize=10)
             figures.append(save_figure(fig, out, f"transfer_{scenario}.png"))
     plt.close("all")
     lines = [
         "## Transfer learning",
         "",
-        f"Target return: the final {budget.window}-episode moving-average return of the from-scratch task.",
+        f"Target return: the final {budget.window}-episode moving-average return of the "
+        "from-scratch task.",
         "",
-        f"Seeds {', '.join(map(str, budget.seeds))}; per-seed values are listed in seed order, the final return "
-        "is the mean over seeds with a 95 % t interval, C, MF and DT are means over seeds of the test episodes.",
+        f"Seeds {', '.join(map(str, budget.seeds))}; per-seed values are listed in seed order, the "
+        "final return is the mean over seeds with a 95 % t interval, C, MF and DT are means over "
+        "seeds of the test episodes.",
         "",
-        "| task | source → target | steps to target (per seed) | final return | C % | MF % (per seed) | DT m |",
+        "| task | source → target | steps to target (per seed) | final return | C % "
+        "| MF % (per seed) | DT m |",
         "|---|---|---|---|---|---|---|",
-        *(f"| {r['task']} | {r['source']} → {r['target']} | {r['steps_to_target_per_seed'] or '-'} | "
-          f"{r['final_return']:.2f} [{r['final_return_low']:.2f}, {r['final_return_high']:.2f}] | "
-          f"{r['C']:.1f} | {r['MF']:.1f} ({r['MF_per_seed'] or '-'}) | {r['DT']:.0f} |" for r in rows),
+        *(
+            f"| {r['task']} | {r['source']} → {r['target']} | "
+            f"{r['steps_to_target_per_seed'] or '-'} | "
+            f"{r['final_return']:.2f} "
+            f"[{r['final_return_low']:.2f}, {r['final_return_high']:.2f}] | "
+            f"{r['C']:.1f} | {r['MF']:.1f} ({r['MF_per_seed'] or '-'}) | {r['DT']:.0f} |"
+            for r in rows
+        ),
         "",
         *(f"![{f}]({f})" for f in figures),
         "",
-    ]  # fmt: skip
+    ]
     return "\n".join(lines)

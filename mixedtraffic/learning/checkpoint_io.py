@@ -98,7 +98,11 @@ def read_card(path: str | os.PathLike[str]) -> dict[str, Any]:
         card = json.loads(card_path.read_text())
     except (ValueError, UnicodeDecodeError) as error:
         raise ValueError(f"{str(card_path)!r} is not a readable checkpoint card: {error}") from None
-    missing = [key for key in ("config", "observation_shape", "action_count") if not isinstance(card, dict) or key not in card]
+    missing = [
+        key
+        for key in ("config", "observation_shape", "action_count")
+        if not isinstance(card, dict) or key not in card
+    ]
     if missing:
         raise ValueError(f"{str(card_path)!r} is not a checkpoint card: it lacks {missing}")
     result: dict[str, Any] = card
@@ -106,7 +110,10 @@ def read_card(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def check_compatible(
-    card: dict[str, Any], observation_space: gym.Space[Any], action_space: gym.Space[Any], source: str
+    card: dict[str, Any],
+    observation_space: gym.Space[Any],
+    action_space: gym.Space[Any],
+    source: str,
 ) -> None:
     """Raise :class:`IncompatibleCheckpointError` naming what differs from the checkpoint."""
     problems = []
@@ -115,7 +122,8 @@ def check_compatible(
     if saved_shape != shape:
         observation = card.get("config", {}).get("observation", "?")
         problems.append(
-            f"observation shape: checkpoint {saved_shape} (observation {observation!r}), env {shape}"
+            f"observation shape: checkpoint {saved_shape} (observation {observation!r}), env "
+            f"{shape}"
         )
     saved_actions = int(card["action_count"])
     actions = int(getattr(action_space, "n", -1))
@@ -244,7 +252,9 @@ def load_policy(
         check_compatible(card, observation_space, action_space, str(folder))
     model = _load_model(folder / MODEL) if allow_pickle else _load_weights(folder, card)
     if model.observation_config is None:  # saved before models kept it: the card's config says
-        model.observation_config = TrainingConfig.from_json(card["config"]).env_config()["observation"]
+        model.observation_config = TrainingConfig.from_json(card["config"]).env_config()[
+            "observation"
+        ]
     return model, card
 
 
@@ -258,11 +268,18 @@ def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
         config = TrainingConfig.from_json(card["config"])
         env = gym.make(config.env_id, config=config.env_config())
     except (TypeError, ValueError) as error:
-        raise ValueError(f"{str(folder / CARD)!r} has a config this library cannot build: {error}") from None
+        raise ValueError(
+            f"{str(folder / CARD)!r} has a config this library cannot build: {error}"
+        ) from None
     try:
         view = LearnerView(env.unwrapped)
         check_compatible(card, view.observation_space, view.action_space, str(folder))
-        inference_only = {"buffer_size": 1, "rare_buffer_size": 1, "unsafe_buffer_size": 0, "prefill_episodes": 0}
+        inference_only = {
+            "buffer_size": 1,
+            "rare_buffer_size": 1,
+            "unsafe_buffer_size": 0,
+            "prefill_episodes": 0,
+        }
         model = SafeDQN(env=view, seed=config.seed, **{**config.agent_kwargs(), **inference_only})
     finally:
         env.close()
@@ -270,34 +287,51 @@ def _load_weights(folder: Path, card: dict[str, Any]) -> SafeDQN:
     try:
         with zipfile.ZipFile(path) as archive:
             data = json.loads(archive.read("data"))
-            state = th.load(io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True)
+            state = th.load(
+                io.BytesIO(archive.read("policy.pth")), map_location="cpu", weights_only=True
+            )
         model.policy.load_state_dict(state)
     except _UNREADABLE as error:
         raise _unreadable(path, error) from None
     for name in _PLAIN_FIELDS:  # counters stored as plain JSON numbers
         if isinstance(data.get(name), int | float) and not isinstance(data.get(name), bool):
             setattr(model, name, data[name])
-    if isinstance(data.get("observation_config"), dict) and ":serialized:" not in data["observation_config"]:
+    if (
+        isinstance(data.get("observation_config"), dict)
+        and ":serialized:" not in data["observation_config"]
+    ):
         model.observation_config = data["observation_config"]
     model.policy.set_training_mode(False)
     return model
 
 
 def _load_model(path: Path, **kwargs: Any) -> SafeDQN:
-    """``SafeDQN.load`` (unpickles the zip's serialized fields), with a damaged file named in the error."""
+    """``SafeDQN.load`` (unpickles the zip's serialized fields), with a damaged file named in the
+    error."""
     try:
         return SafeDQN.load(path, device="cpu", **kwargs)
     except _UNREADABLE as error:
         raise _unreadable(path, error) from None
 
 
-_UNREADABLE = (ValueError, KeyError, EOFError, UnicodeDecodeError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError)
+_UNREADABLE = (
+    ValueError,
+    KeyError,
+    EOFError,
+    UnicodeDecodeError,
+    RuntimeError,
+    zipfile.BadZipFile,
+    pickle.UnpicklingError,
+)
 
 
 def _unreadable(path: Path, error: BaseException) -> ValueError:
-    """The one-line error for a damaged or refused model file (torch's refusals run over many lines)."""
+    """The one-line error for a damaged or refused model file (torch's refusals run over many
+    lines)."""
     first_line = (str(error).strip().splitlines() or [""])[0]
-    return ValueError(f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {first_line}")
+    return ValueError(
+        f"{str(path)!r} is not a readable SB3 model: {type(error).__name__}: {first_line}"
+    )
 
 
 def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -315,7 +349,9 @@ def restore_trainer(trainer: SemiSequentialTrainer, path: str | os.PathLike[str]
         try:
             _restore_random_state(trainer, json.loads((folder / RANDOM).read_text()))
         except (ValueError, KeyError, TypeError) as error:
-            raise ValueError(f"{str(folder / RANDOM)!r} is not a readable random state: {error}") from None
+            raise ValueError(
+                f"{str(folder / RANDOM)!r} is not a readable random state: {error}"
+            ) from None
     progress = card["progress"]
     trainer.view.learner = int(progress["learner"])
     if progress.get("next_learner") is not None:

@@ -82,7 +82,8 @@ _FUSED_ADAM = tuple(int(p) for p in th.__version__.split(".")[:2]) >= (2, 4)  # 
 
 
 def observation_config_of(env: Any) -> dict[str, Any] | None:
-    """The env's ``observation`` config, found through views and wrappers (their ``env``), or None."""
+    """The env's ``observation`` config, found through views and wrappers (their ``env``), or
+    None."""
     for _ in range(16):
         config = getattr(env, "config", None)
         if isinstance(config, dict) and isinstance(config.get("observation"), dict):
@@ -174,11 +175,21 @@ class SafeDQN(DQN):
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
-        if isinstance(prefill_episodes, bool) or not isinstance(prefill_episodes, int) or prefill_episodes < 0:
+        if (
+            isinstance(prefill_episodes, bool)
+            or not isinstance(prefill_episodes, int)
+            or prefill_episodes < 0
+        ):
             raise ValueError(f"prefill_episodes={prefill_episodes!r} must be an integer >= 0")
         if "learning_starts" in kwargs:
-            raise ValueError("learning_starts is set by prefill_episodes; pass prefill_episodes instead")
-        if isinstance(reward_scale, bool) or not isinstance(reward_scale, int | float) or not reward_scale > 0:
+            raise ValueError(
+                "learning_starts is set by prefill_episodes; pass prefill_episodes instead"
+            )
+        if (
+            isinstance(reward_scale, bool)
+            or not isinstance(reward_scale, int | float)
+            or not reward_scale > 0
+        ):
             raise ValueError(f"reward_scale={reward_scale!r} must be a number > 0")
         if loss not in ("huber", "mse"):
             raise ValueError(f"loss={loss!r} must be 'huber' or 'mse'")
@@ -189,7 +200,9 @@ class SafeDQN(DQN):
         ):
             raise ValueError(f"unsafe_buffer_size={unsafe_buffer_size!r} must be an integer >= 0")
         if replay_dtype not in ("auto", "float16", "float32"):
-            raise ValueError(f"replay_dtype={replay_dtype!r} must be 'auto', 'float16' or 'float32'")
+            raise ValueError(
+                f"replay_dtype={replay_dtype!r} must be 'auto', 'float16' or 'float32'"
+            )
         super().__init__(
             policy,
             env,  # type: ignore[arg-type]
@@ -236,8 +249,10 @@ class SafeDQN(DQN):
         self._pending_unsafe: list[tuple[int, int]] = []
         # sums over gradient steps since the last read (see `take_train_stats`)
         self.train_stats: dict[str, float] = dict.fromkeys(_TRAIN_STATS, 0.0)
-        self.episode_end_hook: Callable[[], None] | None = None  # called at clean episode boundaries
-        self.episode_counted_hook: Callable[[], None] | None = None  # called when an episode is counted
+        # called at clean episode boundaries
+        self.episode_end_hook: Callable[[], None] | None = None
+        # called when an episode is counted
+        self.episode_counted_hook: Callable[[], None] | None = None
         self._at_episode_boundary = False
         self.observation_config: dict[str, Any] | None = observation_config_of(env)
         if _init_setup_model:
@@ -248,7 +263,9 @@ class SafeDQN(DQN):
     def _setup_model(self) -> None:
         kwargs = self.policy_kwargs
         if "features_extractor_class" not in kwargs:
-            kwargs["features_extractor_class"] = extractor_for(self.observation_space, self.extractor)
+            kwargs["features_extractor_class"] = extractor_for(
+                self.observation_space, self.extractor
+            )
             if self.extractor_kwargs:
                 kwargs.setdefault("features_extractor_kwargs", dict(self.extractor_kwargs))
         kwargs.setdefault("net_arch", self.net_arch)
@@ -315,7 +332,9 @@ class SafeDQN(DQN):
                 q_values, next_online = both[:batch_size], both[batch_size:].detach()
             else:
                 q_values, next_online = self.q_net(batch.observations), None
-            target = self.td_target(batch.rewards, batch.dones, batch.next_observations, next_online)
+            target = self.td_target(
+                batch.rewards, batch.dones, batch.next_observations, next_online
+            )
             predicted = q_values.gather(1, batch.actions.long())
             loss = loss_function(predicted, target)
             self.policy.optimizer.zero_grad()
@@ -387,7 +406,9 @@ class SafeDQN(DQN):
             masks,
             scores,
         )
-        self._pending_unsafe = [(int(i), int(proposed[i])) for i in np.flatnonzero(proposed != executed)]
+        self._pending_unsafe = [
+            (int(i), int(proposed[i])) for i in np.flatnonzero(proposed != executed)
+        ]
         self.interventions_count += len(self._pending_unsafe)
         return executed, executed
 
@@ -438,9 +459,13 @@ class SafeDQN(DQN):
     ) -> None:
         observations = self._last_obs
         scale = self.reward_scale
-        super()._store_transition(replay_buffer, buffer_action, new_obs, reward * scale, dones, infos)
+        super()._store_transition(
+            replay_buffer, buffer_action, new_obs, reward * scale, dones, infos
+        )
         if not isinstance(replay_buffer, BalancedReplayBuffer):
-            raise TypeError(f"SafeDQN needs a BalancedReplayBuffer; got {type(replay_buffer).__name__}")
+            raise TypeError(
+                f"SafeDQN needs a BalancedReplayBuffer; got {type(replay_buffer).__name__}"
+            )
         assert isinstance(observations, np.ndarray)
         for env_index, unsafe_action in self._pending_unsafe:
             self._store_unsafe(replay_buffer, observations[env_index], unsafe_action)
@@ -478,10 +503,17 @@ class SafeDQN(DQN):
             self.episode_end_hook()
         return super().collect_rollouts(*args, **kwargs)
 
-    def _store_unsafe(self, buffer: BalancedReplayBuffer, observation: np.ndarray, action: int) -> None:
+    def _store_unsafe(
+        self, buffer: BalancedReplayBuffer, observation: np.ndarray, action: int
+    ) -> None:
         """Store ``(s, a_unsafe, r_unsafe, done=True)`` (paper §7)."""
         buffer.add_transition(
-            observation, observation, action, self.unsafe_reward * self.reward_scale, True, kept=True
+            observation,
+            observation,
+            action,
+            self.unsafe_reward * self.reward_scale,
+            True,
+            kept=True,
         )
         self.unsafe_stored_count += 1
 
@@ -509,5 +541,10 @@ class SafeDQN(DQN):
             super()._update_current_progress_remaining(num_timesteps, total_timesteps)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_pending_unsafe", "episode_end_hook", "episode_counted_hook"]
+        return [
+            *super()._excluded_save_params(),
+            "_pending_unsafe",
+            "episode_end_hook",
+            "episode_counted_hook",
+        ]
 

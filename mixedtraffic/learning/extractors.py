@@ -54,7 +54,9 @@ def _box_shape(observation_space: spaces.Space[Any], ndim: int, name: str) -> tu
 def _channel_pair(channels: Any) -> tuple[int, int]:
     """``channels`` as two positive ints, or a ValueError naming the parameter."""
     values = tuple(channels) if isinstance(channels, list | tuple) else ()
-    if len(values) != 2 or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in values):
+    if len(values) != 2 or not all(
+        isinstance(c, int) and not isinstance(c, bool) and c >= 1 for c in values
+    ):
         raise ValueError(f"channels={channels!r} must be two positive integers, e.g. (16, 32)")
     return values[0], values[1]
 
@@ -151,7 +153,13 @@ class VelocityMapConv3D(BaseFeaturesExtractor):
         self.convolutions = nn.Sequential(
             nn.Conv3d(c, channels[0], kernel_size=(first_t, *patch), stride=(1, *patch)),
             nn.ReLU(),
-            nn.Conv3d(channels[0], channels[1], kernel_size=(second_t, 3, 3), stride=(1, 2, 2), padding=(0, 1, 1)),
+            nn.Conv3d(
+                channels[0],
+                channels[1],
+                kernel_size=(second_t, 3, 3),
+                stride=(1, 2, 2),
+                padding=(0, 1, 1),
+            ),
             nn.ReLU(),
             AveragePool((1, 4, 8)),
             nn.Flatten(),
@@ -217,7 +225,9 @@ def extractor_for(
     """
     if kind != "auto":
         if kind not in EXTRACTORS:
-            raise ValueError(f"extractor={kind!r} is unknown; choose 'auto' or one of {sorted(EXTRACTORS)}")
+            raise ValueError(
+                f"extractor={kind!r} is unknown; choose 'auto' or one of {sorted(EXTRACTORS)}"
+            )
         return EXTRACTORS[kind]
     ndim = len(observation_space.shape or ())
     return VelocityMapConv3D if ndim == 4 else StackedConv2D if ndim == 3 else KinematicsMLP

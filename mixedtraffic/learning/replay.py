@@ -104,9 +104,13 @@ class BalancedReplayBuffer(ReplayBuffer):
         self.observation_dtype = observation_dtype
         if observation_dtype is not None:
             if not isinstance(observation_space, spaces.Box):
-                raise ValueError(f"observation_dtype={observation_dtype!r} needs a Box observation space")
+                raise ValueError(
+                    f"observation_dtype={observation_dtype!r} needs a Box observation space"
+                )
             if observation_dtype not in ("float16", "float32"):
-                raise ValueError(f"observation_dtype={observation_dtype!r} must be 'float16', 'float32' or None")
+                raise ValueError(
+                    f"observation_dtype={observation_dtype!r} must be 'float16', 'float32' or None"
+                )
             observation_space = spaces.Box(
                 observation_space.low.astype(observation_dtype),
                 observation_space.high.astype(observation_dtype),
@@ -117,7 +121,8 @@ class BalancedReplayBuffer(ReplayBuffer):
         if channels_last:
             if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) < 3:
                 raise ValueError(
-                    f"channels_last=True needs a Box observation space of 3 or more dimensions; got {observation_space!r}"
+                    "channels_last=True needs a Box observation space of 3 or more dimensions; "
+                    f"got {observation_space!r}"
                 )
             observation_space = spaces.Box(
                 np.moveaxis(observation_space.low, 0, -1),
@@ -262,14 +267,20 @@ class BalancedReplayBuffer(ReplayBuffer):
         """
         rare_count = round(self.rare_fraction * batch_size) if self.rare.size() > 0 else 0
         kept_rows = self.kept.size() if self.kept is not None else 0
-        kept_count = round((batch_size - rare_count) * kept_rows / (kept_rows + self.size())) if kept_rows else 0
+        kept_count = (
+            round((batch_size - rare_count) * kept_rows / (kept_rows + self.size()))
+            if kept_rows
+            else 0
+        )
         main_count = batch_size - rare_count - kept_count
         if env is not None:  # normalised observations: SB3's own path
             main = super().sample(main_count, env=env)
             for buffer, count in ((self.rare, rare_count), (self.kept, kept_count)):
                 if buffer is not None and count > 0:
                     extra = buffer.sample(count, env=env)
-                    main = ReplayBufferSamples(*(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True)))
+                    main = ReplayBufferSamples(
+                        *(th.cat([a, b]) for a, b in zip(main[:5], extra[:5], strict=True))
+                    )
             both = th.cat((main.observations, main.next_observations)).float()
         else:
             sources: list[tuple[ReplayBuffer, np.ndarray]] = [(self, _draw_rows(self, main_count))]
@@ -281,7 +292,9 @@ class BalancedReplayBuffer(ReplayBuffer):
             start = 0
             for buffer, rows in sources:
                 end = start + rows.size
-                np.take(buffer.observations[:, 0], rows, axis=0, out=stacked[start:end], mode="clip")
+                np.take(
+                    buffer.observations[:, 0], rows, axis=0, out=stacked[start:end], mode="clip"
+                )
                 np.take(
                     buffer.next_observations[:, 0],
                     rows,
@@ -303,7 +316,11 @@ class BalancedReplayBuffer(ReplayBuffer):
 
             both = th.from_numpy(stacked).to(self.device, th.float32)
             main = ReplayBufferSamples(
-                both[:batch_size], column("actions"), both[batch_size:], column("dones"), column("rewards")
+                both[:batch_size],
+                column("actions"),
+                both[batch_size:],
+                column("dones"),
+                column("rewards"),
             )
         if self.channels_last:  # (2B, ..., C) -> (2B, C, ...), a view
             both = both.movedim(-1, 1)

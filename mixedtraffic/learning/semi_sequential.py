@@ -125,8 +125,14 @@ class SemiSequentialTrainer:
         share_experience: bool = False,
         seed: int | None = None,
     ) -> None:
-        if isinstance(rotation_steps, bool) or not isinstance(rotation_steps, int) or rotation_steps < 1:
-            raise ValueError(f"rotation_steps={rotation_steps!r} must be an integer >= 1 [env steps]")
+        if (
+            isinstance(rotation_steps, bool)
+            or not isinstance(rotation_steps, int)
+            or rotation_steps < 1
+        ):
+            raise ValueError(
+                f"rotation_steps={rotation_steps!r} must be an integer >= 1 [env steps]"
+            )
         kwargs = dict(agent_kwargs or {})
         for key in ("env", "share_experience", "seed"):
             if key in kwargs:
@@ -172,7 +178,9 @@ class SemiSequentialTrainer:
 
     def rotate(self) -> None:
         """Pass the learner role to the next AV from the next episode on."""
-        current = self.view.next_learner if self.view.next_learner is not None else self.view.learner
+        current = (
+            self.view.next_learner if self.view.next_learner is not None else self.view.learner
+        )
         self.view.rotate_to((current + 1) % self.agents_count)
 
     def train(
@@ -198,7 +206,9 @@ class SemiSequentialTrainer:
             if model.episode_budget is None or model.episode_budget < target:
                 model.episode_budget = target
             chain.append(StopAfterEpisodes(target))
-            duration = self.multi_agent.config["duration"] * self.multi_agent.config["policy_frequency"]
+            duration = (
+                self.multi_agent.config["duration"] * self.multi_agent.config["policy_frequency"]
+            )
             total = (episodes + 1) * int(np.ceil(duration)) + 1
         else:
             if steps is None or steps < 1:

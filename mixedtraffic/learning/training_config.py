@@ -33,7 +33,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 the run's own ``dqn`` overrides come on top."""
 
 VALIDATION_SEED = 300_000
-"""The first validation seed (the test seeds of the benchmarks and of ``evaluate`` start at 100000)."""
+"""The first validation seed (the test seeds of the benchmarks and of ``evaluate`` start at
+100000)."""
 
 VALIDATION_BEHAVIOURS = ("aggressive", "moderate", "conservative")
 
@@ -87,7 +88,8 @@ class TrainingConfig:
     :param preset: the SafeDQN hyper-parameters the run starts from (:data:`PRESETS`): "default"
         (chosen by measurement; today the paper's table), "paper" (the paper's table, kept under
         its name whatever the default becomes) or "mean" (squared error, scaled rewards)
-    :param dqn: SafeDQN keyword overrides (on top of the preset) (e.g. ``prefill_episodes``, ``unsafe_reward``)
+    :param dqn: SafeDQN keyword overrides (on top of the preset) (e.g. ``prefill_episodes``,
+        ``unsafe_reward``)
     :param social: keyword arguments of :func:`mixedtraffic.rewards.social_sum`, the social sum
         of the reward (empty: the default social sum)
     """
@@ -107,7 +109,8 @@ class TrainingConfig:
     steps: int | None = None
     seed: int = 0
     rotation_steps: int = 1_000  # [env steps]
-    train_freq: int = 2  # [env steps]; chosen by `benchmarks/learning.py cpu-defaults` (environment.md)
+    # [env steps]; chosen by `benchmarks/learning.py cpu-defaults` (environment.md)
+    train_freq: int = 2
     share_experience: bool = False
     checkpoint_every: int = 500  # [episodes]
     keep_snapshots: bool = False
@@ -120,7 +123,9 @@ class TrainingConfig:
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIO_IDS:
-            raise ValueError(f"scenario={self.scenario!r} is unknown; choose one of {sorted(SCENARIO_IDS)}")
+            raise ValueError(
+                f"scenario={self.scenario!r} is unknown; choose one of {sorted(SCENARIO_IDS)}"
+            )
         if (self.episodes is None) == (self.steps is None):
             raise ValueError(
                 f"give exactly one budget: episodes={self.episodes!r}, steps={self.steps!r}"
@@ -138,11 +143,15 @@ class TrainingConfig:
                 raise ValueError(f"{name}={value!r} must be an integer >= 0")
         # the names are checked against the presets when a run starts (`run_training`): the
         # behaviours module loads highway-env, which `mixedtraffic --help` must not
-        behaviours = list(self.validation_behaviours) if isinstance(self.validation_behaviours, list | tuple) else None
+        behaviours = (
+            list(self.validation_behaviours)
+            if isinstance(self.validation_behaviours, list | tuple)
+            else None
+        )
         if not behaviours or not all(isinstance(b, str) for b in behaviours):
             raise ValueError(
-                f"validation_behaviours={self.validation_behaviours!r} must be a non-empty list of behaviour "
-                f"names (e.g. {list(VALIDATION_BEHAVIOURS)})"
+                f"validation_behaviours={self.validation_behaviours!r} must be a non-empty list of "
+                f"behaviour names (e.g. {list(VALIDATION_BEHAVIOURS)})"
             )
         self.validation_behaviours = behaviours
         if self.preset not in PRESETS:
@@ -154,7 +163,8 @@ class TrainingConfig:
             raise ValueError(f"safety_threshold={self.safety_threshold!r} must be >= 0 [s]")
         if self.observation not in ("kinematics", "velocity_map"):
             raise ValueError(
-                f"observation={self.observation!r} is unknown; choose 'kinematics' or 'velocity_map'"
+                f"observation={self.observation!r} is unknown; choose 'kinematics' or "
+                "'velocity_map'"
             )
         if not isinstance(self.extractor_params, dict):
             raise ValueError(f"extractor_params={self.extractor_params!r} must be a dict")

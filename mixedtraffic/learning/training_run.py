@@ -84,7 +84,17 @@ class TrainingMonitor(BaseCallback):
         self.log = csv.writer(self.log_file)
         if new_file:
             self.log.writerow(
-                ["episode", "timesteps", "learner", "return", "length", "crashed", "av_crashed", "mission", "epsilon"]
+                [
+                    "episode",
+                    "timesteps",
+                    "learner",
+                    "return",
+                    "length",
+                    "crashed",
+                    "av_crashed",
+                    "mission",
+                    "epsilon",
+                ]
             )
         new_learning = not self.learning_path.exists() or self.learning_path.stat().st_size == 0
         self.learning_file = self.learning_path.open("a", newline="")
@@ -96,12 +106,17 @@ class TrainingMonitor(BaseCallback):
 
             budget = self.config.episodes or self.config.steps
             unit = "episode" if self.config.episodes else "step"
-            done = self.model.completed_episodes if self.config.episodes else self.model.num_timesteps  # type: ignore[attr-defined]
+            model: Any = self.model  # a SafeDQN: it counts its completed episodes
+            done = model.completed_episodes if self.config.episodes else model.num_timesteps
             self.bar = tqdm(total=budget, initial=done, unit=unit, desc="train")
 
     def _on_step(self) -> bool:
         model: SafeDQN = self.model  # type: ignore[assignment]
-        reward, done, info = self.locals["rewards"][0], self.locals["dones"][0], self.locals["infos"][0]
+        reward, done, info = (
+            self.locals["rewards"][0],
+            self.locals["dones"][0],
+            self.locals["infos"][0],
+        )
         self.episode_return += float(reward)
         self.episode_length += 1
         if self.bar is not None and not self.config.episodes:
@@ -192,7 +207,18 @@ class TrainingMonitor(BaseCallback):
 VALIDATION_LOG = "validation.csv"
 """The validation curve: one row per validation and behaviour (see :func:`validate`)."""
 
-VALIDATION_COLUMNS = ("episode", "behaviour", "episodes", "seed", "MF", "C", "C_av", "DT", "score", "best")
+VALIDATION_COLUMNS = (
+    "episode",
+    "behaviour",
+    "episodes",
+    "seed",
+    "MF",
+    "C",
+    "C_av",
+    "DT",
+    "score",
+    "best",
+)
 
 
 def validation_rows(out: str | Path) -> list[dict[str, str]]:
@@ -228,7 +254,11 @@ def validate(trainer: SemiSequentialTrainer, config: TrainingConfig, out: Path) 
         for behaviour in config.validation_behaviours:
             situation = TrainingConfig.from_json({**config.to_json(), "behaviour": behaviour})
             results[behaviour] = evaluate(
-                model, situation.env_id, situation.env_config(), config.validation_episodes, config.validation_seed
+                model,
+                situation.env_id,
+                situation.env_config(),
+                config.validation_episodes,
+                config.validation_seed,
             ).summary()
     finally:
         np.random.set_state(state[0])  # noqa: NPY002
@@ -238,7 +268,9 @@ def validate(trainer: SemiSequentialTrainer, config: TrainingConfig, out: Path) 
     improved = score < best
     if improved:
         best_folder = save_checkpoint(out / "best", trainer, config.to_json(), resumable=False)
-        (best_folder / "validation.json").write_text(_json({"episode": episodes, "score": score, "results": results}))
+        (best_folder / "validation.json").write_text(
+            _json({"episode": episodes, "score": score, "results": results})
+        )
     path = out / VALIDATION_LOG
     new_file = not path.exists() or path.stat().st_size == 0
     with path.open("a", newline="") as file:
@@ -246,9 +278,20 @@ def validate(trainer: SemiSequentialTrainer, config: TrainingConfig, out: Path) 
         if new_file:
             writer.writerow(VALIDATION_COLUMNS)
         for behaviour, r in results.items():
-            writer.writerow([episodes, behaviour, config.validation_episodes, config.validation_seed,
-                             f"{r['MF']:.2f}", f"{r['C']:.2f}", f"{r['C_av']:.2f}", f"{r['DT']:.2f}",
-                             f"{score:.2f}", int(improved)])
+            writer.writerow(
+                [
+                    episodes,
+                    behaviour,
+                    config.validation_episodes,
+                    config.validation_seed,
+                    f"{r['MF']:.2f}",
+                    f"{r['C']:.2f}",
+                    f"{r['C_av']:.2f}",
+                    f"{r['DT']:.2f}",
+                    f"{score:.2f}",
+                    int(improved),
+                ]
+            )
     return score
 
 
@@ -268,7 +311,18 @@ LEARNING_COLUMNS = (
     "kept_rows",  # unsafe pairs in the never-overwritten partition
 )
 
-RUN_FILES = ("config.json", "episodes.csv", LEARNING_LOG, VALIDATION_LOG, "best", "checkpoint", "checkpoint.old", "checkpoint.partial", "final", "snapshots")
+RUN_FILES = (
+    "config.json",
+    "episodes.csv",
+    LEARNING_LOG,
+    VALIDATION_LOG,
+    "best",
+    "checkpoint",
+    "checkpoint.old",
+    "checkpoint.partial",
+    "final",
+    "snapshots",
+)
 """What a run folder holds (``run_training`` refuses to train over them unless told)."""
 
 
@@ -302,7 +356,8 @@ def run_training(
     unknown = [b for b in config.validation_behaviours if b not in BEHAVIOUR_NAMES]
     if unknown:  # before hours of training, not at the first validation
         raise ValueError(
-            f"validation_behaviours has unknown behaviours {unknown}; choose among {list(BEHAVIOUR_NAMES)}"
+            f"validation_behaviours has unknown behaviours {unknown}; choose among "
+            f"{list(BEHAVIOUR_NAMES)}"
         )
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -350,7 +405,8 @@ def run_lock(out: Path) -> Iterator[None]:
                 path.unlink(missing_ok=True)  # left by a killed run: take it over
                 continue
             raise RuntimeError(
-                f"out={str(out)!r} is in use by another run (train, evaluate --out or sweep; process {pid} on {host or '?'}; "
+                f"out={str(out)!r} is in use by another run (train, evaluate --out or sweep; "
+                f"process {pid} on {host or '?'}; "
                 f"lock file {str(path)!r}); wait for it, or delete the lock if that run is gone"
             ) from None
     else:  # pragma: no cover  (another process took the lock over between our two tries)
@@ -391,16 +447,27 @@ def _train(
     )
     checkpoint = out / "checkpoint"
     if resume and recover_checkpoint(checkpoint):
-        warnings.warn(f"{str(checkpoint)!r} was missing after an interrupted save; resuming from the previous one", stacklevel=2)
+        warnings.warn(
+            f"{str(checkpoint)!r} was missing after an interrupted save; resuming from the "
+            "previous one",
+            stacklevel=2,
+        )
     if resume and not (checkpoint / "model.zip").is_file():
-        warnings.warn(f"resume: no checkpoint in {str(checkpoint)!r}; training starts from episode 0", stacklevel=2)
+        warnings.warn(
+            f"resume: no checkpoint in {str(checkpoint)!r}; training starts from episode 0",
+            stacklevel=2,
+        )
     if resume and (checkpoint / "model.zip").is_file():
         card = restore_trainer(trainer, checkpoint)
         saved = TrainingConfig.from_json(card["config"]).to_json()
         budget = {"episodes", "steps", "checkpoint_every", "keep_snapshots"}
-        changed = sorted(k for k, v in config.to_json().items() if saved.get(k) != v and k not in budget)
+        changed = sorted(
+            k for k, v in config.to_json().items() if saved.get(k) != v and k not in budget
+        )
         if changed:
-            warnings.warn(f"resuming {str(checkpoint)!r} with changed settings {changed}", stacklevel=2)
+            warnings.warn(
+                f"resuming {str(checkpoint)!r} with changed settings {changed}", stacklevel=2
+            )
     (out / "config.json").write_text(_json(config.to_json()))
     model = trainer.model
     _truncate_log(out / "episodes.csv", model.completed_episodes)
@@ -421,7 +488,8 @@ def _train(
     except KeyboardInterrupt:  # Ctrl-C: keep what was learned; --resume goes on from here
         save_checkpoint(checkpoint, trainer, config.to_json())
         print(
-            f"interrupted: checkpoint of {trainer.model.completed_episodes} episodes saved in {checkpoint}; "
+            f"interrupted: checkpoint of {trainer.model.completed_episodes} episodes saved in "
+            f"{checkpoint}; "
             "run the same command with --resume to go on",
             file=sys.stderr,
         )
@@ -454,4 +522,6 @@ def _truncate_log(path: Path, episodes: int) -> None:
 def _json(data: dict[str, Any]) -> str:
     import json
 
-    return json.dumps(data, indent=2, default=lambda v: None if isinstance(v, float) and math.isnan(v) else str(v))
+    return json.dumps(
+        data, indent=2, default=lambda v: None if isinstance(v, float) and math.isnan(v) else str(v)
+    )

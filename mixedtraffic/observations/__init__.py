@@ -24,4 +24,17 @@ from mixedtraffic.observations.velocity_map import (
     signed_log_speed_map,
 )
 
-__all__ = ["CHANNELS", "KINEMATICS_FEATURES", "KinematicsObservation", "ObservationModel", "SPEED_MAPS", "VelocityMap", "env_config_for", "linear_speed_map", "observation_from_config", "policy_observation", "register_observation", "signed_log_speed_map"]
+__all__ = [
+    "CHANNELS",
+    "KINEMATICS_FEATURES",
+    "KinematicsObservation",
+    "ObservationModel",
+    "SPEED_MAPS",
+    "VelocityMap",
+    "env_config_for",
+    "linear_speed_map",
+    "observation_from_config",
+    "policy_observation",
+    "register_observation",
+    "signed_log_speed_map",
+]

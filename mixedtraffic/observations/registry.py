@@ -157,7 +157,8 @@ def observation_from_config(config: dict[str, Any] | ObservationModel) -> Observ
 
 
 def policy_observation(policy: Any) -> dict[str, Any] | None:
-    """The ``observation`` config a learned policy reads, or None (scripted policies read the scene).
+    """The ``observation`` config a learned policy reads, or None (scripted policies read the
+    scene).
 
     A :class:`~mixedtraffic.learning.SafeDQN` carries it as ``observation_config``; an adapter
     around a model (``.model``) answers for its model.
@@ -170,9 +171,11 @@ def policy_observation(policy: Any) -> dict[str, Any] | None:
 
 
 def env_config_for(policy: Any, config: dict[str, Any] | None = None) -> dict[str, Any]:
-    """``config`` with the observation ``policy`` reads, so that the env feeds it what it learned on.
+    """``config`` with the observation ``policy`` reads, so that the env feeds it what it learned
+    on.
 
-    :param policy: any policy; only a learned one (see :func:`policy_observation`) changes the config
+    :param policy: any policy; only a learned one (see :func:`policy_observation`) changes the
+        config
     :param config: env config overrides; its own ``observation`` is kept if it is of the same type
     :raises ValueError: if ``config`` asks for another observation type than the policy reads
     """
@@ -185,7 +188,8 @@ def env_config_for(policy: Any, config: dict[str, Any] | None = None) -> dict[st
         result["observation"] = needed
     elif not isinstance(given, dict) or given.get("type") != needed.get("type"):
         raise ValueError(
-            f"config observation={given!r}, but the policy reads observation type {needed.get('type')!r}; "
+            f"config observation={given!r}, but the policy reads observation type "
+            f"{needed.get('type')!r}; "
             "leave observation out (the policy's is used) or give one of that type"
         )
     return result

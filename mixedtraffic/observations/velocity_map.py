@@ -148,9 +148,10 @@ class VelocityMap:
         self.rows = max(1, round(2 * self.lateral / res))
         if self.rows * self.columns > MAX_PIXELS:
             raise ValueError(
-                f"resolution={res!r} gives {self.rows} x {self.columns} pixels per channel for an extent of "
-                f"{self.ahead + self.behind:g} x {2 * self.lateral:g} m; at most {MAX_PIXELS:,} are allowed "
-                "(a replay buffer holds 16,000 maps)"
+                f"resolution={res!r} gives {self.rows} x {self.columns} pixels per channel for an "
+                "extent of "
+                f"{self.ahead + self.behind:g} x {2 * self.lateral:g} m; at most {MAX_PIXELS:,} "
+                "are allowed (a replay buffer holds 16,000 maps)"
             )
         # pixel centres in the ego frame [m]
         self._dx = -self.behind + (np.arange(self.columns) + 0.5) * res

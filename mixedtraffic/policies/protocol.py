@@ -64,7 +64,8 @@ class Policy(Protocol):
 
 
 class ScenePolicy(Protocol):
-    """A scripted policy: ``policy(scene) -> actions`` (see :mod:`mixedtraffic.policies.scripted`)."""
+    """A scripted policy: ``policy(scene) -> actions`` (see
+    :mod:`mixedtraffic.policies.scripted`)."""
 
     def __call__(self, scene: Scene) -> Sequence[int]: ...
 
@@ -108,7 +109,11 @@ class PredictPolicy:
     def act(self, state: PolicyInput) -> Sequence[int]:
         masks = state.action_masks if self._takes_masks else None
         if self._q_network:  # Algorithm 3's test rule on one forward pass for all AVs
-            scores = state.safety_scores if state.safety_scores is not None else state.action_masks.astype(float)
+            scores = (
+                state.safety_scores
+                if state.safety_scores is not None
+                else state.action_masks.astype(float)
+            )
             return tuple(int(a) for a in select_action(self._q(state), state.action_masks, scores))
         if self._batched:  # one forward pass for all AVs
             return self._actions(np.stack(state.observations), masks)
@@ -131,7 +136,9 @@ class PredictPolicy:
             return self._actions(np.stack(state.observations))
         return tuple(self._action(observation) for observation in state.observations)
 
-    def _actions(self, observations: np.ndarray, masks: np.ndarray | None = None) -> tuple[int, ...]:
+    def _actions(
+        self, observations: np.ndarray, masks: np.ndarray | None = None
+    ) -> tuple[int, ...]:
         """All AVs' actions from one batched ``predict`` call."""
         kwargs: dict[str, Any] = {"deterministic": self.deterministic}
         if masks is not None:
@@ -157,14 +164,21 @@ class PredictPolicy:
 
     @cached_property
     def _q_network(self) -> bool:
-        """A greedy Q-network with the mask's test rule (SafeDQN: ``q_values`` and masked ``predict``)."""
+        """A greedy Q-network with the mask's test rule (SafeDQN: ``q_values`` and masked
+        ``predict``)."""
         has_q = callable(getattr(self.model, "q_values", None))
-        return self.deterministic and has_q and (self._takes_masks or not callable(getattr(self.model, "predict", None)))
+        return (
+            self.deterministic
+            and has_q
+            and (self._takes_masks or not callable(getattr(self.model, "predict", None)))
+        )
 
     @cached_property
     def _batched(self) -> bool:
         """Whether ``predict`` takes a batch (an SB3 model: its policy tells batches apart)."""
-        return callable(getattr(getattr(self.model, "policy", None), "is_vectorized_observation", None))
+        return callable(
+            getattr(getattr(self.model, "policy", None), "is_vectorized_observation", None)
+        )
 
     @cached_property
     def _takes_masks(self) -> bool:

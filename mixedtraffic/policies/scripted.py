@@ -46,7 +46,8 @@ __all__ = [
 
 
 def leader_gaps(scene: Scene) -> np.ndarray:
-    """Bumper-to-bumper gap [m] from each AV to the nearest vehicle ahead in its lane (inf if none)."""
+    """Bumper-to-bumper gap [m] from each AV to the nearest vehicle ahead in its lane (inf if
+    none)."""
     ego = scene.agents
     x = scene.position[:, 0]
     dx = x[None, :] - x[ego, None]  # (N, n)
@@ -163,7 +164,8 @@ class GapOpening:
       more than ``speed_band`` below, else IDLE. It
       drops back while the gap is short, keeps pace once it is open (an HV that pulls into a gap
       left too wide is the commonest way the gap is lost), and behind a mission car that waits
-      at the end of its lane it stops ``open_margin`` behind it, as far as its lowest set-point allows;
+      at the end of its lane it stops ``open_margin`` behind it, as far as its lowest set-point
+      allows;
     - the AVs ahead of it (``0 <= s < window``) clear the way: FASTER, except those that let it
       in behind them instead (SLOWER):
 
@@ -246,7 +248,13 @@ class GapOpening:
                         v_want = min(v_want, v_m)
                     v_want = min(max(v_want, 0.0), self.max_speed)
                     error = v_av[i] - v_want
-                    actions[i] = SLOWER if error > self.speed_band else FASTER if error < -self.speed_band else IDLE
+                    actions[i] = (
+                        SLOWER
+                        if error > self.speed_band
+                        else FASTER
+                        if error < -self.speed_band
+                        else IDLE
+                    )
         return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 
 
@@ -284,7 +292,9 @@ class Escorting:
                 # close the offset s in about `time_constant`: target speed v_m - s / τ
                 wanted = scene.speed[slot] - s[i] / self.time_constant
                 dv = scene.speed[scene.agents[i]] - wanted
-                actions[i] = SLOWER if dv > self.speed_band else FASTER if dv < -self.speed_band else IDLE
+                actions[i] = (
+                    SLOWER if dv > self.speed_band else FASTER if dv < -self.speed_band else IDLE
+                )
         gaps, speed = _gaps_and_speeds(scene)
         return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 

@@ -34,4 +34,27 @@ from mixedtraffic.rewards.terms import (
     recent_mission_credit,
 )
 
-__all__ = ["Cooperation", "Crash", "DEFAULT_MISSION_WEIGHT", "DEFAULT_PHI", "LANE_CHANGE_ACTIONS", "LaneChange", "MissionAccomplished", "MissionBonus", "RewardContext", "RewardTerm", "SVOReward", "Scaled", "Speed", "Sum", "Sympathy", "VehicleMetric", "default_ego_utility", "default_reward", "default_social", "default_vehicle_utility", "recent_mission_credit", "social_sum"]
+__all__ = [
+    "Cooperation",
+    "Crash",
+    "DEFAULT_MISSION_WEIGHT",
+    "DEFAULT_PHI",
+    "LANE_CHANGE_ACTIONS",
+    "LaneChange",
+    "MissionAccomplished",
+    "MissionBonus",
+    "RewardContext",
+    "RewardTerm",
+    "SVOReward",
+    "Scaled",
+    "Speed",
+    "Sum",
+    "Sympathy",
+    "VehicleMetric",
+    "default_ego_utility",
+    "default_reward",
+    "default_social",
+    "default_vehicle_utility",
+    "recent_mission_credit",
+    "social_sum",
+]

@@ -25,7 +25,8 @@ sum therefore credits the mission vehicle's *AV follower* (``credit="follower"``
 mission vehicle in the lane it entered or the lane it left, the one that held the traffic back;
 it earns ``w`` (μ = 0) wherever it is within 100 m. It reads only ``ctx.scene`` and
 ``ctx.previous_scene``, which the env already passes: nothing new is needed from the env.
-The defaults (w = 200, μ = 0, follower credit, sympathy and cooperation averaged) were chosen by the discounted
+The defaults (w = 200, μ = 0, follower credit, sympathy and cooperation averaged) were chosen by the
+discounted
 returns of scripted AVs; see :data:`DEFAULT_MISSION_WEIGHT`.
 
 With ``average=True`` the two utility terms divide by the number of vehicles they sum over
@@ -324,7 +325,8 @@ follower earns w once, on the step the mission is accomplished).
 
 Chosen by the mean discounted (γ = 0.95) return per AV of scripted AVs before any learning
 (default mask, moderate mission driver, 50 seeded episodes per cell; ``python
-benchmarks/cooperation.py`` prints the same returns). At φ = 45°, aggressive HVs, merge: GapOpening 20.7 [19.4,
+benchmarks/cooperation.py`` prints the same returns). At φ = 45°, aggressive HVs, merge: GapOpening
+20.7 [19.4,
 21.9], Yielding 15.9 [13.4, 18.4] against Escorting 10.1 [7.3, 12.9], DrivingFast 8.2 [6.1,
 10.4], Blocking 6.3 [6.3, 6.3]; exit: GapOpening 22.9, Yielding 19.7 against 6.1, 3.8, 5.3. At
 φ = 0 the order reverses (merge: Blocking 7.05, DrivingFast 4.85, Escorting 2.82 against

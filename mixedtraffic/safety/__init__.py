@@ -30,5 +30,19 @@ from mixedtraffic.safety.selection import (
 )
 from mixedtraffic.safety.wrapper import SafeActions
 
-__all__ = ["FASTER", "IDLE", "Intervention", "LANE_LEFT", "LANE_RIGHT", "OTHERS", "REPLACEMENT_ORDER", "SLOWER", "SafeActions", "SafetyAssessment", "SafetyMask", "replace_unsafe",
-           "select_action", "ttc_scores"]
+__all__ = [
+    "FASTER",
+    "IDLE",
+    "Intervention",
+    "LANE_LEFT",
+    "LANE_RIGHT",
+    "OTHERS",
+    "REPLACEMENT_ORDER",
+    "SLOWER",
+    "SafeActions",
+    "SafetyAssessment",
+    "SafetyMask",
+    "replace_unsafe",
+    "select_action",
+    "ttc_scores",
+]

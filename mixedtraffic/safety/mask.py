@@ -163,13 +163,16 @@ class SafetyMask:
         for key in ("threshold", "horizon", "step", "speed_time_constant", "lateral_time_constant"):
             value = getattr(self, key)
             allowed = ">= 0" if key == "threshold" else "> 0"
-            if not is_finite_number(value) or not (value >= 0 and (key == "threshold" or value > 0)):
+            if not is_finite_number(value) or not (
+                value >= 0 and (key == "threshold" or value > 0)
+            ):
                 raise ValueError(f"{key}={value!r} must be a finite number {allowed} [s]")
         if self.step > self.horizon:
             raise ValueError(f"step={self.step!r} must not exceed horizon={self.horizon!r} [s]")
         if self.horizon > MAX_HORIZON or self.horizon / self.step > MAX_PLANNING_STEPS:
             raise ValueError(
-                f"horizon={self.horizon!r} and step={self.step!r} must give at most {MAX_PLANNING_STEPS} "
+                f"horizon={self.horizon!r} and step={self.step!r} must give at most "
+                f"{MAX_PLANNING_STEPS} "
                 f"planning steps over at most {MAX_HORIZON:g} s (memory and time grow with both)"
             )
         increasing_speeds("target_speeds", self.target_speeds)
@@ -179,10 +182,14 @@ class SafetyMask:
             )
         if not is_finite_number(self.look_ahead) or not self.look_ahead >= 0:
             raise ValueError(f"look_ahead={self.look_ahead!r} must be a finite number >= 0 [s]")
-        if self.look_ahead > MAX_HORIZON or (self.look_ahead + self.horizon) / self.step > MAX_PLANNING_STEPS:
+        if (
+            self.look_ahead > MAX_HORIZON
+            or (self.look_ahead + self.horizon) / self.step > MAX_PLANNING_STEPS
+        ):
             raise ValueError(
                 f"look_ahead={self.look_ahead!r} and horizon={self.horizon!r} must give at most "
-                f"{MAX_PLANNING_STEPS} planning steps of step={self.step!r} over at most {MAX_HORIZON:g} s"
+                f"{MAX_PLANNING_STEPS} planning steps of step={self.step!r} over at most "
+                f"{MAX_HORIZON:g} s"
             )
         if not is_finite_number(self.follower_delay) or not self.follower_delay >= 0:
             raise ValueError(
@@ -220,10 +227,14 @@ class SafetyMask:
         lateral = _lateral_coordinate(scene, lane_width)  # (n,) [m]
         new_lane = self._action_lanes(scene, ego)  # (N, 5) target lane slot per action
         ego_x, ego_v, ego_y = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t)
-        scores = self._plan_scores(scene, ego, lateral, new_lane, ego_x, ego_v, ego_y, t, lane_width)
+        scores = self._plan_scores(
+            scene, ego, lateral, new_lane, ego_x, ego_v, ego_y, t, lane_width
+        )
         scores[self._alongside(scene, ego, new_lane)] = 0.0
         if self.look_ahead > 0:  # no dead ends: some action must stay safe at the next decision
-            scores = np.minimum(scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width))
+            scores = np.minimum(
+                scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width)
+            )
         mask = scores >= self.threshold
         mask[scene.crashed[ego]] = True  # a crashed AV's action changes nothing
         return SafetyAssessment(scores=scores, mask=mask, threshold=self.threshold)
@@ -245,11 +256,18 @@ class SafetyMask:
         every vehicle's :func:`_lateral_coordinate`)."""
         oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
         if self.compiled and self.others != "idm":
-            return self._compiled_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+            return self._compiled_scores(
+                scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width
+            )
         return self._scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
 
     def _next_decision_scores(
-        self, scene: Scene, ego: np.ndarray, lateral: np.ndarray, new_lane: np.ndarray, lane_width: float
+        self,
+        scene: Scene,
+        ego: np.ndarray,
+        lateral: np.ndarray,
+        new_lane: np.ndarray,
+        lane_width: float,
     ) -> np.ndarray:
         """(N, 5) the dead-end rule: for each action a, the best score of the next decision.
 
@@ -273,8 +291,12 @@ class SafetyMask:
         keeps = lane_a == current
         last_slot = scene.road.lanes_count if scene.road is not None else int(scene.lane.max()) + 1
         lanes_b = np.repeat(lane_a[:, :, None], ACTIONS_COUNT, axis=2)  # (N, a, b)
-        left_ok = ((keeps & scene.can_change_left[ego][:, None]) | (lane_a > current)) & (lane_a - 1 >= 0)
-        right_ok = ((keeps & scene.can_change_right[ego][:, None]) | (lane_a < current)) & (lane_a + 1 <= last_slot)
+        left_ok = ((keeps & scene.can_change_left[ego][:, None]) | (lane_a > current)) & (
+            lane_a - 1 >= 0
+        )
+        right_ok = ((keeps & scene.can_change_right[ego][:, None]) | (lane_a < current)) & (
+            lane_a + 1 <= last_slot
+        )
         lanes_b[:, :, LANE_LEFT] = np.where(left_ok, lane_a - 1, lane_a)
         lanes_b[:, :, LANE_RIGHT] = np.where(right_ok, lane_a + 1, lane_a)
         # the second part of each path, from the predicted state at the decision
@@ -282,12 +304,16 @@ class SafetyMask:
         x2, v2 = self._speed_response(  # (N, a, b, K)
             x1[:, :, -1][:, :, None, None], v_next[:, :, None, None], v_target[..., None], t2
         )
-        y2 = _first_order(y1[:, :, -1][:, :, None], lanes_b * lane_width, t2, self.lateral_time_constant)
+        y2 = _first_order(
+            y1[:, :, -1][:, :, None], lanes_b * lane_width, t2, self.lateral_time_constant
+        )
         plans = ACTIONS_COUNT * ACTIONS_COUNT
         steps = first + t2.size
 
         def joined(part1: np.ndarray, part2: np.ndarray) -> np.ndarray:
-            head = np.broadcast_to(part1[:, :, None, :], (n_agents, ACTIONS_COUNT, ACTIONS_COUNT, first))
+            head = np.broadcast_to(
+                part1[:, :, None, :], (n_agents, ACTIONS_COUNT, ACTIONS_COUNT, first)
+            )
             return np.concatenate([head, part2], axis=3).reshape(n_agents, plans, steps)
 
         t = np.concatenate([t1, t1[-1] + t2])
@@ -352,7 +378,8 @@ class SafetyMask:
         t: np.ndarray,
         lane_width: float,
     ) -> np.ndarray:
-        """:meth:`_scores` for "reactive" and "constant", by :func:`~mixedtraffic.safety.kernel.ttc_scores`."""
+        """:meth:`_scores` for "reactive" and "constant", by
+        :func:`~mixedtraffic.safety.kernel.ttc_scores`."""
         x_c, v_c = _predict_constant(scene, t)
         if self.others == "reactive":
             follower = self._followers(scene, ego, new_lane)
@@ -429,7 +456,8 @@ class SafetyMask:
         target_y: np.ndarray,
         t: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Predicted x [m], speed [m/s] and lateral y [m] of each AV under each action: (N, 5, K)."""
+        """Predicted x [m], speed [m/s] and lateral y [m] of each AV under each action: (N, 5,
+        K)."""
         v0 = scene.speed[ego][:, None, None]
         v_target = self._action_speeds(scene, ego)[:, :, None]
         x, speed = self._speed_response(scene.position[ego, 0][:, None, None], v0, v_target, t)
@@ -486,11 +514,14 @@ class SafetyMask:
         return np.where(follower[..., None], xs, x_c), np.where(follower[..., None], vs, v_c)
 
     def _followers(self, scene: Scene, ego: np.ndarray, new_lane: np.ndarray) -> np.ndarray:
-        """(N, 5, n) whether vehicle j brakes for AV i under action a (see :meth:`_predict_reactive`)."""
+        """(N, 5, n) whether vehicle j brakes for AV i under action a (see
+        :meth:`_predict_reactive`)."""
         lane = scene.target_lane[ego].astype(int)  # (N,)
         keeps = new_lane == lane[:, None]  # (N, 5)
         behind = scene.position[None, :, 0] < scene.position[ego, 0][:, None]  # (N, n)
-        same_lane = (scene.lane[None, :] == lane[:, None]) | (scene.target_lane[None, :] == lane[:, None])
+        same_lane = (scene.lane[None, :] == lane[:, None]) | (
+            scene.target_lane[None, :] == lane[:, None]
+        )
         human = (scene.kind != AV) & ~scene.crashed  # (n,)
         follower: np.ndarray = keeps[:, :, None] & (behind & same_lane & human[None, :])[:, None, :]
         return follower
@@ -557,7 +588,8 @@ def _lateral_coordinate(scene: Scene, lane_width: float) -> np.ndarray:
 
 
 def _first_order(y0: np.ndarray, y_target: np.ndarray, t: np.ndarray, tau: float) -> np.ndarray:
-    """First-order response ``y_T + (y_0 - y_T) exp(-t / τ)``, broadcast with t on a new last axis."""
+    """First-order response ``y_T + (y_0 - y_T) exp(-t / τ)``, broadcast with t on a new last
+    axis."""
     y0, y_target = np.broadcast_arrays(np.asarray(y0, float), np.asarray(y_target, float))
     return y_target[..., None] + (y0 - y_target)[..., None] * np.exp(-t / tau)
 

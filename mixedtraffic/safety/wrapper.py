@@ -3,7 +3,8 @@
 Before each step the wrapper reads the env's scene (``env.unwrapped.scene()``), scores every
 agent's meta-actions with a :class:`~mixedtraffic.safety.SafetyMask` (minimum predicted
 time-to-collision, ``TTC = gap / closing speed``), and replaces each unsafe action
-(:func:`~mixedtraffic.safety.selection.replace_unsafe`, the rule for actions without Q-values). What it replaced is returned in ``info["safety_interventions"]``.
+(:func:`~mixedtraffic.safety.selection.replace_unsafe`, the rule for actions without Q-values). What
+it replaced is returned in ``info["safety_interventions"]``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Exact speed-ups of highway-env's frame loop, behind the env's ``fast`` switch.
 
-- :mod:`~mixedtraffic.sim.fast_road`: :class:`FastRoad`, the frame loop over structure-of-arrays state;
+- :mod:`~mixedtraffic.sim.fast_road`: :class:`FastRoad`, the frame loop over structure-of-arrays
+  state;
 - :mod:`~mixedtraffic.sim.kernels`: the compiled kernels (numba, cached on disk);
 - :mod:`~mixedtraffic.sim.lanes`, :mod:`~mixedtraffic.sim.frame`: lane projections and the
   neighbour index;
@@ -23,4 +24,12 @@ from mixedtraffic.sim.fast_road import (
     reachable_side_lanes,
 )
 
-__all__ = ["FAST_CLASSES", "FastAutonomousVehicle", "FastHumanDriver", "FastMissionDriver", "FastRoad", "LaneTable", "reachable_side_lanes"]
+__all__ = [
+    "FAST_CLASSES",
+    "FastAutonomousVehicle",
+    "FastHumanDriver",
+    "FastMissionDriver",
+    "FastRoad",
+    "LaneTable",
+    "reachable_side_lanes",
+]

@@ -42,7 +42,8 @@ def polygons_intersecting(
     dt: float,
     motion: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> list[tuple[bool, bool, np.ndarray | None]]:
-    """``vehicle._is_colliding(other, dt)``'s polygon test for the pairs (first, second) of ``everyone``.
+    """``vehicle._is_colliding(other, dt)``'s polygon test for the pairs (first, second) of
+    ``everyone``.
 
     highway_env.utils.are_polygons_intersecting on each object's polygon displaced by
     ``velocity * dt``, with the same float operations in the same order: for each pair, whether
@@ -76,5 +77,11 @@ def polygons_intersecting(
     for i, j in zip(first_list, second_list, strict=True):
         rvx, rvy = displacement[i][0] - displacement[j][0], displacement[i][1] - displacement[j][1]
         intersecting, will_intersect, tx, ty = separating_axes(corners[i], corners[j], rvx, rvy)
-        results.append((bool(intersecting), bool(will_intersect), np.array([tx, ty]) if will_intersect else None))
+        results.append(
+            (
+                bool(intersecting),
+                bool(will_intersect),
+                np.array([tx, ty]) if will_intersect else None,
+            )
+        )
     return results

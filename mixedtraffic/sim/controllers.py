@@ -73,5 +73,7 @@ def vehicle_params(vehicles: list[Any], is_idm: np.ndarray) -> dict[str, Any]:
         "idm_list": np.flatnonzero(is_idm).tolist(),
         "idm_vehicles": [v for v, idm in zip(vehicles, is_idm.tolist(), strict=True) if idm],
         "constants": constants,
-        "size": np.array([[float(v.diagonal), v.LENGTH / 2, v.WIDTH / 2] for v in vehicles]).reshape(-1, 3),
+        "size": np.array(
+            [[float(v.diagonal), v.LENGTH / 2, v.WIDTH / 2] for v in vehicles]
+        ).reshape(-1, 3),
     }

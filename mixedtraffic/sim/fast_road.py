@@ -73,16 +73,29 @@ __all__ = [
 ]
 
 
-_TARGET_LANE_INDEX, _LANE_INDEX, _LANE = attrgetter("target_lane_index"), attrgetter("lane_index"), attrgetter("lane")
-_SPEED, _TARGET_SPEED, _CRASHED = attrgetter("speed"), attrgetter("target_speed"), attrgetter("crashed")
-_HEADING, _LANE_CHANGE = attrgetter("heading"), attrgetter("enable_lane_change", "timer", "LANE_CHANGE_DELAY")
+_TARGET_LANE_INDEX, _LANE_INDEX, _LANE = (
+    attrgetter("target_lane_index"),
+    attrgetter("lane_index"),
+    attrgetter("lane"),
+)
+_SPEED, _TARGET_SPEED, _CRASHED = (
+    attrgetter("speed"),
+    attrgetter("target_speed"),
+    attrgetter("crashed"),
+)
+_HEADING, _LANE_CHANGE = (
+    attrgetter("heading"),
+    attrgetter("enable_lane_change", "timer", "LANE_CHANGE_DELAY"),
+)
 
 
 class FastRoad(MixedRoad):
-    """:class:`~mixedtraffic.traffic.road.MixedRoad` with the frame loop batched over arrays (see the module docstring)."""
+    """:class:`~mixedtraffic.traffic.road.MixedRoad` with the frame loop batched over arrays (see
+    the module docstring)."""
 
     batches_frames = True
-    """Tells the fast vehicle classes (:mod:`~mixedtraffic.sim.vehicles`) that this road batches their frame."""
+    """Tells the fast vehicle classes (:mod:`~mixedtraffic.sim.vehicles`) that this road batches
+    their frame."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -110,18 +123,24 @@ class FastRoad(MixedRoad):
 
     def lane_table(self) -> LaneTable:
         """The network's :class:`LaneTable` (rebuilt if lanes were added)."""
-        total = sum(len(lanes) for to_dict in self.network.graph.values() for lanes in to_dict.values())
+        total = sum(
+            len(lanes) for to_dict in self.network.graph.values() for lanes in to_dict.values()
+        )
         if self._table is None or self._table.lane_count != total:
             self._table = LaneTable(self.network)
             self._frame = None
         return self._table
 
     def invalidate_params(self) -> None:
-        """Forget the vehicles' IDM/MOBIL constants: a vehicle's behaviour changed (its ``set_behaviour``)."""
+        """Forget the vehicles' IDM/MOBIL constants: a vehicle's behaviour changed (its
+        ``set_behaviour``)."""
         self._params_key = None
 
-    def _setup(self) -> tuple[LaneTable, dict[str, Any], tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
-        """The lane table, the vehicles' constants and the lane lines; None if the frame falls back."""
+    def _setup(
+        self,
+    ) -> tuple[LaneTable, dict[str, Any], tuple[np.ndarray, np.ndarray, np.ndarray]] | None:
+        """The lane table, the vehicles' constants and the lane lines; None if the frame falls
+        back."""
         if self.record_history or self.neighbour_vehicles_connected_lanes:
             return None
         key = self._params_key  # the vehicles themselves (not ids, which can be reused)
@@ -139,20 +158,28 @@ class FastRoad(MixedRoad):
 
     def _frame_at(self, table: LaneTable, points: np.ndarray) -> _Frame:
         frame = self._frame
-        if frame is None or frame.points.shape != points.shape or frame.points.tobytes() != points.tobytes():
+        if (
+            frame is None
+            or frame.points.shape != points.shape
+            or frame.points.tobytes() != points.tobytes()
+        ):
             frame = self._frame = _Frame.at(table, points, self._members(), self._line_ids(table))
         return frame
 
     def _line_ids(self, table: LaneTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The lane lines of :meth:`MixedRoad.lines` as :func:`~mixedtraffic.sim.kernels.lane_index` reads them.
+        """The lane lines of :meth:`MixedRoad.lines` as :func:`~mixedtraffic.sim.kernels.lane_index`
+        reads them.
 
         Each lane's line (-1: none, highway-env's search), the lines' lane ids concatenated, and
         their bounds in it.
         """
-        key = (table, self.neighbour_search, self.neighbour_vehicles_connected_lanes)  # new table: lanes added
+        # new table: lanes added
+        key = (table, self.neighbour_search, self.neighbour_vehicles_connected_lanes)
         if self._lines_ids is None or self._lines_ids[0] != key:
             lines = self.lines()
-            groups = sorted({tuple(table.id_of[index] for index in members) for members in lines.values()})
+            groups = sorted(
+                {tuple(table.id_of[index] for index in members) for members in lines.values()}
+            )
             line_of = np.full(len(table.lanes), -1, dtype=np.int64)
             for g, group in enumerate(groups):
                 line_of[list(group)] = g
@@ -166,12 +193,15 @@ class FastRoad(MixedRoad):
         n, objects = len(self.vehicles), self.objects
         key = self._members_key
         if key is None or key[0] != n or key[1] != objects:
-            self._members_mask = np.array([True] * n + [not isinstance(o, Landmark) for o in objects], dtype=bool)
+            self._members_mask = np.array(
+                [True] * n + [not isinstance(o, Landmark) for o in objects], dtype=bool
+            )
             self._members_key = (n, list(objects))
         return self._members_mask
 
     def _same_headings(self, headings: list[Any], object_headings: list[Any]) -> bool:
-        """Whether the vehicles still hold ``headings`` (the very objects) and the objects theirs."""
+        """Whether the vehicles still hold ``headings`` (the very objects) and the objects
+        theirs."""
         vehicles, objects = self.vehicles, self.objects
         if len(vehicles) != len(headings) or len(objects) != len(object_headings):
             return False
@@ -184,7 +214,8 @@ class FastRoad(MixedRoad):
         """The positions [m] of the vehicles then the objects, (m, 2)."""
         vehicles, objects = self.vehicles, self.objects
         moved = self._moved
-        if moved is not None:  # the vehicles still hold the rows of the last step's array: it is theirs
+        # the vehicles still hold the rows of the last step's array: it is theirs
+        if moved is not None:
             points, rows = moved
             if len(rows) == len(vehicles) and points.shape[0] == len(vehicles) + len(objects):
                 for v, row in zip(vehicles, rows, strict=True):
@@ -226,9 +257,16 @@ class FastRoad(MixedRoad):
         motion = self._motion()
         kernel = (frame.s, table.geometry, params["constants"], lanes, motion, *frame.index)
         self._act_state = _ActState(
-            self._index, n, motion[2].tolist(), motion[3].tolist(), table.id_of_lane, table.id_of, table.lanes, frame,
+            self._index,
+            n,
+            motion[2].tolist(),
+            motion[3].tolist(),
+            table.id_of_lane,
+            table.id_of,
+            table.lanes,
+            frame,
             kernel,
-        )  # fmt: skip
+        )
         decided = self._decide(params, current, target_list, crashed_list, past_end)
         try:
             for k in decided:  # only a vehicle's own decisions change its target lane
@@ -306,7 +344,9 @@ class FastRoad(MixedRoad):
         change policy. Returns the vehicles that decided (in order, with repeats)."""
         vehicles = self.vehicles
         # only a vehicle's own decisions change these of its attributes
-        lane_change = zip(params["idm_list"], map(_LANE_CHANGE, params["idm_vehicles"]), strict=True)
+        lane_change = zip(
+            params["idm_list"], map(_LANE_CHANGE, params["idm_vehicles"]), strict=True
+        )
         due = {
             k
             for k, (enabled, timer, delay) in lane_change
@@ -339,7 +379,8 @@ class FastRoad(MixedRoad):
         return decided
 
     def frame_lane_distance(self, vehicle: Any, other: Any, lane: Any) -> float | None:
-        """``vehicle.lane_distance_to(other, lane)`` [m] from the frame's projection (during ``act``)."""
+        """``vehicle.lane_distance_to(other, lane)`` [m] from the frame's projection (during
+        ``act``)."""
         frame, table = self._frame, self._table
         if not self._acting or frame is None or table is None:
             return None
@@ -376,7 +417,17 @@ class FastRoad(MixedRoad):
         vehicles = self.vehicles
         n = len(vehicles)
         if pending is not None and pending[0] == vehicles:  # right after our act: its arrays hold
-            _, steering, acceleration, position, speed, heading, crashed, target, (table, params, lines) = pending
+            (
+                _,
+                steering,
+                acceleration,
+                position,
+                speed,
+                heading,
+                crashed,
+                target,
+                (table, params, lines),
+            ) = pending
         else:
             setup = self._setup()
             if setup is None:
@@ -390,7 +441,9 @@ class FastRoad(MixedRoad):
             position = np.array([v.position for v in vehicles], dtype=float).reshape(n, 2)
             crashed = np.array([v.crashed for v in vehicles], dtype=bool)
             try:
-                target = np.array([table.id_of[v.target_lane_index] for v in vehicles], dtype=np.int64)
+                target = np.array(
+                    [table.id_of[v.target_lane_index] for v in vehicles], dtype=np.int64
+                )
             except KeyError:
                 target = np.zeros(n, dtype=np.int64)  # the next act will not read its after_end
         objects = self.objects
@@ -398,7 +451,9 @@ class FastRoad(MixedRoad):
         for k in [k for k, v in enumerate(vehicles) if v.impact is not None]:
             impact[k] = vehicles[k].impact
             vehicles[k].crashed, vehicles[k].impact = True, None
-        object_states = np.array([[*o.position, o.heading, o.speed] for o in objects], dtype=float).reshape(-1, 4)
+        object_states = np.array(
+            [[*o.position, o.heading, o.speed] for o in objects], dtype=float
+        ).reshape(-1, 4)
         line_of, line_lanes, line_bounds = lines
         # Vehicle.step (clip_actions, steering and acceleration clipped in place; the bicycle
         # model; on_state_update's closest lane) from the frame the next act reuses, and the
@@ -439,31 +494,52 @@ class FastRoad(MixedRoad):
             lanes_array.tolist(),
             strict=True,
         )
-        for vehicle, is_idm, vehicle_position, vehicle_heading, vehicle_speed, steer, accelerate, lane in rows:
+        for (
+            vehicle,
+            is_idm,
+            vehicle_position,
+            vehicle_heading,
+            vehicle_speed,
+            steer,
+            accelerate,
+            lane,
+        ) in rows:
             if is_idm:
                 vehicle.timer += dt
-            vehicle.position = vehicle_position  # a row of this step's own array (the frame holds a copy)
+            # a row of this step's own array (the frame holds a copy)
+            vehicle.position = vehicle_position
             vehicle.heading = vehicle_heading
             vehicle.speed = vehicle_speed
             vehicle.action = {"steering": steer, "acceleration": accelerate}
             vehicle.lane_index = indices[lane]
             vehicle.lane = lane_objects[lane]
-        # the next act reads these headings (and their cos and sin) while the vehicles and objects hold them
+        # the next act reads these headings (and their cos and sin) while the vehicles and objects
+        # hold them
         self._headings = (headings, [o.heading for o in objects], motion)
         if first.size:
             self._collisions(frame.points, motion, first, second, dt)
 
     def _sizes(self, params: dict[str, Any]) -> np.ndarray:
-        """The diagonals, half lengths and half widths [m] of the vehicles then the objects, (3, m)."""
+        """The diagonals, half lengths and half widths [m] of the vehicles then the objects, (3,
+        m)."""
         key = (params["size"], list(self.objects))
         if self._size_key is None or self._size_key[0] is not key[0] or self._size_key[1] != key[1]:
             size = key[0]
             if self.objects:
-                size = np.concatenate([size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in self.objects]])
+                size = np.concatenate(
+                    [size, [[o.diagonal, o.LENGTH / 2, o.WIDTH / 2] for o in self.objects]]
+                )
             self._size_key, self._size = key, size.T.copy()
         return self._size
 
-    def _collisions(self, points: np.ndarray, motion: np.ndarray, first: np.ndarray, second: np.ndarray, dt: float) -> None:
+    def _collisions(
+        self,
+        points: np.ndarray,
+        motion: np.ndarray,
+        first: np.ndarray,
+        second: np.ndarray,
+        dt: float,
+    ) -> None:
         """Road.step's pairwise collision checks on the pairs (first, second) the pre-filter leaves.
 
         :param points: (m, 2) positions [m] of the vehicles then the objects
@@ -471,13 +547,17 @@ class FastRoad(MixedRoad):
         """
         vehicles, objects = self.vehicles, self.objects
         everyone = [*vehicles, *objects]
-        results = polygons_intersecting(everyone, first, second, dt, (points, motion[2], motion[3], motion[0], self._size))
-        touching = [k for k, (now, soon, _) in enumerate(results) if now or soon]  # others: nothing happens
+        results = polygons_intersecting(
+            everyone, first, second, dt, (points, motion[2], motion[3], motion[0], self._size)
+        )
+        # others: nothing happens
+        touching = [k for k, (now, soon, _) in enumerate(results) if now or soon]
         if not touching:
             return
         first_list, second_list = first.tolist(), second.tolist()
         self._collision_results = {
-            (id(everyone[first_list[k]]), id(everyone[second_list[k]])): results[k] for k in touching
+            (id(everyone[first_list[k]]), id(everyone[second_list[k]])): results[k]
+            for k in touching
         }
         try:
             for k in touching:
@@ -492,7 +572,9 @@ FAST_CLASSES = SimulationClasses(
 """The classes a scenario builds with ``fast=True``."""
 
 
-def reachable_side_lanes(road: Road, restricted: set[LaneIndex]) -> tuple[np.ndarray, np.ndarray] | None:
+def reachable_side_lanes(
+    road: Road, restricted: set[LaneIndex]
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Whether each vehicle's left and right lanes exist and are reachable (None if not FastRoad).
 
     Same test as ``lane.is_reachable_from(position)`` on the side lanes; a right lane in
@@ -515,7 +597,11 @@ def reachable_side_lanes(road: Road, restricted: set[LaneIndex]) -> tuple[np.nda
     def reachable(side: np.ndarray) -> np.ndarray:
         lane = np.where(side >= 0, side, 0)
         s, r = frame.s[lane, columns], frame.r[lane, columns]
-        ok = (np.abs(r) <= 2 * table.width[lane]) & (s >= 0) & (s < table.length[lane] + table.vehicle_length[lane])
+        ok = (
+            (np.abs(r) <= 2 * table.width[lane])
+            & (s >= 0)
+            & (s < table.length[lane] + table.vehicle_length[lane])
+        )
         return (side >= 0) & ~table.forbidden[lane] & ok
 
     left, right = reachable(table.left[current]), reachable(table.right[current])

@@ -8,7 +8,8 @@ front or rear neighbour is a binary search; both come from the compiled kernels 
 made on first use). :class:`_ActState` is what the vehicles' own decisions read from that frame
 while :class:`~mixedtraffic.sim.fast_road.FastRoad` acts.
 
-With lane lines (:mod:`mixedtraffic.traffic.road`), a lane's index holds every vehicle that is on any
+With lane lines (:mod:`mixedtraffic.traffic.road`), a lane's index holds every vehicle that is on
+any
 segment of its line, each at its coordinate on that lane, as ``MixedRoad.neighbour_vehicles``
 searches.
 """
@@ -36,7 +37,16 @@ class _ActState(NamedTuple):
     lane_of_index: dict[LaneIndex, int]  # lane index -> lane id
     frame_lanes: list[Any]  # lane id -> lane
     frame: _Frame
-    kernel: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    kernel: tuple[
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+        np.ndarray,
+    ]
     """s, geometry, constants, lanes, motion and the lane index, as kernels.mobil reads them"""
 
 
@@ -44,7 +54,11 @@ class _Frame:
     """The projection of all vehicles and objects at one set of positions, and its lane index."""
 
     def __init__(
-        self, points: np.ndarray, s: np.ndarray, r: np.ndarray, index: tuple[np.ndarray, np.ndarray, np.ndarray]
+        self,
+        points: np.ndarray,
+        s: np.ndarray,
+        r: np.ndarray,
+        index: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> None:
         """
         :param points: (m, 2) the positions [m] (the frame keeps a copy)
@@ -58,7 +72,11 @@ class _Frame:
 
     @classmethod
     def at(
-        cls, table: LaneTable, points: np.ndarray, members: np.ndarray, lines: tuple[np.ndarray, np.ndarray, np.ndarray]
+        cls,
+        table: LaneTable,
+        points: np.ndarray,
+        members: np.ndarray,
+        lines: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> _Frame:
         """The frame of ``points``.
 
@@ -78,7 +96,8 @@ class _Frame:
         return self._lists
 
     def neighbours(self, lane: int, s: float, ego: int) -> tuple[int, int]:
-        """Front and rear (column indices, -1 if none) of a point at ``s`` on ``lane``, as Road.neighbour_vehicles.
+        """Front and rear (column indices, -1 if none) of a point at ``s`` on ``lane``, as
+        Road.neighbour_vehicles.
 
         Front: the member with the smallest s' >= s (ties: the later vehicle), other than the
         ego; rear: the one with the largest s' < s.

@@ -104,8 +104,10 @@ VEHICLE_COLUMNS = (
     "min_acc_gain",  # [m/s²] MOBIL LANE_CHANGE_MIN_ACC_GAIN
     "max_braking_imposed",  # [m/s²] MOBIL LANE_CHANGE_MAX_BRAKING_IMPOSED
     "object_gap",  # [m] OBJECT_GAP: extra standstill gap behind a road object (a lane's end)
-    "turn_in",  # TURN_IN: 1 = while changing lane, an object ahead in the current lane is not followed
-    "gap_check",  # GAP_CHECK: 1 = MOBIL needs centre distances above distance_wanted to both new neighbours
+    # TURN_IN: 1 = while changing lane, an object ahead in the current lane is not followed
+    "turn_in",
+    # GAP_CHECK: 1 = MOBIL needs centre distances above distance_wanted to both new neighbours
+    "gap_check",
 )
 """The columns of a vehicle constants row, in order."""
 
@@ -187,7 +189,9 @@ def project(points: np.ndarray, geometry: np.ndarray) -> tuple[np.ndarray, np.nd
                 longitudinal = dx * row[_DIRECTION_X] + dy * row[_DIRECTION_Y]
                 lateral = dx * row[_LATERAL_X] + dy * row[_LATERAL_Y]
                 if kind == _SINE:
-                    lateral = lateral - row[_AMPLITUDE] * math.sin(row[_PULSATION] * longitudinal + row[_PHASE])
+                    lateral = lateral - row[_AMPLITUDE] * math.sin(
+                        row[_PULSATION] * longitudinal + row[_PHASE]
+                    )
                 s[lane, k] = longitudinal
                 r[lane, k] = lateral
     return s, r
@@ -203,7 +207,8 @@ def lane_index(
     line_bounds: np.ndarray,
     members: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per lane, the columns on it sorted by s (ties: the later column first), as highway-env searches.
+    """Per lane, the columns on it sorted by s (ties: the later column first), as highway-env
+    searches.
 
     A column is on a lane if ``|r| <= on_lateral`` and ``on_low <= s < on_high``; on a lane of a
     lane line, if it is on any lane of that line.
@@ -221,7 +226,9 @@ def lane_index(
         row = geometry[lane]
         for k in range(m):
             on[lane, k] = members[k] and (
-                abs(r[lane, k]) <= row[_ON_LATERAL] and s[lane, k] >= row[_ON_LOW] and s[lane, k] < row[_ON_HIGH]
+                abs(r[lane, k]) <= row[_ON_LATERAL]
+                and s[lane, k] >= row[_ON_LOW]
+                and s[lane, k] < row[_ON_HIGH]
             )
     lines = line_bounds.shape[0] - 1
     on_line = np.zeros((max(lines, 0), m), dtype=np.bool_)
@@ -255,8 +262,11 @@ def lane_index(
 
 
 @_jit
-def _front(bounds: np.ndarray, keys: np.ndarray, who: np.ndarray, lane: int, s: float, ego: int) -> int:
-    """The front neighbour (column, -1 if none) of ``ego`` at ``s`` on ``lane``, as Road.neighbour_vehicles."""
+def _front(
+    bounds: np.ndarray, keys: np.ndarray, who: np.ndarray, lane: int, s: float, ego: int
+) -> int:
+    """The front neighbour (column, -1 if none) of ``ego`` at ``s`` on ``lane``, as
+    Road.neighbour_vehicles."""
     lo, hi = bounds[lane], bounds[lane + 1]
     while lo < hi:  # bisect_left
         mid = (lo + hi) // 2
@@ -272,7 +282,8 @@ def _front(bounds: np.ndarray, keys: np.ndarray, who: np.ndarray, lane: int, s: 
 
 @_jit
 def after_end(s: np.ndarray, geometry: np.ndarray, lane: np.ndarray) -> np.ndarray:
-    """The columns k past the end of ``lane[k]`` (``lane.after_end``: s > length - VEHICLE_LENGTH / 2)."""
+    """The columns k past the end of ``lane[k]`` (``lane.after_end``: s > length - VEHICLE_LENGTH /
+    2)."""
     past = np.empty(lane.shape[0], dtype=np.int64)
     count = 0
     for k in range(lane.shape[0]):
@@ -286,8 +297,8 @@ def after_end(s: np.ndarray, geometry: np.ndarray, lane: np.ndarray) -> np.ndarr
 def closest(s: np.ndarray, r: np.ndarray, heading: np.ndarray, geometry: np.ndarray) -> np.ndarray:
     """``RoadNetwork.get_closest_lane_index`` of the first ``len(heading)`` columns: lane ids.
 
-    The lane with the least ``|r| + max(s - length, 0) + max(-s, 0) + |wrap(heading - heading_at(s))|``,
-    the first one on ties.
+    The lane with the least ``|r| + max(s - length, 0) + max(-s, 0) + |wrap(heading -
+    heading_at(s))|``, the first one on ties.
     """
     lanes, n = s.shape[0], heading.shape[0]
     out = np.zeros(n, dtype=np.int64)
@@ -298,7 +309,9 @@ def closest(s: np.ndarray, r: np.ndarray, heading: np.ndarray, geometry: np.ndar
                 continue
             at = s[lane, k]
             angle = abs(_wrap_to_pi(heading[k] - _heading_at(geometry, lane, at)))
-            distance = abs(r[lane, k]) + max(at - geometry[lane, _LENGTH], 0.0) + max(0 - at, 0.0) + angle
+            distance = (
+                abs(r[lane, k]) + max(at - geometry[lane, _LENGTH], 0.0) + max(0 - at, 0.0) + angle
+            )
             if lane == 0 or distance < best:
                 best, out[k] = distance, lane
     return out
@@ -306,7 +319,13 @@ def closest(s: np.ndarray, r: np.ndarray, heading: np.ndarray, geometry: np.ndar
 
 @_jit
 def _idm(
-    s: np.ndarray, geometry: np.ndarray, row: np.ndarray, lanes: np.ndarray, motion: np.ndarray, e: int, f: int,
+    s: np.ndarray,
+    geometry: np.ndarray,
+    row: np.ndarray,
+    lanes: np.ndarray,
+    motion: np.ndarray,
+    e: int,
+    f: int,
     extra: float = 0.0,
 ) -> float:
     """IDMVehicle.acceleration of column e behind column f (-1: none) [m/s²], on e's own lane.
@@ -330,7 +349,8 @@ def _idm(
     if f >= 0:
         gap = _not_zero(s[lane, f] - s[lane, e])
         ce, se, vf = motion[_COS, e], motion[_SIN, e], motion[_SPEED, f]
-        dv = (v * ce - vf * motion[_COS, f]) * ce + (v * se - vf * motion[_SIN, f]) * se  # np.dot(v_e - v_f, d_e)
+        # np.dot(v_e - v_f, d_e)
+        dv = (v * ce - vf * motion[_COS, f]) * ce + (v * se - vf * motion[_SIN, f]) * se
         d_star = row[_DISTANCE_WANTED] + extra + v * row[_TIME_WANTED] + v * dv / row[_TWO_SQRT_AB]
         ratio = d_star / gap
         acceleration = acceleration - comfort * (ratio * ratio)
@@ -355,13 +375,14 @@ def controls(
     """Every vehicle's steering [rad] and acceleration [m/s²] command, as its ``act``.
 
     Steering: ``ControlledVehicle.steering_control`` towards the target lane, clipped to
-    ``MAX_STEERING_ANGLE``. Acceleration: for ``is_idm`` vehicles not ``crashed``, ``IDMVehicle.act``'s (IDM
-    behind the front vehicle of the current lane, the smaller with the target lane's while
-    changing lane, clipped to ``ACC_MAX``); for the others ``KP_A (target_speed - speed)``.
-    Behind a road object (a column past the vehicles: a lane's end) the desired gap grows by the
-    vehicle's ``object_gap``, and with ``turn_in`` set a vehicle changing lane follows only the
-    target lane's front vehicle when its current lane's is an object (the waiting mission driver,
-    :class:`~mixedtraffic.traffic.scenarios.MissionDriver`; 0 for every other vehicle).
+    ``MAX_STEERING_ANGLE``. Acceleration: for ``is_idm`` vehicles not ``crashed``,
+    ``IDMVehicle.act``'s (IDM behind the front vehicle of the current lane, the smaller with the
+    target lane's while changing lane, clipped to ``ACC_MAX``); for the others
+    ``KP_A (target_speed - speed)``. Behind a road object (a column past the vehicles: a lane's end)
+    the desired gap grows by the vehicle's ``object_gap``, and with ``turn_in`` set a vehicle
+    changing lane follows only the target lane's front vehicle when its current lane's is an object
+    (the waiting mission driver, :class:`~mixedtraffic.traffic.scenarios.MissionDriver`; 0 for every
+    other vehicle).
 
     :param target: (n,) lane ids of ``target_lane_index``
     :param lanes: (2, n) rows: lane ids of ``lane_index``, and of the ``lane`` objects (IDM's gaps
@@ -397,8 +418,18 @@ def controls(
         a = _idm(s, geometry, row, lanes, motion, k, front, row[_OBJECT_GAP] if front >= n else 0.0)
         if lane != t:
             target_front = _front(bounds, keys, who, t, s[t, k], k)
-            on_target = _idm(s, geometry, row, lanes, motion, k, target_front, row[_OBJECT_GAP] if target_front >= n else 0.0)
-            if on_target < a or (front >= n and row[_TURN_IN] > 0):  # turning out: the object is left behind
+            on_target = _idm(
+                s,
+                geometry,
+                row,
+                lanes,
+                motion,
+                k,
+                target_front,
+                row[_OBJECT_GAP] if target_front >= n else 0.0,
+            )
+            # turning out: the object is left behind
+            if on_target < a or (front >= n and row[_TURN_IN] > 0):
                 a = on_target
         limit = row[_ACC_MAX]
         if -limit > a:
@@ -411,7 +442,8 @@ def controls(
 
 @_jit
 def _rear(bounds: np.ndarray, keys: np.ndarray, who: np.ndarray, lane: int, s: float) -> int:
-    """The rear neighbour (column, -1 if none) of a point at ``s`` on ``lane``: the largest s' < s."""
+    """The rear neighbour (column, -1 if none) of a point at ``s`` on ``lane``: the largest s' <
+    s."""
     lo, hi = bounds[lane], bounds[lane + 1]
     first = lo
     while lo < hi:  # bisect_left
@@ -451,7 +483,10 @@ def mobil(
     """
     n, row = lanes.shape[1], constants[e]
     at, current = s[side, e], lanes[_CURRENT, e]
-    new_preceding, new_following = _front(bounds, keys, who, side, at, e), _rear(bounds, keys, who, side, at)
+    new_preceding, new_following = (
+        _front(bounds, keys, who, side, at, e),
+        _rear(bounds, keys, who, side, at),
+    )
     if row[_GAP_CHECK] > 0:  # HumanDriver.gaps_clear
         if new_preceding >= 0 and not s[side, new_preceding] - at > row[_DISTANCE_WANTED]:
             return False
@@ -464,7 +499,10 @@ def mobil(
     if new_following_pred_a < -row[_MAX_BRAKING_IMPOSED]:
         return False
     at = s[current, e]
-    old_preceding, old_following = _front(bounds, keys, who, current, at, e), _rear(bounds, keys, who, current, at)
+    old_preceding, old_following = (
+        _front(bounds, keys, who, current, at, e),
+        _rear(bounds, keys, who, current, at),
+    )
     self_pred_a = _idm(s, geometry, row, lanes, motion, e, new_preceding)
     if row[_GAP_CHECK] > 0 and self_pred_a < -row[_MAX_BRAKING_IMPOSED]:  # HumanDriver.gaps_clear
         return False
@@ -478,7 +516,8 @@ def mobil(
     jerk = (
         self_pred_a
         - self_a
-        + row[_POLITENESS] * (new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
+        + row[_POLITENESS]
+        * (new_following_pred_a - new_following_a + old_following_pred_a - old_following_a)
     )
     return not jerk < row[_MIN_ACC_GAIN]
 
@@ -572,13 +611,24 @@ def collision_pairs(
         ex, ey = points[b, 0] - points[a, 0], points[b, 1] - points[a, 1]
         if math.sqrt(ex * ex + ey * ey) > (size[0, a] + size[0, b]) / 2 + speed[a] * dt:
             continue
-        ca, sa, cb, sb = math.cos(heading[a]), math.sin(heading[a]), math.cos(heading[b]), math.sin(heading[b])
+        ca, sa, cb, sb = (
+            math.cos(heading[a]),
+            math.sin(heading[a]),
+            math.cos(heading[b]),
+            math.sin(heading[b]),
+        )
         sin_d, cos_d = abs(sb * ca - cb * sa), abs(cb * ca + sb * sa)  # relative heading
         lb, wb = size[1, b], size[2, b]
         rx, ry = (speed[a] * ca - speed[b] * cb) * dt, (speed[a] * sa - speed[b] * sb) * dt
-        if abs(ex * ca + ey * sa) - abs(rx * ca + ry * sa) - size[1, a] - (lb * cos_d + wb * sin_d) > MARGIN:
+        if (
+            abs(ex * ca + ey * sa) - abs(rx * ca + ry * sa) - size[1, a] - (lb * cos_d + wb * sin_d)
+            > MARGIN
+        ):
             continue
-        if abs(ey * ca - ex * sa) - abs(ry * ca - rx * sa) - size[2, a] - (lb * sin_d + wb * cos_d) > MARGIN:
+        if (
+            abs(ey * ca - ex * sa) - abs(ry * ca - rx * sa) - size[2, a] - (lb * sin_d + wb * cos_d)
+            > MARGIN
+        ):
             continue
         first[kept], second[kept] = a, b
         kept += 1
@@ -586,13 +636,21 @@ def collision_pairs(
 
 
 @_jit
-def _corners(points: np.ndarray, cos: np.ndarray, sin: np.ndarray, size: np.ndarray, k: int) -> np.ndarray:
-    """The 4 corners (2, 4) [m] of ``RoadObject.polygon()`` of column k: rotated outline plus position."""
+def _corners(
+    points: np.ndarray, cos: np.ndarray, sin: np.ndarray, size: np.ndarray, k: int
+) -> np.ndarray:
+    """The 4 corners (2, 4) [m] of ``RoadObject.polygon()`` of column k: rotated outline plus
+    position."""
     half_length, half_width = size[1, k], size[2, k]
     c, s = cos[k], sin[k]
     corners = np.empty((2, 4))
     for q, (ox, oy) in enumerate(
-        ((-half_length, -half_width), (-half_length, half_width), (half_length, half_width), (half_length, -half_width))
+        (
+            (-half_length, -half_width),
+            (-half_length, half_width),
+            (half_length, half_width),
+            (half_length, -half_width),
+        )
     ):
         corners[0, q] = c * ox + -s * oy + points[k, 0]
         corners[1, q] = s * ox + c * oy + points[k, 1]
@@ -610,7 +668,8 @@ def polygon_tests(
     second: np.ndarray,
     dt: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``_is_colliding``'s polygon test (``are_polygons_intersecting``) of each pair (first, second).
+    """``_is_colliding``'s polygon test (``are_polygons_intersecting``) of each pair (first,
+    second).
 
     On the rectangles of ``RoadObject.polygon`` displaced by ``velocity * dt``: the separating-axis
     test on the 8 edge normals, in highway-env's order.
@@ -628,12 +687,16 @@ def polygon_tests(
         a, b = _corners(points, cos, sin, size, i), _corners(points, cos, sin, size, j)
         rvx = speed[i] * cos[i] * dt - speed[j] * cos[j] * dt  # velocity * dt, as a difference
         rvy = speed[i] * sin[i] * dt - speed[j] * sin[j] * dt
-        intersecting[p], will_intersect[p], translation[p, 0], translation[p, 1] = separating_axes(a, b, rvx, rvy)
+        intersecting[p], will_intersect[p], translation[p, 0], translation[p, 1] = separating_axes(
+            a, b, rvx, rvy
+        )
     return intersecting, will_intersect, translation
 
 
 @_jit
-def separating_axes(a: np.ndarray, b: np.ndarray, rvx: float, rvy: float) -> tuple[bool, bool, float, float]:
+def separating_axes(
+    a: np.ndarray, b: np.ndarray, rvx: float, rvy: float
+) -> tuple[bool, bool, float, float]:
     """``highway_env.utils.are_polygons_intersecting`` on two rectangles, in highway-env's order.
 
     :param a: the first rectangle's 4 corners (2, 4) [m], ``b`` the second's
@@ -670,8 +733,12 @@ def separating_axes(a: np.ndarray, b: np.ndarray, rvx: float, rvy: float) -> tup
                 return False, False, 0.0, 0.0
             if abs(distance) < min_distance:
                 min_distance = abs(distance)
-                dx = (((a[0, 0] + a[0, 1]) + a[0, 2]) + a[0, 3]) / 4 - (((b[0, 0] + b[0, 1]) + b[0, 2]) + b[0, 3]) / 4
-                dy = (((a[1, 0] + a[1, 1]) + a[1, 2]) + a[1, 3]) / 4 - (((b[1, 0] + b[1, 1]) + b[1, 2]) + b[1, 3]) / 4
+                dx = (((a[0, 0] + a[0, 1]) + a[0, 2]) + a[0, 3]) / 4 - (
+                    ((b[0, 0] + b[0, 1]) + b[0, 2]) + b[0, 3]
+                ) / 4
+                dy = (((a[1, 0] + a[1, 1]) + a[1, 2]) + a[1, 3]) / 4 - (
+                    ((b[1, 0] + b[1, 1]) + b[1, 2]) + b[1, 3]
+                ) / 4
                 axis_x, axis_y = (nx, ny) if dx * nx + dy * ny > 0 else (-nx, -ny)
     if not will_intersect:
         return intersecting, False, 0.0, 0.0
@@ -687,7 +754,8 @@ def frame(
     line_bounds: np.ndarray,
     members: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`project` then :func:`lane_index` of ``points``: s, r (L, m) [m], then the lane index."""
+    """:func:`project` then :func:`lane_index` of ``points``: s, r (L, m) [m], then the lane
+    index."""
     s, r = project(points, geometry)
     bounds, keys, who = lane_index(s, r, geometry, line_of, line_lanes, line_bounds, members)
     return s, r, bounds, keys, who
@@ -727,7 +795,9 @@ def advance(
         the columns past the end of their ``target`` lane
     """
     n, o = heading.shape[0], objects.shape[0]
-    moved, new_heading, new_speed = kinematics(position, heading, speed, steering, acceleration, crashed, constants, dt)
+    moved, new_heading, new_speed = kinematics(
+        position, heading, speed, steering, acceleration, crashed, constants, dt
+    )
     points, motion = np.empty((n + o, 2)), np.zeros((5, n + o))
     for k in range(n):
         points[k, 0], points[k, 1] = moved[k, 0] + impact[k, 0], moved[k, 1] + impact[k, 1]
@@ -736,8 +806,23 @@ def advance(
         points[n + k, 0], points[n + k, 1] = objects[k, 0], objects[k, 1]
         motion[_SPEED, n + k], motion[_HEADING_ROW, n + k] = objects[k, 3], objects[k, 2]
     for k in range(n + o):
-        motion[_COS, k], motion[_SIN, k] = math.cos(motion[_HEADING_ROW, k]), math.sin(motion[_HEADING_ROW, k])
+        motion[_COS, k], motion[_SIN, k] = (
+            math.cos(motion[_HEADING_ROW, k]),
+            math.sin(motion[_HEADING_ROW, k]),
+        )
     s, r, bounds, keys, who = frame(points, geometry, line_of, line_lanes, line_bounds, members)
     lanes = closest(s, r, new_heading, geometry)
     first, second = collision_pairs(points, motion[_HEADING_ROW], motion[_SPEED], size, n, dt)
-    return points, motion, s, r, bounds, keys, who, lanes, first, second, after_end(s, geometry, target)
+    return (
+        points,
+        motion,
+        s,
+        r,
+        bounds,
+        keys,
+        who,
+        lanes,
+        first,
+        second,
+        after_end(s, geometry, target),
+    )

@@ -44,11 +44,19 @@ class LaneTable:
         self.id_of_lane: dict[int, int] = {id(lane): k for k, lane in enumerate(self.lanes)}
         kinds = []
         for lane in self.lanes:
-            kinds.append({StraightLane: _STRAIGHT, SineLane: _SINE, CircularLane: _CIRCULAR}.get(type(lane), -1))
+            kinds.append(
+                {StraightLane: _STRAIGHT, SineLane: _SINE, CircularLane: _CIRCULAR}.get(
+                    type(lane), -1
+                )
+            )
         self.kind = np.array(kinds, dtype=int)
         self.supported = bool(np.all(self.kind >= 0))
         n = len(self.lanes)
-        self.start, self.direction, self.lateral = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
+        self.start, self.direction, self.lateral = (
+            np.zeros((n, 2)),
+            np.zeros((n, 2)),
+            np.zeros((n, 2)),
+        )
         self.heading, self.amplitude, self.pulsation, self.phase = (np.zeros(n) for _ in range(4))
         self.center, self.radius = np.zeros((n, 2)), np.ones(n)
         self.start_phase, self.turn = np.zeros(n), np.ones(n, dtype=int)
@@ -57,20 +65,32 @@ class LaneTable:
                 self.start[k], self.direction[k] = lane.start, lane.direction
                 self.lateral[k], self.heading[k] = lane.direction_lateral, lane.heading
             if self.kind[k] == _SINE:
-                self.amplitude[k], self.pulsation[k], self.phase[k] = lane.amplitude, lane.pulsation, lane.phase
+                self.amplitude[k], self.pulsation[k], self.phase[k] = (
+                    lane.amplitude,
+                    lane.pulsation,
+                    lane.phase,
+                )
             if self.kind[k] == _CIRCULAR:
                 self.center[k], self.radius[k] = lane.center, lane.radius
                 self.start_phase[k], self.turn[k] = lane.start_phase, lane.direction
         self.length = np.array([float(lane.length) for lane in self.lanes])
-        self.width = np.array([float(lane.width_at(0.0)) for lane in self.lanes]) if n else np.zeros(0)
+        self.width = (
+            np.array([float(lane.width_at(0.0)) for lane in self.lanes]) if n else np.zeros(0)
+        )
         self.vehicle_length = np.array([float(lane.VEHICLE_LENGTH) for lane in self.lanes])
         self.forbidden = np.array([bool(getattr(lane, "forbidden", False)) for lane in self.lanes])
         self.speed_limit = np.array(
             [np.nan if lane.speed_limit is None else float(lane.speed_limit) for lane in self.lanes]
         )
-        self.left = np.array([self.id_of.get((f, t, i - 1), -1) for f, t, i in self.indices], dtype=int)
-        self.right = np.array([self.id_of.get((f, t, i + 1), -1) for f, t, i in self.indices], dtype=int)
-        self.lane_count = sum(len(lanes) for to_dict in network.graph.values() for lanes in to_dict.values())
+        self.left = np.array(
+            [self.id_of.get((f, t, i - 1), -1) for f, t, i in self.indices], dtype=int
+        )
+        self.right = np.array(
+            [self.id_of.get((f, t, i + 1), -1) for f, t, i in self.indices], dtype=int
+        )
+        self.lane_count = sum(
+            len(lanes) for to_dict in network.graph.values() for lanes in to_dict.values()
+        )
         limited = ~np.isnan(self.speed_limit)
         self.end = self.length - self.vehicle_length / 2  # after_end threshold
         columns = {
@@ -95,7 +115,8 @@ class LaneTable:
             "on_lateral": self.width / 2 + 1,
             "on_low": -self.vehicle_length,
             "on_high": self.length + self.vehicle_length,
-            "limit_low": np.where(limited, 0.0, -np.inf),  # np.clip(v, 0, limit) on limited lanes only
+            # np.clip(v, 0, limit) on limited lanes only
+            "limit_low": np.where(limited, 0.0, -np.inf),
             "limit_high": np.where(limited, self.speed_limit, np.inf),
             "end": self.end,
         }

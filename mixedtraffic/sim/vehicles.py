@@ -5,7 +5,8 @@ While :class:`~mixedtraffic.sim.fast_road.FastRoad` acts, a vehicle's own decisi
 frame's lane projection and frozen headings instead of recomputing them (MOBIL itself runs
 compiled, :func:`~mixedtraffic.sim.kernels.mobil`), and ``_is_colliding`` reads the polygon
 test FastRoad batched; outside ``act`` each is highway-env's own.
-``set_behaviour`` calls its road's ``invalidate_params``, which tells FastRoad to re-read the IDM/MOBIL
+``set_behaviour`` calls its road's ``invalidate_params``, which tells FastRoad to re-read the
+IDM/MOBIL
 constants.
 """
 
@@ -50,7 +51,8 @@ class _PrecomputedCollisions:
 
 
 class FastAutonomousVehicle(_PrecomputedCollisions, AutonomousVehicle):
-    """:class:`~mixedtraffic.traffic.scenarios.AutonomousVehicle` whose frame loop :class:`FastRoad` batches.
+    """:class:`~mixedtraffic.traffic.scenarios.AutonomousVehicle` whose frame loop :class:`FastRoad`
+    batches.
 
     On a FastRoad, a meta-action (``act(action)``) only updates the target lane and speed: its
     steering and acceleration commands are left at 0, since the road's next ``act`` computes every
@@ -115,7 +117,8 @@ class _FastIDM(_PrecomputedCollisions):
             super().change_lane_policy()  # type: ignore[misc]
             return
         lane_index, target = self.lane_index, self.target_lane_index
-        if lane_index != target:  # a lane change is ongoing: abort it if another vehicle changes into it
+        # a lane change is ongoing: abort it if another vehicle changes into it
+        if lane_index != target:
             if lane_index[:2] == target[:2]:
                 for v in road.vehicles:
                     if v is not self and v.lane_index != target and v.target_lane_index == target:
@@ -148,7 +151,8 @@ class _FastIDM(_PrecomputedCollisions):
                 self.target_lane_index = side
 
     def _mobil(self, state: _ActState, column: int, side: LaneIndex, lane_id: int | None) -> bool:
-        """HumanDriver.mobil: the restricted lanes and the route's direction here, then MOBIL compiled.
+        """HumanDriver.mobil: the restricted lanes and the route's direction here, then MOBIL
+        compiled.
 
         Any other ``mobil`` (a subclass's), or a lane outside the frame, is the vehicle's own.
         """
@@ -165,17 +169,22 @@ class _FastIDM(_PrecomputedCollisions):
                 return False
         return bool(mobil(*state.kernel, column, lane_id, on_route))
 
-    def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
+    def acceleration(
+        self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None
+    ) -> Any:
         state: _ActState | None = getattr(self.road, "_act_state", None)
         e = None if state is None or ego_vehicle is None else state.columns.get(id(ego_vehicle))
-        if state is None or e is None or e >= state.vehicles:  # objects are not Vehicles: highway-env's 0
+        # objects are not Vehicles: highway-env's 0
+        if state is None or e is None or e >= state.vehicles:
             return super().acceleration(ego_vehicle, front_vehicle, rear_vehicle)  # type: ignore[misc]
         ego_target_speed = getattr(ego_vehicle, "target_speed", 0)
         lane = ego_vehicle.lane
         if lane and lane.speed_limit is not None:
             ego_target_speed = min(max(ego_target_speed, 0), lane.speed_limit)  # np.clip
         speed = ego_vehicle.speed
-        acceleration = self.COMFORT_ACC_MAX * (1 - (max(speed, 0) / abs(not_zero(ego_target_speed))) ** self.DELTA)
+        acceleration = self.COMFORT_ACC_MAX * (
+            1 - (max(speed, 0) / abs(not_zero(ego_target_speed))) ** self.DELTA
+        )
         if front_vehicle:
             f, lane_id = state.columns.get(id(front_vehicle)), state.lane_ids.get(id(lane))
             if f is None or lane_id is None:
@@ -189,7 +198,9 @@ class _FastIDM(_PrecomputedCollisions):
             acceleration -= self.COMFORT_ACC_MAX * (ratio * ratio)
         return acceleration
 
-    def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:
+    def desired_gap(
+        self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True
+    ) -> Any:
         state: _ActState | None = getattr(self.road, "_act_state", None)
         if state is None or not projected or front_vehicle is None:
             return super().desired_gap(ego_vehicle, front_vehicle, projected)  # type: ignore[misc]
@@ -202,7 +213,8 @@ class _FastIDM(_PrecomputedCollisions):
         """IDMVehicle.desired_gap (projected) of column e behind column f [m]."""
         cos, sin = state.cos, state.sin
         ce, se = cos[e], sin[e]
-        dv = (speed * ce - front_speed * cos[f]) * ce + (speed * se - front_speed * sin[f]) * se  # np.dot
+        # np.dot
+        dv = (speed * ce - front_speed * cos[f]) * ce + (speed * se - front_speed * sin[f]) * se
         ab = -self.COMFORT_ACC_MAX * self.COMFORT_ACC_MIN
         return self.DISTANCE_WANTED + speed * self.TIME_WANTED + speed * dv / (2 * math.sqrt(ab))
 
@@ -212,7 +224,8 @@ class FastHumanDriver(_FastIDM, HumanDriver):
 
 
 class FastMissionDriver(_FastIDM, MissionDriver):
-    """:class:`~mixedtraffic.traffic.scenarios.MissionDriver` whose IDM :class:`FastRoad` batches."""
+    """:class:`~mixedtraffic.traffic.scenarios.MissionDriver` whose IDM :class:`FastRoad`
+    batches."""
 
     def change_lane_policy(self) -> None:
         """MissionDriver.change_lane_policy: its waiting policy first, then the batched one."""

@@ -27,4 +27,23 @@ from mixedtraffic.traffic.behaviours import (
 )
 from mixedtraffic.traffic.road import NEIGHBOUR_SEARCHES, MixedRoad, NeighbourSearch, lane_lines
 
-__all__ = ["AGGRESSIVE", "CONSERVATIVE", "DriverBehaviour", "EMERGENCY_BRAKING", "HumanDriver", "MODERATE", "MixedRoad", "NEIGHBOUR_SEARCHES", "NeighbourSearch", "PAPER_AGGRESSIVE", "PRESETS", "TYPICAL", "VARIANTS", "graded", "idm_attributes", "lane_lines", "preset", "resolve_behaviour"]
+__all__ = [
+    "AGGRESSIVE",
+    "CONSERVATIVE",
+    "DriverBehaviour",
+    "EMERGENCY_BRAKING",
+    "HumanDriver",
+    "MODERATE",
+    "MixedRoad",
+    "NEIGHBOUR_SEARCHES",
+    "NeighbourSearch",
+    "PAPER_AGGRESSIVE",
+    "PRESETS",
+    "TYPICAL",
+    "VARIANTS",
+    "graded",
+    "idm_attributes",
+    "lane_lines",
+    "preset",
+    "resolve_behaviour",
+]

@@ -320,10 +320,18 @@ class HumanDriver(IDMVehicle):
         lane = self.road.network.get_lane(lane_index)
         s_self = lane.local_coordinates(self.position)[0]
         for other, sign in ((leader, 1.0), (follower, -1.0)):
-            if other is not None and sign * (lane.local_coordinates(other.position)[0] - s_self) <= self.DISTANCE_WANTED:
+            if (
+                other is not None
+                and sign * (lane.local_coordinates(other.position)[0] - s_self)
+                <= self.DISTANCE_WANTED
+            ):
                 return False
         limit = -self.LANE_CHANGE_MAX_BRAKING_IMPOSED
-        if new_follower and follower is not None and self.acceleration(ego_vehicle=follower, front_vehicle=self) < limit:
+        if (
+            new_follower
+            and follower is not None
+            and self.acceleration(ego_vehicle=follower, front_vehicle=self) < limit
+        ):
             return False
         return bool(self.acceleration(ego_vehicle=self, front_vehicle=leader) >= limit)
 

@@ -52,7 +52,9 @@ def lane_lines(network: RoadNetwork) -> dict[LaneIndex, tuple[LaneIndex, ...]]:
     for index, lane in straight:
         for group in groups:
             other = group[0][1]
-            offset = np.dot(np.asarray(lane.start) - np.asarray(other.start), other.direction_lateral)
+            offset = np.dot(
+                np.asarray(lane.start) - np.asarray(other.start), other.direction_lateral
+            )
             if (
                 np.allclose(lane.direction, other.direction, rtol=0, atol=_TOLERANCE)
                 and abs(offset) <= _TOLERANCE
@@ -77,11 +79,14 @@ class MixedRoad(Road):
     :param neighbour_search: "lane_line" (default) or "segment" (highway-env's own search)
     """
 
-    def __init__(self, *args: Any, neighbour_search: NeighbourSearch = "lane_line", **kwargs: Any) -> None:
+    def __init__(
+        self, *args: Any, neighbour_search: NeighbourSearch = "lane_line", **kwargs: Any
+    ) -> None:
         super().__init__(*args, **kwargs)
         if neighbour_search not in NEIGHBOUR_SEARCHES:
             raise ValueError(
-                f"neighbour_search={neighbour_search!r} is unknown; choose one of {list(NEIGHBOUR_SEARCHES)}"
+                f"neighbour_search={neighbour_search!r} is unknown; choose one of "
+                f"{list(NEIGHBOUR_SEARCHES)}"
             )
         self.neighbour_search: NeighbourSearch = neighbour_search
         self._lines_key: int | None = None
@@ -93,12 +98,15 @@ class MixedRoad(Road):
         ``neighbour_search="segment"``."""
         if self.neighbour_search != "lane_line" or self.neighbour_vehicles_connected_lanes:
             return {}
-        total = sum(len(lanes) for to_dict in self.network.graph.values() for lanes in to_dict.values())
+        total = sum(
+            len(lanes) for to_dict in self.network.graph.values() for lanes in to_dict.values()
+        )
         if self._lines_key != total:  # lanes were added: group again
             self._lines = lane_lines(self.network)
             get = self.network.get_lane
             self._line_lanes = {
-                index: tuple(get(member) for member in members) for index, members in self._lines.items()
+                index: tuple(get(member) for member in members)
+                for index, members in self._lines.items()
             }
             self._lines_key = total
         return self._lines

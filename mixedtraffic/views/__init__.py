@@ -12,4 +12,13 @@ from mixedtraffic.views.learner import IDLE, LearnerView, PartnerPolicy, idle_pa
 from mixedtraffic.views.parallel import MixedTrafficParallelEnv
 from mixedtraffic.views.training import PartnerTransition, TrainingView
 
-__all__ = ["IDLE", "LearnerView", "MixedTrafficParallelEnv", "PartnerPolicy", "PartnerTransition", "TrainingView", "idle_partners", "meta_action"]
+__all__ = [
+    "IDLE",
+    "LearnerView",
+    "MixedTrafficParallelEnv",
+    "PartnerPolicy",
+    "PartnerTransition",
+    "TrainingView",
+    "idle_partners",
+    "meta_action",
+]

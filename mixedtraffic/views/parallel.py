@@ -80,8 +80,13 @@ class MixedTrafficParallelEnv(ParallelEnv[str, np.ndarray, int]):
     ]:
         unknown = sorted(set(actions) - set(self.agents))
         if unknown:
-            raise ValueError(f"actions for agents {unknown} that are not alive; alive: {self.agents}")
-        joint = tuple(meta_action(actions.get(agent, IDLE), f"actions[{agent!r}]") for agent in self.possible_agents)
+            raise ValueError(
+                f"actions for agents {unknown} that are not alive; alive: {self.agents}"
+            )
+        joint = tuple(
+            meta_action(actions.get(agent, IDLE), f"actions[{agent!r}]")
+            for agent in self.possible_agents
+        )
         observations, _, terminated, truncated, info = self.env.step(joint)
         alive = list(self.agents)
         obs = {a: observations[self._index[a]] for a in alive}

@@ -108,7 +108,9 @@ class TrainingView(LearnerView):
             generator.bit_generator.state = self._resume_random_state
             self._resume_random_state, seed = None, None
         # what this reset draws from: a checkpoint taken before the next reset saves it
-        self.random_state_at_reset = None if generator is None else copy.deepcopy(generator.bit_generator.state)
+        self.random_state_at_reset = (
+            None if generator is None else copy.deepcopy(generator.bit_generator.state)
+        )
         observation, info = super().reset(seed=seed, options=options)
         self._crashed = (False,) * self.agents_count
         self._done = (False,) * self.agents_count
@@ -121,12 +123,18 @@ class TrainingView(LearnerView):
         partners = [j for j in self.partners if not self._done[j]]
         observation, reward, terminated, truncated, info = super().step(action)
         crashed = tuple(bool(c) for c in info["agents_crashed"])
-        accomplished = self._mission_status == "pending" and info["mission"]["status"] == "accomplished"
+        accomplished = (
+            self._mission_status == "pending" and info["mission"]["status"] == "accomplished"
+        )
         new_crash = [c and not was for c, was in zip(crashed, self._crashed, strict=True)]
         done = tuple(
             bool(t) or terminated for t in info["agents_terminated"]
         )
-        info = {**info, "learner": self.learner, "rare_event": new_crash[self.learner] or accomplished}
+        info = {
+            **info,
+            "learner": self.learner,
+            "rare_event": new_crash[self.learner] or accomplished,
+        }
         if self.record_partners:
             proposed = getattr(self.partner_policy, "last_proposed", {}) or {}
             executed = info["action"]

@@ -6,7 +6,8 @@ pairs differ only by what is compared, and returns one row of episode metrics pe
 Wilson intervals that :func:`~mixedtraffic.viz.plots.metric_bars` draws, and
 :func:`mean_table` does the same for a mean (distance travelled [m]).
 
-The paper's metrics with confidence intervals over many episodes are :mod:`mixedtraffic.evaluation.metrics`;
+The paper's metrics with confidence intervals over many episodes are
+:mod:`mixedtraffic.evaluation.metrics`;
 this module is the few-episode version a notebook cell can afford.
 """
 
@@ -47,9 +48,11 @@ def compare_policies(
     :param threshold: safety mask TTC threshold [s]; 0 = no mask
     :param config: other env config keys (a learned policy gets the observation it reads, see
         :func:`~mixedtraffic.observations.env_config_for`)
-    :param progress: show a tqdm bar over all ``len(behaviours) * len(policies) * episodes`` episodes
-    :return: rows with ``behaviour``, ``policy``, ``threshold`` and :meth:`Rollout.metrics` keys (``mission``,
-        ``crash``, ``av_crash``, ``distance_m``, ``av_return``, ``interventions``, ...)
+    :param progress: show a tqdm bar over all ``len(behaviours) * len(policies) * episodes``
+        episodes
+    :return: rows with ``behaviour``, ``policy``, ``threshold`` and :meth:`Rollout.metrics` keys
+        (``mission``, ``crash``, ``av_crash``, ``distance_m``, ``av_return``, ``interventions``,
+        ...)
     """
     if episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be >= 1")
@@ -126,8 +129,12 @@ def mean_table(
     group: str = "behaviour",
     series: str = "policy",
 ) -> dict[str, dict[str, Interval]]:
-    """Mean of ``metric`` with its 95 % interval (Student t): ``{group: {series: (mean, low, high)}}``."""
+    """Mean of ``metric`` with its 95 % interval (Student t): ``{group: {series: (mean, low,
+    high)}}``."""
     return {
-        g: {s: mean_interval([float(r[metric]) for r in cell]).interval() for s, cell in by_series.items()}
+        g: {
+            s: mean_interval([float(r[metric]) for r in cell]).interval()
+            for s, cell in by_series.items()
+        }
         for g, by_series in _groups(rows, group, series).items()
     }

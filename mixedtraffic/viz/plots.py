@@ -110,9 +110,15 @@ def _vehicle_patches(ax: Axes, rollout: Rollout, aspect: float = 1.0) -> list[Re
     return patches
 
 
-CLASS_LABELS = {"av": "AV", "mission": "mission HV", "aggressive": "aggressive HV", "paper_aggressive":
-                "aggressive HV (paper)", "moderate": "moderate HV", "conservative": "conservative HV",
-                "other": "other HV"}  # fmt: skip
+CLASS_LABELS = {
+    "av": "AV",
+    "mission": "mission HV",
+    "aggressive": "aggressive HV",
+    "paper_aggressive": "aggressive HV (paper)",
+    "moderate": "moderate HV",
+    "conservative": "conservative HV",
+    "other": "other HV",
+}
 """Legend text of each vehicle class."""
 
 
@@ -125,10 +131,19 @@ def _legend(ax: Axes, rollout: Rollout) -> None:
     from matplotlib.patches import Patch
 
     present = [c for c in CLASS_COLOURS if c in rollout.classes]
-    handles = [Patch(facecolor=_rgb(CLASS_COLOURS[c]), edgecolor="black", lw=0.5, label=CLASS_LABELS.get(c, c))
-               for c in present]  # fmt: skip
+    handles = [
+        Patch(
+            facecolor=_rgb(CLASS_COLOURS[c]),
+            edgecolor="black",
+            lw=0.5,
+            label=CLASS_LABELS.get(c, c),
+        )
+        for c in present
+    ]
     handles.append(Patch(facecolor="white", edgecolor="red", lw=2.0, label="crashed"))
-    ax.legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
+    ax.legend(
+        handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False
+    )
 
 
 def _update(patches: list[Rectangle], rollout: Rollout, index: int) -> None:
@@ -152,7 +167,10 @@ def _caption(rollout: Rollout, index: int) -> str:
             status = record.mission["status"]
             break
     crashed = int(frame.crashed.sum())
-    return f"{rollout.scenario}, seed {rollout.seed}: t = {frame.time:4.1f} s, mission {status}, {crashed} crashed"
+    return (
+        f"{rollout.scenario}, seed {rollout.seed}: t = {frame.time:4.1f} s, mission {status}, "
+        f"{crashed} crashed"
+    )
 
 
 def plot_frame(
@@ -267,9 +285,14 @@ def reward_decomposition(rollout: Rollout, agent: int = 0) -> Figure:
     left.legend(fontsize=7, ncol=2, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
     names = list(series)
     totals = np.array(
-        [[np.nansum(rollout.term_series(i)[n]) if n in rollout.term_series(i) else 0.0 for n in names]
-         for i in range(len(rollout.agents))]
-    )  # fmt: skip
+        [
+            [
+                np.nansum(rollout.term_series(i)[n]) if n in rollout.term_series(i) else 0.0
+                for n in names
+            ]
+            for i in range(len(rollout.agents))
+        ]
+    )
     mean = totals.mean(axis=0) if totals.size else np.zeros(len(names))
     colours = [
         "C0" if n.startswith("ego") else "C1" if n.startswith("social") else "C2" for n in names
@@ -349,8 +372,12 @@ def learning_curves(
             )
         else:
             ax.plot(xs, ys, color=colour, label=label)
-    if all(np.allclose(np.asarray(y, float), np.round(np.asarray(y, float))) for _, y in curves.values()):
-        ax.yaxis.set_major_locator(MaxNLocator(integer=True))  # counts and indices: no fractional ticks
+    if all(
+        np.allclose(np.asarray(y, float), np.round(np.asarray(y, float)))
+        for _, y in curves.values()
+    ):
+        # counts and indices: no fractional ticks
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)
@@ -490,9 +517,15 @@ def sensitivity_grid(
     :param values: (len(longitudinal), len(lateral)) metric values
     """
     fig = heatmap(
-        values, [f"{v:g}" for v in longitudinal], [f"{v:g}" for v in lateral], ax=ax, log=log,
-        colorbar_label=metric, xlabel="lateral aggressiveness", ylabel="longitudinal aggressiveness",
-    )  # fmt: skip
+        values,
+        [f"{v:g}" for v in longitudinal],
+        [f"{v:g}" for v in lateral],
+        ax=ax,
+        log=log,
+        colorbar_label=metric,
+        xlabel="lateral aggressiveness",
+        ylabel="longitudinal aggressiveness",
+    )
     fig.axes[0].invert_yaxis()  # aggressiveness grows upward
     return fig
 

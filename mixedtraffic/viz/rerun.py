@@ -1,6 +1,7 @@
 """A rollout as a rerun recording (``.rrd``): scrub through an episode, frame by frame.
 
-:func:`record_rollout` plays one seeded episode (:func:`~mixedtraffic.evaluation.rollout.run_rollout`)
+:func:`record_rollout` plays one seeded episode
+(:func:`~mixedtraffic.evaluation.rollout.run_rollout`)
 and writes a ``.rrd`` file holding:
 
 - ``world/road``: the lane edges as static line strips, and static obstacles;
@@ -142,7 +143,8 @@ def _log_road(rec: rr.RecordingStream, rollout: Rollout) -> None:
 
 
 def _log_frames(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float) -> None:
-    """Every recorded frame: the vehicles as boxes (crashed ones labelled ✕) and their velocities."""
+    """Every recorded frame: the vehicles as boxes (crashed ones labelled ✕) and their
+    velocities."""
     half_sizes = np.stack([rollout.length, rollout.width], axis=1) / 2
     colours = rollout.colours
     for frame in rollout.frames:
@@ -179,7 +181,9 @@ def _log_step(rec: rr.RecordingStream, rollout: Rollout, record: Any) -> None:
         rec.log(f"speed/{av}", rr.Scalars(float(record.speeds[i])))
         if record.safety_scores is not None:
             for a, name in enumerate(ACTIONS):
-                rec.log(f"safety/{av}/{name}", rr.Scalars(float(min(record.safety_scores[i, a], cap))))
+                rec.log(
+                    f"safety/{av}/{name}", rr.Scalars(float(min(record.safety_scores[i, a], cap)))
+                )
             if rollout.safety_threshold is not None:
                 rec.log(f"safety/{av}/threshold", rr.Scalars(rollout.safety_threshold))
     actions = ", ".join(f"{av} {ACTIONS[a]}" for av, a in zip(agents, record.executed, strict=True))
@@ -229,7 +233,8 @@ def record_rollout(
     :param path: the ``.rrd`` file to write (folders are created)
     :param seed: episode seed
     :param mask: the safety mask to apply (a SafetyMask, or True for the env's own), its
-        interventions logged; None: no mask is applied (see :func:`~mixedtraffic.evaluation.rollout.run_rollout`)
+        interventions logged; None: no mask is applied (see
+        :func:`~mixedtraffic.evaluation.rollout.run_rollout`)
     :param substeps: log every simulation frame (smooth scrubbing), not only decisions
     :param recording_id: rerun recording id (default: a fresh UUID)
     :return: the recorded rollout
@@ -278,7 +283,9 @@ def _checked(path: str | Path) -> Path:
     with file.open("rb") as handle:
         magic = handle.read(4)
     if magic not in _RRD_MAGIC:
-        raise ValueError(f"path={str(path)!r} is not a rerun recording (.rrd): it does not start with RRF2")
+        raise ValueError(
+            f"path={str(path)!r} is not a rerun recording (.rrd): it does not start with RRF2"
+        )
     return file
 
 
@@ -316,10 +323,13 @@ def replay_main(args: argparse.Namespace) -> int:
         return 0
     if not has_display():
         print(
-            "mixedtraffic replay: no display here (neither DISPLAY nor WAYLAND_DISPLAY is set). View the "
-            f"file in one of these ways:\n  - on a machine with a display: rerun {shlex.quote(str(args.file))}\n"
+            "mixedtraffic replay: no display here (neither DISPLAY nor WAYLAND_DISPLAY is set). "
+            "View the "
+            "file in one of these ways:\n  - on a machine with a display: rerun "
+            f"{shlex.quote(str(args.file))}\n"
             f"  - in a notebook: mixedtraffic.viz.rerun.show({str(args.file)!r})\n"
-            f"  - in a browser: python -m rerun --bind 127.0.0.1 --web-viewer {shlex.quote(str(args.file))}, "
+            "  - in a browser: python -m rerun --bind 127.0.0.1 --web-viewer "
+            f"{shlex.quote(str(args.file))}, "
             "then open the address it prints",
             file=sys.stderr,
         )

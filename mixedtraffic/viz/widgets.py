@@ -287,22 +287,37 @@ class RolloutPanel:
         self.base = settings or PanelSettings()
         self.animate = animate
         if self.base.policy in LEARNED_POLICIES:
-            POLICIES[self.base.policy]()  # load the checkpoint now (cached): the first click only runs
+            # load the checkpoint now (cached): the first click only runs
+            POLICIES[self.base.policy]()
         self.last_result: PanelResult | None = None
         self.last_error: Exception | None = None  # what the last run raised, if it did
         style = {"description_width": "11em"}
         layout = w.Layout(width="30em")
         base = self.base
         self.inputs: dict[str, Any] = {
-            "scenario": w.Dropdown(options=sorted(SCENARIO_IDS), value=base.scenario, description="scenario"),
-            "policy": w.Dropdown(options=available_policies(), value=base.policy, description="AV policy"),
-            "behaviour": w.Dropdown(options=list(BEHAVIOUR_CHOICES), value=base.behaviour, description="human drivers"),
-            "lateral": w.FloatSlider(value=base.lateral, min=0, max=1, step=0.1, description="lateral aggressiveness"),
-            "longitudinal": w.FloatSlider(value=base.longitudinal, min=0, max=1, step=0.1, description="longitudinal aggr."),
-            "phi": w.FloatSlider(value=base.phi_degrees, min=0, max=90, step=5, description="SVO angle φ [deg]"),
-            "threshold": w.FloatSlider(value=base.threshold, min=0, max=4, step=0.25, description="TTC threshold [s]"),
+            "scenario": w.Dropdown(
+                options=sorted(SCENARIO_IDS), value=base.scenario, description="scenario"
+            ),
+            "policy": w.Dropdown(
+                options=available_policies(), value=base.policy, description="AV policy"
+            ),
+            "behaviour": w.Dropdown(
+                options=list(BEHAVIOUR_CHOICES), value=base.behaviour, description="human drivers"
+            ),
+            "lateral": w.FloatSlider(
+                value=base.lateral, min=0, max=1, step=0.1, description="lateral aggressiveness"
+            ),
+            "longitudinal": w.FloatSlider(
+                value=base.longitudinal, min=0, max=1, step=0.1, description="longitudinal aggr."
+            ),
+            "phi": w.FloatSlider(
+                value=base.phi_degrees, min=0, max=90, step=5, description="SVO angle φ [deg]"
+            ),
+            "threshold": w.FloatSlider(
+                value=base.threshold, min=0, max=4, step=0.25, description="TTC threshold [s]"
+            ),
             "seed": w.BoundedIntText(value=base.seed, min=0, max=2**31 - 1, description="seed"),
-        }  # fmt: skip
+        }
         for control in self.inputs.values():
             control.style, control.layout = style, layout
         self.inputs["behaviour"].observe(self.on_behaviour_change, names="value")

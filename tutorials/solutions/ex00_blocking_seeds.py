@@ -23,7 +23,10 @@ from mixedtraffic.viz import run_rollout
 
 
 def merge_failures(
-    policy: Any, seeds: Iterable[int], behaviour: str = "aggressive", config: dict[str, Any] | None = None
+    policy: Any,
+    seeds: Iterable[int],
+    behaviour: str = "aggressive",
+    config: dict[str, Any] | None = None,
 ) -> list[bool]:
     """One entry per seed: True when the merge (the mission) failed."""
     env = gym.make("mixedtraffic/merge-v0", config={**(config or {}), "behaviour": behaviour})

@@ -45,7 +45,8 @@ class CrashLog:
 
 
 def crash_log(seed: int, config: dict[str, Any] | None = None, policy: Any = None) -> CrashLog:
-    """Play one merge episode (random AVs, no mask, aggressive HVs by default) and read its crashes."""
+    """Play one merge episode (random AVs, no mask, aggressive HVs by default) and read its
+    crashes."""
     env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive", **(config or {})})
     policy = policy if policy is not None else RandomPolicy(seed)
     try:
@@ -62,7 +63,9 @@ def crash_log(seed: int, config: dict[str, Any] | None = None, policy: Any = Non
             done = bool(terminated or truncated)
     finally:
         env.close()
-    return CrashLog(agent_ids, tuple(info["agents_crashed"]), tuple(info["crashed"]), crash_step, step)
+    return CrashLog(
+        agent_ids, tuple(info["agents_crashed"]), tuple(info["crashed"]), crash_step, step
+    )
 
 
 def describe(log: CrashLog) -> list[str]:
@@ -77,7 +80,9 @@ def main() -> None:
     for seed, config in ((0, {}), (1, {}), (0, {"terminate_on": "never"})):
         log = crash_log(seed, config)
         crashed_avs = [av for av, c in zip(log.agent_ids, log.agents_crashed, strict=True) if c]
-        print(f"seed {seed} {config or '(defaults)'}: {log.steps} steps, AVs crashed: {crashed_avs}")
+        print(
+            f"seed {seed} {config or '(defaults)'}: {log.steps} steps, AVs crashed: {crashed_avs}"
+        )
         print(f"  info['crashed'] = {log.crashed}")
         for line in describe(log):
             print("  " + line)

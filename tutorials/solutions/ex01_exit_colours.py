@@ -1,7 +1,8 @@
 """Notebook 01, exercise 3: how does ``"mixed"`` traffic colour the vehicles in exit?
 
 With ``behaviour="mixed"`` every HV draws one of the three presets uniformly; the scenario paints
-each vehicle by what it is (``mixedtraffic.traffic.scenarios.BEHAVIOUR_COLOURS``): aggressive HVs red,
+each vehicle by what it is (``mixedtraffic.traffic.scenarios.BEHAVIOUR_COLOURS``): aggressive HVs
+red,
 moderate ones amber, conservative ones blue, the AVs green and the mission HV magenta. Read the
 colours from the env's own vehicles and count the presets after one reset (vehicles neither
 enter nor leave during an episode).
@@ -43,7 +44,11 @@ def colour_counts(
             found[name] = (count + 1, colour)  # type: ignore[assignment]
     finally:
         env.close()
-    return dict(sorted(found.items(), key=lambda item: ORDER.index(item[0]) if item[0] in ORDER else len(ORDER)))
+    return dict(
+        sorted(
+            found.items(), key=lambda item: ORDER.index(item[0]) if item[0] in ORDER else len(ORDER)
+        )
+    )
 
 
 def main() -> None:

@@ -41,7 +41,8 @@ MOBIL_PARAMETERS = ("politeness", "min_acc_gain", "max_braking_imposed")  # p, Î
 def one_parameter_variants(
     base: DriverBehaviour = CONSERVATIVE, source: DriverBehaviour = AGGRESSIVE
 ) -> dict[str, DriverBehaviour]:
-    """``base`` itself, then ``base`` with one MOBIL parameter taken from ``source``, by field name."""
+    """``base`` itself, then ``base`` with one MOBIL parameter taken from ``source``, by field
+    name."""
     variants = {"none": base}
     for field in MOBIL_PARAMETERS:
         value = getattr(source, field)
@@ -52,7 +53,8 @@ def one_parameter_variants(
 def lane_changes_per_episode(
     behaviour: DriverBehaviour, seeds: Iterable[int], config: dict[str, Any] | None = None
 ) -> float:
-    """Mean number of HV lane changes per merge episode (mission HV excluded), AVs keeping headway."""
+    """Mean number of HV lane changes per merge episode (mission HV excluded), AVs keeping
+    headway."""
     env = gym.make("mixedtraffic/merge-v0", config={**(config or {}), "behaviour": behaviour})
     counts = []
     try:

@@ -29,7 +29,8 @@ LEVELS = (0.0, 0.5, 1.0)
 def graded_time_gaps(
     longitudinal: float, seeds: Iterable[int], config: dict[str, Any] | None = None
 ) -> np.ndarray:
-    """Time gaps [s] of the HVs (mission HV excluded) at one longitudinal level, pooled over seeds."""
+    """Time gaps [s] of the HVs (mission HV excluded) at one longitudinal level, pooled over
+    seeds."""
     behaviour = {"lateral": 0.0, "longitudinal": float(longitudinal)}
     env = gym.make("mixedtraffic/merge-v0", config={**(config or {}), "behaviour": behaviour})
     gaps = []
@@ -44,7 +45,9 @@ def graded_time_gaps(
 
 
 def median_gaps(
-    levels: Sequence[float] = LEVELS, seeds: Iterable[int] = (0,), config: dict[str, Any] | None = None
+    levels: Sequence[float] = LEVELS,
+    seeds: Iterable[int] = (0,),
+    config: dict[str, Any] | None = None,
 ) -> dict[float, float]:
     """Median HV time gap [s] per longitudinal level."""
     seeds = list(seeds)

@@ -1,11 +1,11 @@
 """Notebook 02, exercise 2: below which mission bonus weight w does gap opening stop earning more?
 
-Score the notebook's episodes with ``SVOReward.from_degrees(45, social=social_sum(mission_weight=w))``
-and compare the gap-opening and blocking returns (mean over the AVs of the episode sum of R_i).
-Scripted policies do not read their reward, so the episodes are the same at every w and each
-return is linear in w (the bonus is w times a count when ``mission_exponent = 0``). Two weights
-give the line; the break-even weight is where the two lines meet, checked by rerunning just
-below and just above it.
+Score the notebook's episodes with
+``SVOReward.from_degrees(45, social=social_sum(mission_weight=w))`` and compare the gap-opening and
+blocking returns (mean over the AVs of the episode sum of R_i). Scripted policies do not read their
+reward, so the episodes are the same at every w and each return is linear in w (the bonus is w times
+a count when ``mission_exponent = 0``). Two weights give the line; the break-even weight is where
+the two lines meet, checked by rerunning just below and just above it.
 
 Aggressive merge, seed 0: gap opening earns more from w = 38.3 on (below it blocking's speed
 wins). With ``mission_credit="nearby"`` the break-even is the same on this seed: one AV is near
@@ -42,12 +42,18 @@ def mean_returns(
     reward = SVOReward.from_degrees(
         phi_degrees, social=social_sum(mission_weight=weight, mission_credit=credit)
     )
-    env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive", **(config or {}), "reward": reward})
+    env = gym.make(
+        "mixedtraffic/merge-v0",
+        config={"behaviour": "aggressive", **(config or {}), "reward": reward},
+    )
     seeds = list(seeds)
     result = {}
     try:
         for name, policy in (("gap-opening", GapOpening()), ("blocking", Blocking())):
-            returns = [run_rollout(env, policy, seed, substeps=False).metrics()["av_return"] for seed in seeds]
+            returns = [
+                run_rollout(env, policy, seed, substeps=False).metrics()["av_return"]
+                for seed in seeds
+            ]
             result[name] = float(np.mean(returns))
     finally:
         env.close()

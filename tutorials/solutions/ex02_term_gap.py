@@ -69,7 +69,10 @@ def main() -> None:
     for name, gap in gaps.items():
         if "/" in name:
             print(f"  {name:22} {gap:+8.2f}")
-    print(f"  {'ego (all terms)':22} {gaps['ego']:+8.2f}\n  {'social (all terms)':22} {gaps['social']:+8.2f}")
+    print(
+        f"  {'ego (all terms)':22} {gaps['ego']:+8.2f}\n  {'social (all terms)':22} "
+        f"{gaps['social']:+8.2f}"
+    )
     angle = crossing_angle(gaps)
     where = "never" if angle is None else f"at φ = {angle:.1f}°"
     print(f"the curves cross {where}; at φ = 45° gap-opening leads by {gap_at(gaps, 45):.1f}")

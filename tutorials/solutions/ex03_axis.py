@@ -1,11 +1,12 @@
-"""Notebook 03, exercises 1 and 2: which axis of aggressiveness matters more, lateral or longitudinal?
+"""Notebook 03, exercises 1 and 2: which axis of aggressiveness matters more, lateral or
+longitudinal?
 
 Exercise 1 compares the merge with graded drivers ``{"lateral": 1, "longitudinal": 0}`` (MOBIL
-aggressive: impolite, eager lane changes; IDM conservative) and ``{"lateral": 0,
-"longitudinal": 1}`` (IDM aggressive: short time gaps, hard acceleration; MOBIL conservative).
-Exercise 2 repeats it in the exit scenario. The AVs are the shipped social and egoistic
-checkpoints of the scenario (``merge-social``/``merge-egoistic``, ``exit-social``/``exit-egoistic``),
-behind the 1.5 s mask, on the notebook's seeds (100000 on).
+aggressive: impolite, eager lane changes; IDM conservative) and
+``{"lateral": 0, "longitudinal": 1}`` (IDM aggressive: short time gaps, hard acceleration; MOBIL
+conservative). Exercise 2 repeats it in the exit scenario. The AVs are the shipped social and
+egoistic checkpoints of the scenario (``merge-social``/``merge-egoistic``,
+``exit-social``/``exit-egoistic``), behind the 1.5 s mask, on the notebook's seeds (100000 on).
 
 "Matters more" is read two ways: which axis makes the mission fail more often (over both AV
 policies), and under which axis the social AVs gain most over the egoistic ones (MF egoistic −
@@ -53,7 +54,8 @@ def axis_table(
     config: dict[str, Any] | None = None,
     threshold: float = THRESHOLD,
 ) -> dict[str, dict[str, Interval]]:
-    """Mission failure [%] with its 95 % Wilson interval: ``{axis: {policy: (share, low, high)}}``."""
+    """Mission failure [%] with its 95 % Wilson interval: ``{axis: {policy: (share, low,
+    high)}}``."""
     rows = []
     for axis, behaviour in AXES.items():
         for row in compare_policies(
@@ -72,7 +74,8 @@ def harder_axis(table: Mapping[str, Mapping[str, Interval]]) -> str:
 def cooperation_gain(
     table: Mapping[str, Mapping[str, Interval]], social: str = "social", egoistic: str = "egoistic"
 ) -> dict[str, float]:
-    """MF(egoistic) − MF(social) per axis [percentage points]: positive when the social AVs fail less."""
+    """MF(egoistic) − MF(social) per axis [percentage points]: positive when the social AVs fail
+    less."""
     return {axis: row[egoistic][0] - row[social][0] for axis, row in table.items()}
 
 
@@ -84,7 +87,9 @@ def separated(a: Interval, b: Interval) -> bool:
 def report(table: Mapping[str, Mapping[str, Interval]], scenario: str) -> list[str]:
     lines = []
     for axis, row in table.items():
-        cells = ", ".join(f"{name} {v[0]:.0f} % [{v[1]:.0f}, {v[2]:.0f}]" for name, v in row.items())
+        cells = ", ".join(
+            f"{name} {v[0]:.0f} % [{v[1]:.0f}, {v[2]:.0f}]" for name, v in row.items()
+        )
         lines.append(f"{scenario} {axis:12} MF: {cells}")
     gain = cooperation_gain(table)
     lines.append(

@@ -5,7 +5,8 @@ crashes, PG_MF = MF(egoistic AVs) − MF(social AVs), per behaviour, computed fr
 ``share_table(rows, "mission_failed")`` returns: ``{behaviour: {policy: (share, low, high)}}``.
 
 ``main`` measures it as the notebook does (shipped merge checkpoints, mask 1.5 s, 10 episodes per
-cell from seed 100000) and gets the notebook's numbers, MF social/egoistic 20/30 % with conservative HVs,
+cell from seed 100000) and gets the notebook's numbers, MF social/egoistic 20/30 % with conservative
+HVs,
 20/50 % with moderate ones and 40/100 % with aggressive ones, so PG_MF = 10, 30 and 60 pp: it
 grows with aggressiveness. Only the aggressive cell's intervals are disjoint at 10 episodes; on
 300 episodes per cell (``mixedtraffic/checkpoints/README.md``) the gains are 5.7, 49.3 and 77.0 pp.

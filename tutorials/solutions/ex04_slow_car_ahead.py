@@ -30,7 +30,8 @@ CAR_LENGTH = 5.0  # [m] make_scene's vehicles
 
 
 def slow_car_scene(ahead: float) -> Scene:
-    """The notebook's scene with the slow car ``ahead`` metres in front of the AV (centre to centre)."""
+    """The notebook's scene with the slow car ``ahead`` metres in front of the AV (centre to
+    centre)."""
     return make_scene(
         [[0, 0], [ahead, 0], [1, 4]], speed=[AV_SPEED, SLOW_CAR_SPEED, AV_SPEED],
         kind=[AV, HV, HV], lanes_count=2,

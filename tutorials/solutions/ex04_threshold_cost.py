@@ -1,4 +1,5 @@
-"""Notebook 04, exercise 3: what a large threshold costs the yielding AVs' missions, 1.5 s against 3 s.
+"""Notebook 04, exercise 3: what a large threshold costs the yielding AVs' missions, 1.5 s against 3
+s.
 
 A larger threshold removes more actions. Yielding AVs brake to open a gap for the merging car;
 with a long threshold the mask replaces more of their SLOWER (a tailgater behind) and of their
@@ -10,7 +11,8 @@ interventions per episode and the crashes, pooled over conservative, moderate an
 Measured that way (seeds 0–9), the cost does not show in the missions: MF 10.0 % [3.5, 25.6] at
 1.5 s and 3.3 % [0.6, 16.7] at 3 s (overlapping intervals: no difference shown), no crash at
 either, the same distance travelled (431 and 435 m). It shows in the interventions: the mask
-replaces 2.0 of the 80 AV decisions of an episode (4 AVs × 20 steps) at 1.5 s, 9.6 at 3 s. Whether that costs missions needs more episodes, or a policy that relies on the
+replaces 2.0 of the 80 AV decisions of an episode (4 AVs × 20 steps) at 1.5 s, 9.6 at 3 s. Whether
+that costs missions needs more episodes, or a policy that relies on the
 actions the long threshold removes.
 """
 
@@ -65,7 +67,8 @@ def main(episodes: int = 10) -> None:
     result = costs(yielding_rows(episodes=episodes))
     for threshold, cost in result.items():
         print(
-            f"threshold {threshold:3.1f} s, {cost['episodes']} episodes: MF {cost['mission_failure']}, "
+            f"threshold {threshold:3.1f} s, {cost['episodes']} episodes: MF "
+            f"{cost['mission_failure']}, "
             f"C {cost['crash']}, DT {cost['distance']}, "
             f"{cost['interventions']:.1f} interventions per episode"
         )

@@ -21,7 +21,9 @@ from mixedtraffic.learning.training_config import TrainingConfig
 from mixedtraffic.learning.training_run import run_training
 
 
-def train_then_resume(config: TrainingConfig, out: str | Path, more_episodes: int) -> tuple[int, int]:
+def train_then_resume(
+    config: TrainingConfig, out: str | Path, more_episodes: int
+) -> tuple[int, int]:
     """Train ``config``, then resume for ``more_episodes``; episodes done after each part."""
     first = run_training(config, out, progress=False).model.completed_episodes
     assert config.episodes is not None

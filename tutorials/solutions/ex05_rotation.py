@@ -69,7 +69,9 @@ def rotation_run(config: TrainingConfig, out: str | Path) -> RotationRun:
     with (Path(out) / "episodes.csv").open() as handle:
         log = list(csv.DictReader(handle))
     return RotationRun(
-        [int(row["learner"]) for row in log], np.array([float(row["return"]) for row in log]), trainer.syncs
+        [int(row["learner"]) for row in log],
+        np.array([float(row["return"]) for row in log]),
+        trainer.syncs,
     )
 
 
@@ -94,7 +96,10 @@ def main(episodes: int = 120) -> None:
             f"{run.second_half_spread:.2f}, mean episode-to-episode change {run.mean_jump:.2f}"
         )
     steadier = min(runs, key=lambda steps: runs[steps].second_half_spread)
-    print(f"steadier training return (smaller second-half spread, one seed): rotation_steps={steadier}")
+    print(
+        "steadier training return (smaller second-half spread, one seed): "
+        f"rotation_steps={steadier}"
+    )
 
 
 if __name__ == "__main__":

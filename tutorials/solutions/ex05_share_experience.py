@@ -61,7 +61,10 @@ def quarter_means(returns: np.ndarray) -> list[float]:
 
 def rises_sooner(runs: dict[bool, Run]) -> bool:
     """Whether the shared run's mean return over the first half of training is the higher."""
-    half = {share: float(np.mean(run.returns[: max(1, run.returns.size // 2)])) for share, run in runs.items()}
+    half = {
+        share: float(np.mean(run.returns[: max(1, run.returns.size // 2)]))
+        for share, run in runs.items()
+    }
     return half[True] > half[False]
 
 

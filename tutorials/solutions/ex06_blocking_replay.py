@@ -1,4 +1,5 @@
-"""Notebook 06, exercise 1: record the ``Blocking`` policy on the same seed. Where does the mission fail?
+"""Notebook 06, exercise 1: record the ``Blocking`` policy on the same seed. Where does the mission
+fail?
 
 Record the notebook's yielding AVs and the blocking AVs on seed 0 (aggressive merge, mask 1.5 s
 with the notebook's target speeds) into two ``.rrd`` files. The event log of each file has one
@@ -87,7 +88,9 @@ def mission_end(rollout: Rollout) -> MissionEnd:
     speed = float(frame.speed[slot]) if frame.speed is not None else float("nan")
     x, y = (float(v) for v in frame.position[slot])
     lane = round(y / width)
-    ahead = [float(o[0]) - x for o in rollout.obstacles if o[0] >= x and round(o[1] / width) == lane]
+    ahead = [
+        float(o[0]) - x for o in rollout.obstacles if o[0] >= x and round(o[1] / width) == lane
+    ]
     return MissionEnd(mission["status"], mission["time"], x, lane, speed, min(ahead, default=None))
 
 
@@ -96,8 +99,13 @@ def main(folder: str = "rollouts", seed: int = 0) -> None:
         end = mission_end(rollout)
         events = "; ".join(f"{level} {text}" for _, level, text in mission_events(path))
         print(f"{name:8} {path}: {events or 'no mission line (pending at the end)'}")
-        where = "" if end.to_obstacle is None else f", {end.to_obstacle:.0f} m before the lane's end"
-        print(f"         mission vehicle then at x = {end.x:.0f} m, lane {end.lane}, {end.speed:.1f} m/s{where}")
+        where = (
+            "" if end.to_obstacle is None else f", {end.to_obstacle:.0f} m before the lane's end"
+        )
+        print(
+            f"         mission vehicle then at x = {end.x:.0f} m, lane {end.lane}, {end.speed:.1f} "
+            f"m/s{where}"
+        )
     print(f"open them with: mixedtraffic replay {folder}/merge-blocking-seed{seed}.rrd")
 
 

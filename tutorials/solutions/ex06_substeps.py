@@ -51,7 +51,8 @@ def record_both(
 
 
 def rows_by_group(rows: dict[str, int]) -> dict[str, int]:
-    """Rows summed over the first part of the entity path (``world``, ``speed``, ``events``, ...)."""
+    """Rows summed over the first part of the entity path (``world``, ``speed``, ``events``,
+    ...)."""
     groups: dict[str, int] = {}
     for entity, count in rows.items():
         group = entity.strip("/").split("/")[0]
@@ -70,7 +71,10 @@ def main(seed: int = 0) -> None:
     full, slim = rows_by_group(full_rows), rows_by_group(slim_rows)
     for group in sorted(full):
         print(f"  {group:8} rows: {full[group]:6d} with substeps, {slim.get(group, 0):6d} without")
-    print("lost: the world/ frames between decisions (smooth motion); kept: every time series and event")
+    print(
+        "lost: the world/ frames between decisions (smooth motion); kept: every time series and "
+        "event"
+    )
 
 
 if __name__ == "__main__":

@@ -49,7 +49,11 @@ def diagonal_contrast(matrix: np.ndarray) -> dict[str, float]:
     mask = np.ones_like(matrix, dtype=bool)
     mask[rows, rows] = False
     off = matrix[finished][mask[finished]]
-    return {"diagonal": float(diagonal.mean()), "off_diagonal": float(off.mean()), "rows": int(rows.size)}
+    return {
+        "diagonal": float(diagonal.mean()),
+        "off_diagonal": float(off.mean()),
+        "rows": int(rows.size),
+    }
 
 
 def committed_matrix(folder: Path = RESULTS) -> tuple[np.ndarray, int]:
@@ -72,7 +76,9 @@ def main(folder: str = "runs/07/adaptation") -> None:
     jobs = adaptation.jobs(budget)
     run_adaptation(folder, budget, jobs[:2])  # what the notebook ran
     report, matrix = run_adaptation(folder, budget)  # the remaining six
-    print(f"{len(report.skipped)} jobs skipped (already done), {len(jobs) - len(report.skipped)} run")
+    print(
+        f"{len(report.skipped)} jobs skipped (already done), {len(jobs) - len(report.skipped)} run"
+    )
     print(describe(diagonal_contrast(matrix), budget.test_episodes, "smoke budget, live"))
     committed, episodes = committed_matrix()
     print(describe(diagonal_contrast(committed), episodes, "course budget, results/adaptation"))

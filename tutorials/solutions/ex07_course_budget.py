@@ -33,9 +33,15 @@ from mixedtraffic.learning.training_run import run_training
 def study_env_steps(budget: Any) -> dict[str, int]:
     """Upper bounds on the env steps of the adaptation study at ``budget``: train, test, total."""
     jobs = adaptation.jobs(budget)
-    steps_per_episode = round(budget.duration * MixedTrafficEnv.default_config()["policy_frequency"])
+    steps_per_episode = round(
+        budget.duration * MixedTrafficEnv.default_config()["policy_frequency"]
+    )
     train = len(jobs) * budget.train_episodes * steps_per_episode
-    test = sum(len(job.kwargs["situations"]) for job in jobs) * budget.test_episodes * steps_per_episode
+    test = (
+        sum(len(job.kwargs["situations"]) for job in jobs)
+        * budget.test_episodes
+        * steps_per_episode
+    )
     return {"train": train, "test": test, "total": train + test}
 
 
@@ -62,7 +68,10 @@ def main() -> None:
     budget = study_budget("adaptation", "course")
     print(budget)
     steps = study_env_steps(budget)
-    print(f"env steps: {steps['train']:,} training + {steps['test']:,} testing = {steps['total']:,} (at most)")
+    print(
+        f"env steps: {steps['train']:,} training + {steps['test']:,} testing = {steps['total']:,} "
+        "(at most)"
+    )
     speed = measure_training_speed()
     hours = study_hours(steps["total"], speed)
     print(f"measured training speed here: {speed:.0f} env steps/s → about {60 * hours:.0f} min "

@@ -24,7 +24,8 @@ COMPARISON = Path(__file__).resolve().parents[2] / "results" / "comparison" / "c
 
 
 def intervals_separate(rate_a: float, rate_b: float, episodes: int) -> bool:
-    """Whether the Wilson intervals of ``rate_a`` and ``rate_b`` (fractions) over ``episodes`` are disjoint."""
+    """Whether the Wilson intervals of ``rate_a`` and ``rate_b`` (fractions) over ``episodes`` are
+    disjoint."""
     low, high = sorted((rate_a, rate_b))
     a = wilson_interval(round(low * episodes), episodes)
     b = wilson_interval(round(high * episodes), episodes)
@@ -53,9 +54,12 @@ def separated_pairs(
     found = []
     for behaviour in dict.fromkeys(row["behaviour"] for row in rows):
         cells = {
-            row["approach"]: tuple(float(row[k]) for k in (metric, f"{metric}_low", f"{metric}_high"))
-            for row in rows if row["behaviour"] == behaviour
-        }  # fmt: skip
+            row["approach"]: tuple(
+                float(row[k]) for k in (metric, f"{metric}_low", f"{metric}_high")
+            )
+            for row in rows
+            if row["behaviour"] == behaviour
+        }
         for a, b in combinations(cells, 2):
             low, high = sorted((a, b), key=lambda name: cells[name][0])
             if cells[low][2] < cells[high][1]:

@@ -3,7 +3,8 @@
 A scenario builds its road, places the vehicles and judges the mission vehicle.
 :mod:`~mixedtraffic.traffic.scenarios.base` holds what both share (the AV vehicle class, the mission
 driver, the interleaved, jittered spawning of traffic around the mission vehicle);
-:mod:`~mixedtraffic.traffic.scenarios.merge` and :mod:`~mixedtraffic.traffic.scenarios.exit` the two roads.
+:mod:`~mixedtraffic.traffic.scenarios.merge` and :mod:`~mixedtraffic.traffic.scenarios.exit` the two
+roads.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""What both scenarios share (paper §2): the AV vehicle class, the mission driver, and the interleaved,
-jittered spawning of traffic around the mission vehicle.
+"""What both scenarios share (paper §2): the AV vehicle class, the mission driver, and the
+interleaved, jittered spawning of traffic around the mission vehicle.
 
 Spawning (both scenarios). Traffic is placed in one platoon per highway lane, centred on the
 mission vehicle's starting abscissa ``x_m`` so that the platoons reach the conflict zone
@@ -106,8 +106,10 @@ class MissionDriver(HumanDriver):
     AVs did not let it in):
 
     - ``"wait"`` (the default): a driver who waits. MOBIL's safety test is taken on gaps too
-      (``GAP_CHECK``, :meth:`gap_accepted`: no car alongside in the target lane), and it is not only passed
-      once, when the lane change starts, but holds until the driver is over the line: while its centre
+      (``GAP_CHECK``, :meth:`gap_accepted`: no car alongside in the target lane), and it is not only
+      passed
+      once, when the lane change starts, but holds until the driver is over the line: while its
+      centre
       is still in its own lane, it aborts the change (steers back) as soon as the new follower
       would have to brake harder than b_safe behind it, or it would have to brake harder than
       b_safe behind the new leader (a car that accelerated into the gap, or one that moved into
@@ -119,7 +121,8 @@ class MissionDriver(HumanDriver):
       and once it has started to change lane it no longer brakes for that lane's end.
     - ``"force"``: highway-env's MOBIL as it is. The safety test is passed once, when the lane
       change starts, and the change is never aborted for the follower that then closes in; the
-      driver never changes lane below 1 m/s, so once halted on the merge lane it is stuck. Near the end of the merge lane it forces its way into slow, tailgating traffic
+      driver never changes lane below 1 m/s, so once halted on the merge lane it is stuck. Near the
+      end of the merge lane it forces its way into slow, tailgating traffic
       (environment.md, "The mission driver at the end of its lane").
     """
 
@@ -140,12 +143,15 @@ class MissionDriver(HumanDriver):
     @lane_end.setter
     def lane_end(self, value: MissionLaneEnd) -> None:
         if value not in MISSION_LANE_ENDS:
-            raise ValueError(f"lane_end={value!r} is unknown; choose one of {list(MISSION_LANE_ENDS)}")
+            raise ValueError(
+                f"lane_end={value!r} is unknown; choose one of {list(MISSION_LANE_ENDS)}"
+            )
         self._lane_end: MissionLaneEnd = value
         waits = value == "wait"
         # a waiting driver stands still; highway-env's IDM would back it away from the lane's end
         self.MIN_SPEED = 0.0 if waits else Vehicle.MIN_SPEED
-        # ... room enough before the lane's end to steer out of it from standstill, then it turns out
+        # ... room enough before the lane's end to steer out of it from standstill, then it turns
+        # out
         self.OBJECT_GAP = self.STOP_ROOM if waits else 0.0
         self.TURN_IN = 1.0 if waits else 0.0
         # ... and MOBIL's gap test (HumanDriver.gaps_clear); the forcing driver is highway-env's
@@ -192,16 +198,25 @@ class MissionDriver(HumanDriver):
                 me.target_lane_index = side
         return True
 
-    def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:
+    def desired_gap(
+        self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True
+    ) -> Any:
         """IDM's desired gap; ``OBJECT_GAP`` more for itself behind a road object (a lane's end)."""
         gap = super().desired_gap(ego_vehicle, front_vehicle, projected)
-        if ego_vehicle is self and front_vehicle is not None and not isinstance(front_vehicle, Vehicle):
+        if (
+            ego_vehicle is self
+            and front_vehicle is not None
+            and not isinstance(front_vehicle, Vehicle)
+        ):
             gap += self.OBJECT_GAP
         return gap
 
-    def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
+    def acceleration(
+        self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None
+    ) -> Any:
         """IDM's acceleration; with ``TURN_IN``, while it changes lane, the object ending its
-        current lane is not followed (it steers out past it; only the target lane's leader counts)."""
+        current lane is not followed (it steers out past it; only the target lane's leader
+        counts)."""
         if (
             self.TURN_IN
             and ego_vehicle is self
@@ -342,7 +357,9 @@ def _lane_shares(avs: int, humans: int, lanes: int) -> tuple[int, list[int]]:
     right_humans = min(humans, max(avs + 1, -(-total // lanes) - avs))
     others = humans - right_humans
     side_lanes = lanes - 1  # with one lane, every HV is in it (others == 0)
-    return right_humans, [others // side_lanes + (k < others % side_lanes) for k in range(side_lanes)]
+    return right_humans, [
+        others // side_lanes + (k < others % side_lanes) for k in range(side_lanes)
+    ]
 
 
 def _platoon_room(centre: float, x_min: float) -> float:
@@ -359,8 +376,11 @@ def _too_many(lane: int, count: int, available: float, spacing: float) -> ValueE
     )
 
 
-def check_platoon_capacity(avs: int, humans: int, lanes: int, centre: float, spacing: float, x_min: float) -> None:
-    """Raise :func:`plan_platoons`' error if its platoons cannot fit around ``centre`` whatever the draws.
+def check_platoon_capacity(
+    avs: int, humans: int, lanes: int, centre: float, spacing: float, x_min: float
+) -> None:
+    """Raise :func:`plan_platoons`' error if its platoons cannot fit around ``centre`` whatever the
+    draws.
 
     Squeezed, a platoon of c vehicles needs (c − 1) · ``SQUEEZE`` · ``spacing`` of room; the draws
     only decide how much more it takes when there is room to spare.
@@ -454,8 +474,8 @@ def check_avs_ahead_capacity(
     rear = front - (avs - 1) * av_spacing  # the last AV
     if rear < x_min:
         raise ValueError(
-            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would start "
-            f"at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
+            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would "
+            f"start at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
         )
     counts = [humans // lanes + (k < humans % lanes) for k in range(lanes)]
     counts = counts[::-1]  # the rightmost lane gets the extra HVs
@@ -517,7 +537,8 @@ def plan_avs_ahead(
         gaps = platoon_gaps(rng, lane_behaviours, np.full(count, float(speed)), spacing, available)
         if gaps is None:  # only at the edge of the capacity check, by rounding
             raise ValueError(
-                f"too many vehicles for the road: lane {lane} cannot hold its {count} HVs behind the AVs "
+                f"too many vehicles for the road: lane {lane} cannot hold its {count} HVs behind "
+                "the AVs "
                 f"at spawn_spacing={spacing} m; lower humans_count, raise lanes_count, or lower "
                 "spawn_spacing or av_spacing"
             )
@@ -642,9 +663,14 @@ class HighwayScenario:
                 for v in self.mission_speed_range(config)
             ]
             check_avs_ahead_capacity(
-                config["controlled_vehicles"], self.platoon_humans(config["humans_count"]), self.lanes_count,
-                min(fronts), config["av_spacing"], config["spawn_spacing"], 0.0,
-            )  # fmt: skip
+                config["controlled_vehicles"],
+                self.platoon_humans(config["humans_count"]),
+                self.lanes_count,
+                min(fronts),
+                config["av_spacing"],
+                config["spawn_spacing"],
+                0.0,
+            )
             return
         if config["spawn"] != "interleaved":
             return
@@ -737,7 +763,9 @@ def place_traffic(
     avs: list[AutonomousVehicle] = []
     humans: list[HumanDriver] = []
     target_speeds = np.asarray(env.config["av_target_speeds"], dtype=float)
-    for lane_id, x, speed, behaviour in zip(plan.lane, plan.x, plan.speed, plan.behaviour, strict=True):
+    for lane_id, x, speed, behaviour in zip(
+        plan.lane, plan.x, plan.speed, plan.behaviour, strict=True
+    ):
         lane_index = lane_of(int(lane_id), float(x))
         lane = road.network.get_lane(lane_index)
         position = lane.position(float(x) - lane.start[0], 0.0)

@@ -67,7 +67,9 @@ class ExitScenario(HighwayScenario):
 
     def __init__(self, *args: Any, exit_length: float | None = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.exit_length = float(exit_length if exit_length is not None else self.DEFAULT_EXIT_LENGTH)
+        self.exit_length = float(
+            exit_length if exit_length is not None else self.DEFAULT_EXIT_LENGTH
+        )
         self.exit_start = self.EXIT_START  # [m] node 1
         self.exit_end = self.exit_start + self.exit_length  # [m] node 2, where the off-ramp leaves
 
@@ -89,7 +91,9 @@ class ExitScenario(HighwayScenario):
                 y = k * LANE_WIDTH
                 lines = (solid if k == 0 else striped, solid if k == count - 1 else none)
                 net.add_lane(
-                    _from, _to, StraightLane([x0, y], [x_end, y], line_types=lines, speed_limit=limit)
+                    _from,
+                    _to,
+                    StraightLane([x0, y], [x_end, y], line_types=lines, speed_limit=limit),
                 )
         start = np.array([x2, n * LANE_WIDTH])
         net.add_lane(

@@ -71,7 +71,8 @@ class MergeScenario(HighwayScenario):
 
     name = "merge"
     MERGE_START = 480.0  # [m] node b: the merge lane begins
-    DEFAULT_RAMP_LENGTHS = (200.0, 80.0, 150.0)  # [m] straight ramp j→k, converging k→b, merge lane b→c
+    # [m] straight ramp j→k, converging k→b, merge lane b→c
+    DEFAULT_RAMP_LENGTHS = (200.0, 80.0, 150.0)
     RAMP_SPEED_LIMIT = 25.0  # [m/s] ramp and merge lane (capped by speed_limit)
     ROAD_LENGTH = 1200.0  # [m] node d
     MISSION_SPEED = 20.0  # [m/s] mean initial speed of the mission HV
@@ -84,7 +85,9 @@ class MergeScenario(HighwayScenario):
         **kwargs: Any,
     ) -> None:
         super().__init__(*args, **kwargs)
-        ramp, converging, merge = ramp_lengths if ramp_lengths is not None else self.DEFAULT_RAMP_LENGTHS
+        ramp, converging, merge = (
+            ramp_lengths if ramp_lengths is not None else self.DEFAULT_RAMP_LENGTHS
+        )
         self.ramp_length = float(ramp)  # [m] straight ramp j→k
         self.converging_length = float(converging)  # [m] sine section k→b
         self.merge_length = float(merge)  # [m] merge lane b→c
@@ -112,13 +115,18 @@ class MergeScenario(HighwayScenario):
                 ("b", "c", b, c, none if k == n - 1 else right),
                 ("c", "d", c, self.ROAD_LENGTH, right),
             ):
-                lane = StraightLane([x0, y], [x1, y], line_types=(left, right_line), speed_limit=limit)
+                lane = StraightLane(
+                    [x0, y], [x1, y], line_types=(left, right_line), speed_limit=limit
+                )
                 net.add_lane(_from, _to, lane)
         y_merge = n * LANE_WIDTH
         y_ramp = y_merge + 2 * self.AMPLITUDE
         k_x = b - self.converging_length
         ramp = StraightLane(
-            [self.ramp_start, y_ramp], [k_x, y_ramp], line_types=(solid, solid), speed_limit=ramp_limit
+            [self.ramp_start, y_ramp],
+            [k_x, y_ramp],
+            line_types=(solid, solid),
+            speed_limit=ramp_limit,
         )
         converging = SineLane(
             ramp.position(k_x - self.ramp_start, -self.AMPLITUDE),
@@ -183,7 +191,9 @@ class MergeScenario(HighwayScenario):
     def avs_ahead_front(self, env: ScenarioHost, x_mission: float, mission_speed: float) -> float:
         """Leading AV's abscissa [m]: the last AV reaches node b with the mission HV (docstring)."""
         ramp_limit = min(self.RAMP_SPEED_LIMIT, self.speed_limit)
-        time_to_b = (self.merge_start - x_mission) / ((mission_speed + max(ramp_limit, mission_speed)) / 2)
+        time_to_b = (self.merge_start - x_mission) / (
+            (mission_speed + max(ramp_limit, mission_speed)) / 2
+        )
         last_av = self.merge_start - env.config["initial_speed"] * time_to_b
         return float(last_av + (env.config["controlled_vehicles"] - 1) * env.config["av_spacing"])
 
@@ -200,5 +210,6 @@ class MergeScenario(HighwayScenario):
         ):
             return "accomplished"
         if mission.lane_index == self.merge_lane and mission.speed < 1.0:
-            return "failed"  # halted: not let in (a forcing driver is stuck; a waiting one waits on)
+            # halted: not let in (a forcing driver is stuck; a waiting one waits on)
+            return "failed"
         return "pending"
