@@ -48,25 +48,17 @@ class AdaptationBudget(Budget):
 
 BUDGETS: dict[str, AdaptationBudget] = {
     "smoke": AdaptationBudget(
-        train_episodes=2,
-        test_episodes=1,
-        duration=3.0,
-        humans=5,
-        rotation_steps=5,
+        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5,
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": AdaptationBudget(
-        train_episodes=250,
-        test_episodes=25,
-        duration=15.0,
-        humans=12,
-        rotation_steps=300,
+        train_episodes=250, test_episodes=25, duration=15.0, humans=12, rotation_steps=300,
         dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
     "paper": AdaptationBudget(
-        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map"
+        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map",
     ),
-}
+}  # fmt: skip
 
 
 def _name(pair: str, seed: int) -> str:

@@ -52,27 +52,18 @@ class ComparisonBudget(Budget):
 
 BUDGETS: dict[str, ComparisonBudget] = {
     "smoke": ComparisonBudget(
-        train_episodes=2,
-        test_episodes=1,
-        duration=3.0,
-        humans=5,
-        rotation_steps=5,
+        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5,
         observation="velocity_map",
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": ComparisonBudget(
-        train_episodes=200,
-        test_episodes=30,
-        duration=15.0,
-        humans=12,
-        rotation_steps=300,
-        observation="velocity_map",
-        dqn={"prefill_episodes": 10, "buffer_size": 4_000},
+        train_episodes=200, test_episodes=30, duration=15.0, humans=12, rotation_steps=300,
+        observation="velocity_map", dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
     "paper": ComparisonBudget(
-        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map"
+        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map",
     ),
-}
+}  # fmt: skip
 
 
 def jobs(budget: ComparisonBudget) -> list[Job]:

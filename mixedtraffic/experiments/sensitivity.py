@@ -51,33 +51,20 @@ class SensitivityBudget(Budget):
 
 BUDGETS: dict[str, SensitivityBudget] = {
     "smoke": SensitivityBudget(
-        train_episodes=2,
-        test_episodes=1,
-        duration=3.0,
-        humans=5,
-        rotation_steps=5,
-        levels=(0.0, 1.0),
-        grid=(0.0, 1.0),
+        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5,
+        levels=(0.0, 1.0), grid=(0.0, 1.0),
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": SensitivityBudget(
-        train_episodes=300,
-        test_episodes=40,
-        duration=15.0,
-        humans=12,
-        rotation_steps=300,
+        train_episodes=300, test_episodes=40, duration=15.0, humans=12, rotation_steps=300,
         dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
     "paper": SensitivityBudget(
-        train_episodes=10_000,
-        test_episodes=200,
-        seeds=(0, 1, 2),
-        observation="velocity_map",
-        levels=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0),
-        grid=(0.0, 0.25, 0.5, 0.75, 1.0),
+        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map",
+        levels=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0), grid=(0.0, 0.25, 0.5, 0.75, 1.0),
         train_per_level=True,
     ),
-}
+}  # fmt: skip
 
 POLICIES = {"social": None, "egoistic": 0.0}  # φ [°]; None = the budget's social_phi
 

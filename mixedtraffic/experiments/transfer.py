@@ -61,34 +61,19 @@ class TransferBudget(Budget):
 
 BUDGETS: dict[str, TransferBudget] = {
     "smoke": TransferBudget(
-        train_episodes=2,
-        test_episodes=1,
-        duration=3.0,
-        humans=5,
-        rotation_steps=5,
-        source_episodes=2,
-        window=1,
+        train_episodes=2, test_episodes=1, duration=3.0, humans=5, rotation_steps=5,
+        source_episodes=2, window=1,
         dqn={"prefill_episodes": 1, "buffer_size": 200, "batch_size": 8},
     ),
     "course": TransferBudget(
-        train_episodes=250,
-        test_episodes=25,
-        duration=15.0,
-        humans=12,
-        rotation_steps=300,
-        source_episodes=150,
-        window=25,
-        dqn={"prefill_episodes": 10, "buffer_size": 4_000},
+        train_episodes=250, test_episodes=25, duration=15.0, humans=12, rotation_steps=300,
+        source_episodes=150, window=25, dqn={"prefill_episodes": 10, "buffer_size": 4_000},
     ),
     "paper": TransferBudget(
-        train_episodes=10_000,
-        test_episodes=200,
-        seeds=(0, 1, 2),
-        observation="velocity_map",
-        source_episodes=5_000,
-        window=200,
+        train_episodes=10_000, test_episodes=200, seeds=(0, 1, 2), observation="velocity_map",
+        source_episodes=5_000, window=200,
     ),
-}
+}  # fmt: skip
 
 
 def _source(budget: TransferBudget, source: str, seed: int) -> dict[str, Any]:
