@@ -33,21 +33,13 @@ register_envs()
 
 _LAZY = {
     **dict.fromkeys(
-        (
-            "AGGRESSIVE",
-            "CONSERVATIVE",
-            "MODERATE",
-            "PAPER_AGGRESSIVE",
-            "DriverBehaviour",
-            "HumanDriver",
-            "graded",
-            "preset",
-        ),
+        ("AGGRESSIVE", "CONSERVATIVE", "MODERATE", "PAPER_AGGRESSIVE", "DriverBehaviour",
+         "HumanDriver", "graded", "preset"),
         "mixedtraffic.traffic.behaviours",
     ),
     **dict.fromkeys(("ACTIONS", "MixedTrafficEnv", "paper_setup"), "mixedtraffic.env"),
     **dict.fromkeys(("Scene", "make_scene"), "mixedtraffic.scene"),
-}
+}  # fmt: skip
 
 
 def __getattr__(name: str) -> Any:

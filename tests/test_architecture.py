@@ -20,39 +20,19 @@ PACKAGE = Path(mixedtraffic.__file__).parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
     # vocabulary and data every stage reads; the human drivers and the road
-    (
-        "_version",
-        "gym_ids",
-        "actions",
-        "validation",
-        "scene",
-        "traffic",
-        "traffic.behaviours",
-        "traffic.road",
-    ),
+    ("_version", "gym_ids", "actions", "validation", "scene", "traffic", "traffic.behaviours",
+     "traffic.road"),
     # the stages of the method: scenarios and the exact speed-ups, observations, rewards, the mask
     # (and its wrapper), scripted policies
-    (
-        "traffic.scenarios",
-        "traffic.scenarios.*",
-        "sim",
-        "sim.*",
-        "observations",
-        "observations.*",
-        "rewards",
-        "rewards.*",
-        "safety",
-        "safety.*",
-        "policies",
-        "policies.*",
-    ),
+    ("traffic.scenarios", "traffic.scenarios.*", "sim", "sim.*", "observations", "observations.*",
+     "rewards", "rewards.*", "safety", "safety.*", "policies", "policies.*"),
     ("env", "env.*"),  # the env
     # learner, training and PettingZoo views; evaluation (the driver classifier included)
     ("views", "views.*", "evaluation", "evaluation.*"),
     ("learning", "learning.*"),  # SafeDQN, replay, semi-sequential training, checkpoints
     ("viz", "viz.*", "experiments", "experiments.*", "checkpoints"),  # what reads rollouts and runs
     ("", "cli", "cli.*"),  # the package's front door and the command line
-)
+)  # fmt: skip
 
 
 def _modules() -> dict[str, Path]:
