@@ -70,15 +70,10 @@ def test_a_waiting_driver_stops_before_the_lane_end_and_does_not_roll_back(fast:
     hv = next(v for v in unwrapped.humans if v is not unwrapped.mission_vehicle)
     mission: MissionDriver = unwrapped.mission_vehicle
     assert mission.waits and mission.MIN_SPEED == 0.0
+    beside = ("b", "c", unwrapped.config["lanes_count"] - 1)  # the lane next to the mission car
     speeds, xs = [], []
     for _ in range(8):  # the HV is held beside the mission car: no gap comes
-        place(
-            unwrapped.road,
-            hv,
-            ("b", "c", unwrapped.config["lanes_count"] - 1),
-            mission.position[0],
-            15.0,
-        )
+        place(unwrapped.road, hv, beside, mission.position[0], 15.0)
         unwrapped._scene_cache = None
         _, _, terminated, truncated, info = env.step((IDLE,) * len(unwrapped.agents_vehicles))
         speeds.append(mission.speed)
@@ -129,16 +124,11 @@ def test_a_forcing_driver_that_halts_on_the_merge_lane_has_failed(fast: bool) ->
     unwrapped: Any = env.unwrapped
     hv = next(v for v in unwrapped.humans if v is not unwrapped.mission_vehicle)
     mission = unwrapped.mission_vehicle
+    beside = ("b", "c", unwrapped.config["lanes_count"] - 1)  # the lane next to the mission car
     status = "pending"
     for _ in range(15):
         if mission.lane_index[2] == unwrapped.config["lanes_count"]:
-            place(
-                unwrapped.road,
-                hv,
-                ("b", "c", unwrapped.config["lanes_count"] - 1),
-                mission.position[0],
-                15.0,
-            )
+            place(unwrapped.road, hv, beside, mission.position[0], 15.0)
         unwrapped._scene_cache = None
         _, _, terminated, truncated, info = env.step((IDLE,) * len(unwrapped.agents_vehicles))
         status = info["mission"]["status"]
