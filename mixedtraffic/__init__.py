@@ -11,7 +11,7 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 from mixedtraffic._version import __version__
-from mixedtraffic.registry import SCENARIO_IDS, register_envs
+from mixedtraffic.gym_ids import SCENARIO_IDS, register_envs
 
 if TYPE_CHECKING:
     from mixedtraffic.env.config import paper_setup
@@ -33,8 +33,8 @@ register_envs()
 
 _LAZY = {
     **dict.fromkeys(
-        ("AGGRESSIVE", "CONSERVATIVE", "MODERATE", "PAPER_AGGRESSIVE", "DriverBehaviour", "HumanDriver", "graded",
-         "preset"),
+        ("AGGRESSIVE", "CONSERVATIVE", "MODERATE", "PAPER_AGGRESSIVE", "DriverBehaviour",
+         "HumanDriver", "graded", "preset"),
         "mixedtraffic.traffic.behaviours",
     ),
     **dict.fromkeys(("ACTIONS", "MixedTrafficEnv", "paper_setup"), "mixedtraffic.env"),
@@ -50,7 +50,9 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module 'mixedtraffic' has no attribute {name!r}")
 
 
-def parallel_env(scenario: str = "merge", config: dict[str, Any] | None = None, **kwargs: Any) -> MixedTrafficParallelEnv:
+def parallel_env(
+    scenario: str = "merge", config: dict[str, Any] | None = None, **kwargs: Any
+) -> MixedTrafficParallelEnv:
     """A PettingZoo ParallelEnv view of the scenario (see :mod:`mixedtraffic.views`)."""
     from mixedtraffic.views.parallel import MixedTrafficParallelEnv
 

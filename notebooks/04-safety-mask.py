@@ -16,7 +16,8 @@
 # %% [markdown]
 # # 04 · The safety mask
 #
-# The method behind it: [docs/method.md](../docs/method.md), section 6 (the prioritizer, Algorithms 2 and 3).
+# The method behind it: [docs/method.md](../docs/method.md), section 6 (the prioritizer, Algorithms
+# 2 and 3).
 #
 # Before an AV acts, the safety prioritizer predicts a few seconds of driving under each of its
 # five meta-actions and scores each by its time to collision (TTC = gap / closing speed). Actions
@@ -45,7 +46,7 @@ from mixedtraffic.safety import SafetyMask
 from mixedtraffic.scene import AV, HV, make_scene
 from mixedtraffic.viz import plots, run_rollout
 from mixedtraffic.viz.compare import compare_policies, share_table
-from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.viz.human_driving import RandomPolicy
 from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
 
 # %% [markdown]
@@ -87,7 +88,10 @@ for record in rollout.steps:
 # The plot follows the AV the mask corrected most often (grey marks: steps where it intervened).
 
 # %%
-counts = [sum(i.agent == a for r in rollout.steps for i in r.interventions) for a in range(len(rollout.agents))]
+counts = [
+    sum(i.agent == a for r in rollout.steps for i in r.interventions)
+    for a in range(len(rollout.agents))
+]
 busiest = max(range(len(counts)), key=counts.__getitem__)
 print(f"interventions per AV: {counts}; plotted: av_{busiest}")
 plots.safety_scores(rollout, agent=busiest);
@@ -96,8 +100,8 @@ plots.safety_scores(rollout, agent=busiest);
 # The two grey marks are the two printed interventions: at t = 2 s av_2's SLOWER scores 0 s and
 # at t = 3 s 1.03 s, below the dashed 1.5 s threshold, so the mask replaced it by IDLE (2.21 and
 # 3.82 s); at t = 4 s SLOWER scores 2.02 s and av_2 brakes after all. LANE_LEFT scores 0 from
-# t = 1 to 16 s but for one step (the left lane's platoon leaves no room), and FASTER drops below the line
-# from t = 6 to 9 s as av_2 closes up behind the car ahead. IDLE's curve is hidden under
+# t = 1 to 16 s but for one step (the left lane's platoon leaves no room), and FASTER drops below
+# the line from t = 6 to 9 s as av_2 closes up behind the car ahead. IDLE's curve is hidden under
 # LANE_RIGHT's: there is no lane to the right, so LANE_RIGHT acts as IDLE. Scores above the 3 s
 # horizon are drawn at 3 s.
 
@@ -109,8 +113,13 @@ plots.safety_scores(rollout, agent=busiest);
 # %%
 rows = []
 for threshold in (0.0, THRESHOLD):
-    rows += compare_policies({"random": RandomPolicy(SEED)}, behaviours=("conservative", "moderate", "aggressive"),
-                             episodes=EPISODES, seed=SEED, threshold=threshold)
+    rows += compare_policies(
+        {"random": RandomPolicy(SEED)},
+        behaviours=("conservative", "moderate", "aggressive"),
+        episodes=EPISODES,
+        seed=SEED,
+        threshold=threshold,
+    )
 for row in rows:
     row["mask"] = f"TTC ≥ {row['threshold']} s" if row["threshold"] else "no mask"
 crashes = share_table(rows, "av_crash", series="mask")
@@ -158,11 +167,16 @@ plots.metric_bars(crashes, ylabel="episodes with an AV crash [%]",
 # (about 20 interventions each).
 
 # %%
-RolloutPanel(PanelSettings(threshold=THRESHOLD), controls=("policy", "behaviour", "threshold", "seed"))
+RolloutPanel(
+    PanelSettings(threshold=THRESHOLD), controls=("policy", "behaviour", "threshold", "seed")
+)
 
 # %% [markdown]
 # ## Exercises
 #
-# 1. In the hand-built scene, move the slow car to 35 m ahead. Which actions become safe again? Why not FASTER?
-# 2. Plot the crash rate of random AVs against the threshold (0, 0.5, 1, 1.5, 3 s). Where does it flatten?
-# 3. A large threshold is safe but costly: measure the yielding AVs' mission failures at 1.5 s and at 3 s.
+# 1. In the hand-built scene, move the slow car to 35 m ahead. Which actions become safe again? Why
+#    not FASTER?
+# 2. Plot the crash rate of random AVs against the threshold (0, 0.5, 1, 1.5, 3 s). Where does it
+#    flatten?
+# 3. A large threshold is safe but costly: measure the yielding AVs' mission failures at 1.5 s and
+#    at 3 s.

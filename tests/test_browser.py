@@ -31,7 +31,9 @@ import pytest
 CHROMIUM = os.environ.get("MIXEDTRAFFIC_CHROMIUM", "/usr/bin/chromium")
 if not Path(CHROMIUM).is_file():
     pytest.skip(f"no Chromium at {CHROMIUM} (apt-get install chromium)", allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api", reason="no playwright (pip install playwright)")
+sync_api = pytest.importorskip(
+    "playwright.sync_api", reason="no playwright (pip install playwright)"
+)
 
 NOTEBOOKS = Path(__file__).parent.parent / "notebooks"
 BROWSER_NOTEBOOKS = ("00-quickstart", "04-safety-mask", "06-replay-with-rerun")
@@ -85,8 +87,15 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     log = (base / "lab.log").open("w")
     server = subprocess.Popen(
         [
-            sys.executable, "-m", "jupyter", "lab", "--no-browser", "--allow-root",
-            "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
+            sys.executable,
+            "-m",
+            "jupyter",
+            "lab",
+            "--no-browser",
+            "--allow-root",
+            "--ip=127.0.0.1",
+            f"--port={port}",
+            f"--IdentityProvider.token={token}",
             f"--ServerApp.root_dir={root}",
         ],
         env=env,
@@ -102,7 +111,9 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
                 break
             except OSError:
                 if server.poll() is not None or time.monotonic() > deadline:
-                    pytest.fail(f"JupyterLab did not start: {(base / 'lab.log').read_text()[-2000:]}")
+                    pytest.fail(
+                        f"JupyterLab did not start: {(base / 'lab.log').read_text()[-2000:]}"
+                    )
                 time.sleep(0.5)
         yield {"url": url, "token": token, "root": root}
     finally:
@@ -124,7 +135,9 @@ def browser() -> Iterator[Any]:
 
 @pytest.fixture(scope="module")
 def artifacts(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = Path(os.environ.get("MIXEDTRAFFIC_ARTIFACTS") or tmp_path_factory.mktemp("screenshots"))
+    folder = Path(
+        os.environ.get("MIXEDTRAFFIC_ARTIFACTS") or tmp_path_factory.mktemp("screenshots")
+    )
     folder.mkdir(parents=True, exist_ok=True)
     return folder
 
@@ -145,7 +158,9 @@ def _run_all(page: Any, lab: dict[str, Any], name: str) -> Any:
         page.locator(".lm-MenuBar-itemLabel", has_text="Run").first.click()
         page.locator(".lm-Menu-itemLabel", has_text="Run All Cells").first.click()
         started = time.monotonic()
-        while time.monotonic() - started < 20 and all(p.strip() in ("", "[ ]:") for p in prompts.all_inner_texts()):
+        while time.monotonic() - started < 20 and all(
+            p.strip() in ("", "[ ]:") for p in prompts.all_inner_texts()
+        ):
             time.sleep(0.5)
         if not all(p.strip() in ("", "[ ]:") for p in prompts.all_inner_texts()):
             break
@@ -161,17 +176,23 @@ def _run_all(page: Any, lab: dict[str, Any], name: str) -> Any:
 
 
 def _check_ran(panel: Any, name: str) -> None:
-    prompts = [p.strip() for p in panel.locator(".jp-CodeCell .jp-InputArea-prompt").all_inner_texts()]
+    prompts = [
+        p.strip() for p in panel.locator(".jp-CodeCell .jp-InputArea-prompt").all_inner_texts()
+    ]
     assert prompts and all(p.startswith("[") and p[1:-2].isdigit() for p in prompts), (
         f"{name}: cells not run: {prompts}"
     )
-    tracebacks = [t for t in panel.locator(".jp-OutputArea-output").all_inner_texts() if TRACEBACK in t]
+    tracebacks = [
+        t for t in panel.locator(".jp-OutputArea-output").all_inner_texts() if TRACEBACK in t
+    ]
     assert not tracebacks, f"{name} raised:\n{tracebacks[0][-1500:]}"
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BROWSER_NOTEBOOKS)
-def test_notebook_runs_in_chromium(name: str, lab: dict[str, Any], browser: Any, artifacts: Path) -> None:
+def test_notebook_runs_in_chromium(
+    name: str, lab: dict[str, Any], browser: Any, artifacts: Path
+) -> None:
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
     failed: list[str] = []
     page.on("requestfailed", lambda request: failed.append(request.url))
@@ -187,7 +208,9 @@ def test_notebook_runs_in_chromium(name: str, lab: dict[str, Any], browser: Any,
             run.click()
             deadline = time.monotonic() + RUN_TIMEOUT_S
             while tables.count() <= before:
-                assert panel.get_by_text("The run failed").count() == 0, f"{name}: the panel's run failed"
+                assert panel.get_by_text("The run failed").count() == 0, (
+                    f"{name}: the panel's run failed"
+                )
                 assert time.monotonic() < deadline, f"{name}: no answer to Run in {RUN_TIMEOUT_S} s"
                 time.sleep(0.5)
             assert panel.get_by_text("running one seeded episode").count() == 0
@@ -196,9 +219,13 @@ def test_notebook_runs_in_chromium(name: str, lab: dict[str, Any], browser: Any,
             canvas = panel.locator(".jp-OutputArea canvas").first
             canvas.wait_for(timeout=120_000)
             canvas.scroll_into_view_if_needed()
-            sync_api.expect(panel.get_by_text("Click + to add a recording")).to_have_count(0, timeout=60_000)
+            sync_api.expect(panel.get_by_text("Click + to add a recording")).to_have_count(
+                0, timeout=60_000
+            )
             assert panel.get_by_text("Failed to fetch the following assets").count() == 0
-            local = [url for url in failed if url.startswith(("http://localhost", "http://127.0.0.1"))]
+            local = [
+                url for url in failed if url.startswith(("http://localhost", "http://127.0.0.1"))
+            ]
             assert not local, f"viewer assets not served: {local}"
             time.sleep(3)  # let the viewer draw its first frame for the screenshot
         page.screenshot(path=str(artifacts / f"{name}.png"))

@@ -9,17 +9,18 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import mixedtraffic.safety as safety_module
+import mixedtraffic.safety.mask as mask_module
 from mixedtraffic.env import MixedTrafficEnv
 from mixedtraffic.safety import (
     FASTER,
     IDLE,
     LANE_LEFT,
     LANE_RIGHT,
+    REPLACEMENT_ORDER,
     SLOWER,
     Intervention,
     SafetyMask,
-    apply_safety,
+    replace_unsafe,
     select_action,
 )
 from mixedtraffic.safety.wrapper import SafeActions
@@ -168,7 +169,8 @@ def test_idm_follower_brakes_for_a_slowing_av() -> None:
 
 
 def test_default_target_speeds_are_the_envs() -> None:
-    # a SafetyMask() passed to the default env is accepted, and predicts with the AVs' real set-points
+    # a SafetyMask() passed to the default env is accepted, and predicts with the AVs' real
+    # set-points
     speeds = MixedTrafficEnv.default_config()["av_target_speeds"]
     assert SafetyMask().target_speeds == tuple(speeds)
     env = gym.make("mixedtraffic/merge-v0", config={"safety": SafetyMask()})  # raised before
@@ -186,8 +188,8 @@ def test_bad_parameters_name_the_parameter() -> None:
         SafetyMask(follower_braking=0.0)
     with pytest.raises(ValueError, match="follower_delay"):
         SafetyMask(follower_delay=-0.1)
-    with pytest.raises(ValueError, match="mode"):
-        select_action(np.zeros(5), np.ones(5, bool), np.zeros(5), mode="eval")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="q_values \\(1, 5\\), mask \\(1, 4\\)"):
+        select_action(np.zeros(5), np.ones(4, bool), np.zeros(5))
 
 
 @pytest.mark.parametrize(
@@ -204,10 +206,13 @@ def test_bad_parameters_name_the_parameter() -> None:
         ({"others": ["idm"]}, "others=\\['idm'\\]"),
     ],
 )
-def test_wrong_types_and_unbounded_plans_are_refused_before_any_work(parameters: dict[str, Any], match: str) -> None:
+def test_wrong_types_and_unbounded_plans_are_refused_before_any_work(
+    parameters: dict[str, Any], match: str
+) -> None:
     with pytest.raises(ValueError, match=match):
         SafetyMask(**parameters)
-    assert SafetyMask(threshold=np.float32(1.5), horizon=np.int64(3)).steps == 12  # numpy numbers are fine
+    # numpy numbers are fine
+    assert SafetyMask(threshold=np.float32(1.5), horizon=np.int64(3)).steps == 12
 
 
 # -- Algorithm 3 --------------------------------------------------------------------------------
@@ -218,23 +223,19 @@ Q = np.array([0.0, 1.0, 5.0, 3.0, 2.0])  # greedy: LANE_RIGHT, then FASTER, SLOW
 def test_test_mode_is_greedy_among_safe_actions() -> None:
     mask = np.array([True, True, False, True, True])
     scores = np.array([9.0, 9.0, 0.5, 2.0, np.inf])
-    assert select_action(Q, mask, scores, mode="test") == FASTER
+    assert select_action(Q, mask, scores) == FASTER
 
 
 def test_does_not_pick_the_safest_action_when_a_safe_greedy_one_exists() -> None:
     mask = np.ones(5, bool)
     scores = np.array([np.inf, np.inf, 1.6, 2.0, np.inf])  # LANE_RIGHT barely safe
-    assert select_action(Q, mask, scores, mode="test") == LANE_RIGHT
+    assert select_action(Q, mask, scores) == LANE_RIGHT
 
 
 def test_all_unsafe_falls_back_to_highest_score() -> None:
     mask = np.zeros(5, bool)
     scores = np.array([0.0, 0.4, 0.0, 0.2, 1.1])
-    assert select_action(Q, mask, scores, mode="test") == SLOWER
-    assert (
-        select_action(Q, mask, scores, mode="train", epsilon=1.0, rng=np.random.default_rng(0))
-        == SLOWER
-    )
+    assert select_action(Q, mask, scores) == SLOWER
 
 
 def test_all_unsafe_scene_falls_back_to_highest_score() -> None:
@@ -246,33 +247,26 @@ def test_all_unsafe_scene_falls_back_to_highest_score() -> None:
     )
     verdict = SafetyMask().evaluate(scene)
     assert verdict.all_unsafe[0]
-    chosen = select_action(np.zeros((1, 5)), verdict.mask, verdict.scores, mode="test")
+    chosen = select_action(np.zeros((1, 5)), verdict.mask, verdict.scores)
     assert verdict.scores[0, chosen[0]] == verdict.scores[0].max()
 
 
-def test_train_mode_explores_uniformly_among_safe_actions_only() -> None:
-    mask = np.array([True, False, False, True, True])
-    rng = np.random.default_rng(0)
-    picks = [
-        int(select_action(Q, mask, np.ones(5), mode="train", epsilon=1.0, rng=rng))
-        for _ in range(600)
-    ]
-    counts = np.bincount(picks, minlength=5)
-    assert counts[[IDLE, LANE_RIGHT]].sum() == 0
-    assert (counts[[LANE_LEFT, FASTER, SLOWER]] > 150).all()
-
-
-def test_train_mode_without_exploration_is_greedy_and_is_vectorised() -> None:
+def test_select_action_is_vectorised_over_agents() -> None:
     q = np.stack([Q, Q[::-1]])
     mask = np.array([[True, True, False, True, True], [True] * 5])
-    chosen = select_action(q, mask, np.ones((2, 5)), mode="train", epsilon=0.0)
-    np.testing.assert_array_equal(chosen, [FASTER, LANE_RIGHT])
-    rng = np.random.default_rng(1)
-    mostly = [
-        select_action(q, mask, np.ones((2, 5)), mode="train", epsilon=0.1, rng=rng)[0]
-        for _ in range(300)
-    ]
-    assert 0.8 < np.mean(np.equal(mostly, FASTER)) < 1.0
+    np.testing.assert_array_equal(select_action(q, mask, np.ones((2, 5))), [FASTER, LANE_RIGHT])
+
+
+def test_an_unsafe_scripted_action_becomes_the_first_safe_one_in_the_order() -> None:
+    scene = make_scene([[0.0, 4.0], [45.0, 4.0]], [30.0, 20.0], [AV, HV])
+    verdict = SafetyMask().evaluate(scene)
+    safe = [a for a in range(5) if verdict.mask[0, a]]
+    assert 0 < len(safe) < 5
+    for chosen in range(5):
+        executed, interventions = replace_unsafe((chosen,), verdict, REPLACEMENT_ORDER)
+        expected = chosen if chosen in safe else next(a for a in REPLACEMENT_ORDER if a in safe)
+        assert executed[0] == expected
+        assert len(interventions) == (chosen not in safe)
 
 
 # -- interventions and the wrapper ---------------------------------------------------------------
@@ -281,7 +275,7 @@ def test_train_mode_without_exploration_is_greedy_and_is_vectorised() -> None:
 def test_intervention_records_original_score_and_replacement() -> None:
     scene = make_scene([[0.0, 4.0], [45.0, 4.0], [500.0, 4.0]], [30.0, 20.0, 25.0], [AV, HV, AV])
     verdict = SafetyMask().evaluate(scene)
-    executed, records = apply_safety((FASTER, FASTER), verdict)
+    executed, records = replace_unsafe((FASTER, FASTER), verdict)
     assert executed[1] == FASTER  # the second AV is alone: no intervention
     assert records == (
         Intervention(
@@ -337,7 +331,8 @@ def test_wrapper_replaces_unsafe_actions_and_reports_them() -> None:
 
 
 def traffic_scenes() -> list[Scene]:
-    """Scenes of seeded random-action episodes: both scenarios, every behaviour, crashes included."""
+    """Scenes of seeded random-action episodes: both scenarios, every behaviour, crashes
+    included."""
     scenes = []
     for scenario in ("merge", "exit"):
         for k, behaviour in enumerate(("aggressive", "moderate", "conservative", "mixed")):
@@ -346,7 +341,9 @@ def traffic_scenes() -> list[Scene]:
             rng = np.random.default_rng(k)
             for _ in range(8):
                 scenes.append(env.scene())
-                _, _, terminated, truncated, _ = env.step(tuple(int(a) for a in rng.integers(5, size=4)))
+                _, _, terminated, truncated, _ = env.step(
+                    tuple(int(a) for a in rng.integers(5, size=4))
+                )
                 if terminated or truncated:
                     env.reset(seed=k + 10)
     return scenes
@@ -356,7 +353,9 @@ def traffic_scenes() -> list[Scene]:
 def test_compiled_scores_equal_the_numpy_path(others: str) -> None:
     scenes = [*traffic_scenes(), closing_on_slow_leader(), tailgater(6.0), tailgater(30.0)]
     crashed = traffic_scenes()[3]
-    scenes.append(type(crashed)(**{**crashed.__dict__, "crashed": np.arange(crashed.count) % 3 == 0}))
+    scenes.append(
+        type(crashed)(**{**crashed.__dict__, "crashed": np.arange(crashed.count) % 3 == 0})
+    )
     assert any(scene.crashed.any() for scene in scenes)
     compiled, plain = SafetyMask(others=others), SafetyMask(others=others, compiled=False)
     for scene in scenes:
@@ -375,7 +374,11 @@ def stopped_traffic(gap: float, speed: float) -> Scene:
     """An AV at ``speed`` [m/s] ``gap`` metres (bumper to bumper) behind a standing HV, on a
     one-lane road (no way round it)."""
     return make_scene(
-        [[0.0, 0.0], [gap + 5.0, 0.0]], [speed, 0.0], [AV, HV], target_speed=[speed, 0.0], lanes_count=1
+        [[0.0, 0.0], [gap + 5.0, 0.0]],
+        [speed, 0.0],
+        [AV, HV],
+        target_speed=[speed, 0.0],
+        lanes_count=1,
     )
 
 
@@ -424,13 +427,18 @@ def test_dead_end_rule_agrees_between_the_compiled_and_numpy_paths(look_ahead: f
     scenes = [stopped_traffic(50.0, 10.0), stopped_traffic(90.2, 20.0), *traffic_scenes()[::4]]
     for others in ("reactive", "constant"):
         compiled = SafetyMask(others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL)
-        plain = SafetyMask(others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL, compiled=False)
+        plain = SafetyMask(
+            others=others, look_ahead=look_ahead, target_speeds=TO_STANDSTILL, compiled=False
+        )
         for scene in scenes:
-            np.testing.assert_allclose(compiled.evaluate(scene).scores, plain.evaluate(scene).scores, rtol=1e-9)
+            np.testing.assert_allclose(
+                compiled.evaluate(scene).scores, plain.evaluate(scene).scores, rtol=1e-9
+            )
 
 
 def test_module_doctests() -> None:
-    assert doctest.testmod(safety_module).failed == 0
+    result = doctest.testmod(mask_module)
+    assert result.attempted > 0 and result.failed == 0
 
 
 def test_one_mask_factory_for_every_caller() -> None:
@@ -438,11 +446,21 @@ def test_one_mask_factory_for_every_caller() -> None:
     from mixedtraffic.viz.widgets import PanelSettings
 
     speeds = (12.0, 18.0, 24.0, 30.0)
-    mask = safety_mask({"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}})
-    assert mask is not None and mask.threshold == 2.0 and mask.target_speeds == speeds and mask.others == "constant"
+    mask = safety_mask(
+        {"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}
+    )
+    assert (
+        mask is not None
+        and mask.threshold == 2.0
+        and mask.target_speeds == speeds
+        and mask.others == "constant"
+    )
     assert mask.look_ahead == 1.0  # the decision period of the default 1 Hz
-    changed = safety_mask({"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}, 0.5)
-    assert changed is not None and changed.threshold == 0.5 and changed.others == "constant"  # the rest stays
+    changed = safety_mask(
+        {"av_target_speeds": speeds, "safety": {"threshold": 2.0, "others": "constant"}}, 0.5
+    )
+    # the rest stays
+    assert changed is not None and changed.threshold == 0.5 and changed.others == "constant"
     assert safety_mask({"av_target_speeds": speeds, "safety": mask}, 3.0).threshold == 3.0  # type: ignore[union-attr]
     assert safety_mask(None, 0.0) is None and safety_mask({"safety": None}) is None
     assert safety_mask({"safety": None}, 1.5).threshold == 1.5  # type: ignore[union-attr]

@@ -14,7 +14,8 @@ from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 import mixedtraffic  # noqa: E402
-from mixedtraffic.evaluation.rollout import Rollout, run_rollout  # noqa: E402
+from mixedtraffic.evaluation.records import Rollout  # noqa: E402
+from mixedtraffic.evaluation.rollout import run_rollout  # noqa: E402
 from mixedtraffic.policies import Yielding  # noqa: E402
 from mixedtraffic.viz import plots  # noqa: E402
 
@@ -37,7 +38,9 @@ def test_tables_take_their_intervals_from_the_evaluation_module() -> None:
     from mixedtraffic.viz.compare import mean_table, share_table
 
     assert not hasattr(plots, "wilson_interval") and not hasattr(plots, "mean_interval")
-    rows = [{"behaviour": "b", "policy": "p", "crash": i < 3, "distance_m": float(i)} for i in range(10)]
+    rows = [
+        {"behaviour": "b", "policy": "p", "crash": i < 3, "distance_m": float(i)} for i in range(10)
+    ]
     share = share_table(rows, "crash")["b"]["p"]
     assert share == wilson_interval(3, 10).interval() and share[0] == 30.0  # in %
     assert 0 < share[1] < 30 < share[2] < 100
@@ -115,7 +118,9 @@ def _frames(html: str) -> list[np.ndarray]:
     ]
 
 
-def test_the_animation_redraws_what_moves_as_matplotlib_draws_the_whole_figure(rollout: Rollout) -> None:
+def test_the_animation_redraws_what_moves_as_matplotlib_draws_the_whole_figure(
+    rollout: Rollout,
+) -> None:
     ours = _frames(plots.animation_html(plots.animate_rollout(rollout, every=10)))
     reference = _frames(plots.animate_rollout(rollout, every=10).to_jshtml(default_mode="once"))
     assert len(ours) == len(reference) == 7

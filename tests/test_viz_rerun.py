@@ -11,11 +11,12 @@ import pytest
 import mixedtraffic
 from mixedtraffic.actions import ACTIONS
 from mixedtraffic.cli import main
+from mixedtraffic.env import multi_agent_env
 from mixedtraffic.evaluation.rollout import run_rollout
 from mixedtraffic.policies import PolicyInput, PredictPolicy, Yielding, as_policy
 from mixedtraffic.safety import SafetyMask
+from mixedtraffic.viz.human_driving import RandomPolicy
 from mixedtraffic.viz.rerun import entity_rows, event_log, record_rollout, replay_command, show
-from mixedtraffic.viz.traffic import RandomPolicy
 
 SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)
 SMALL = {"behaviour": "aggressive", "duration": 6, "humans_count": 12, "controlled_vehicles": 3}
@@ -86,7 +87,9 @@ def test_blueprint_is_stored(masked_recording: tuple[Path, object]) -> None:
     assert reader.recordings()[0].application_id == "mixedtraffic"
 
 
-def test_the_road_view_follows_the_mission_car_and_names_the_avs(masked_recording: tuple[Path, object]) -> None:
+def test_the_road_view_follows_the_mission_car_and_names_the_avs(
+    masked_recording: tuple[Path, object],
+) -> None:
     from rerun.chunk import RrdReader
 
     path, rollout = masked_recording
@@ -141,13 +144,16 @@ def test_predict_policy_gets_each_observation_and_mask() -> None:
     assert all(r.chosen == (4, 4, 4) for r in rollout.steps)
     masked = [c for c in calls if c[1] is not None]  # the others are the unmasked proposals
     assert len(masked) == 3 * len(rollout.steps)
-    assert len(calls) - len(masked) == 3 * sum(not (r.safety_scores >= 1.5).all() for r in rollout.steps)
+    assert len(calls) - len(masked) == 3 * sum(
+        not (r.safety_scores >= 1.5).all() for r in rollout.steps
+    )
     assert any(not c[1].all() for c in masked)
     calls.clear()
-    unmasked = run_rollout(env, Model(), seed=0, substeps=False)  # no mask applied: all actions allowed
+    # no mask applied: all actions allowed
+    unmasked = run_rollout(env, Model(), seed=0, substeps=False)
     assert len(calls) == 3 * len(unmasked.steps) and all(c[1].all() for c in calls)
     observations, info = env.reset(seed=0)
-    state = PolicyInput(env.unwrapped.scene(), tuple(observations), np.ones((3, 5), bool))  # type: ignore[attr-defined]
+    state = PolicyInput(multi_agent_env(env).scene(), tuple(observations), np.ones((3, 5), bool))
     assert tuple(as_policy(Yielding()).act(state)) == Yielding()(state.scene)
     with pytest.raises(TypeError, match="policy"):
         as_policy(42)
@@ -165,7 +171,8 @@ def test_replay_command_dry_run(
     masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = masked_recording[0]
-    assert replay_command(path)[-4:] == ["rerun", "--bind", "127.0.0.1", str(path)]  # this machine only
+    # this machine only
+    assert replay_command(path)[-4:] == ["rerun", "--bind", "127.0.0.1", str(path)]
     assert main(["replay", str(path), "--dry-run"]) == 0
     assert "-m rerun" in capsys.readouterr().out
     assert main(["replay", "missing.rrd", "--dry-run"]) == 2
@@ -177,7 +184,9 @@ def test_replay_command_dry_run(
         assert "is not a rerun recording" in capsys.readouterr().err
 
 
-def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(tmp_path: Path) -> None:
+def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_recording(
+    tmp_path: Path,
+) -> None:
     from mixedtraffic import checkpoints
     from mixedtraffic.evaluation.metrics import evaluate
 
@@ -192,18 +201,27 @@ def test_mask_interventions_inside_a_learned_policy_reach_the_rollout_and_the_re
         counts.append(sum(len(step.interventions) for step in rollout.steps))
         assert counts[-1] == record.interventions  # what evaluate counts, the rollout records
         for step in rollout.steps:
-            for intervention in step.interventions:  # the greedy action was unsafe, the executed one is not
-                assert intervention.original_score < rollout.safety_threshold <= intervention.replacement_score
+            # the greedy action was unsafe, the executed one is not
+            for intervention in step.interventions:
+                assert (
+                    intervention.original_score
+                    < rollout.safety_threshold
+                    <= intervention.replacement_score
+                )
                 assert step.executed[intervention.agent] == intervention.replacement
     assert sum(counts) > 0
     path = tmp_path / "learned.rrd"
     record_rollout(env, model, path, seed=100_000, mask=True, substeps=False)
-    logged = [text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")]
+    logged = [
+        text for _, level, text in event_log(path) if level == "WARN" and text.startswith("mask:")
+    ]
     assert len(logged) == counts[0]
 
 
 def test_replay_without_a_display_says_how_to_view_the_file(
-    masked_recording: tuple[Path, object], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    masked_recording: tuple[Path, object],
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -211,7 +229,8 @@ def test_replay_without_a_display_says_how_to_view_the_file(
     path = masked_recording[0]
     assert main(["replay", str(path)]) == 1  # no viewer started
     err = capsys.readouterr().err
-    assert "no display" in err and f"rerun {path}" in err and "--web-viewer" in err and "show(" in err
+    assert "no display" in err and f"rerun {path}" in err
+    assert "--web-viewer" in err and "show(" in err
 
 
 def test_the_notebook_viewer_loads_its_assets_from_this_machine_by_default(
@@ -234,7 +253,8 @@ def test_the_notebook_viewer_loads_its_assets_from_this_machine_by_default(
     with urllib.request.urlopen(url, timeout=30) as response:  # served offline, from the wheel
         assert response.read() == Path(rerun_notebook.WIDGET_PATH).read_bytes()
     wasm = url.replace("widget.js", "re_viewer_bg.wasm")
-    with urllib.request.urlopen(urllib.request.Request(wasm, method="HEAD"), timeout=30) as response:
+    head = urllib.request.Request(wasm, method="HEAD")
+    with urllib.request.urlopen(head, timeout=30) as response:
         assert response.status == 200
     assert rerun_notebook.ASSET_IS_URL is False  # no "failed to fetch" banner for the hosted files
     assert viz_rerun.viewer_assets("hosted").startswith("https://app.rerun.io/version/")

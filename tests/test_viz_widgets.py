@@ -9,6 +9,7 @@ import pytest
 
 matplotlib.use("Agg")
 
+from mixedtraffic.env import multi_agent_env  # noqa: E402
 from mixedtraffic.policies import Blocking, Yielding  # noqa: E402
 from mixedtraffic.viz import widgets  # noqa: E402
 from mixedtraffic.viz.compare import compare_policies, mean_table, share_table  # noqa: E402
@@ -27,14 +28,18 @@ def test_settings_make_the_env_config_and_the_mask() -> None:
     assert mask is not None and mask.threshold == 2.0 and mask.target_speeds[0] == 10.0
     assert widgets.PanelSettings(threshold=0.0).mask() is None
     env = settings.make_env()
-    assert env.unwrapped.config["behaviour"] == {"lateral": 0.2, "longitudinal": 0.9}  # type: ignore[attr-defined]
+    assert multi_agent_env(env).config["behaviour"] == {"lateral": 0.2, "longitudinal": 0.9}
 
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"policy": "nobody"}, "policy"), ({"behaviour": "angry"}, "behaviour"), ({"threshold": -1.0}, "threshold"),
-     ({"scenario": "roundabout"}, "scenario")],
-)  # fmt: skip
+    [
+        ({"policy": "nobody"}, "policy"),
+        ({"behaviour": "angry"}, "behaviour"),
+        ({"threshold": -1.0}, "threshold"),
+        ({"scenario": "roundabout"}, "scenario"),
+    ],
+)
 def test_bad_settings_name_the_parameter(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         widgets.PanelSettings(**kwargs)  # type: ignore[arg-type]
@@ -97,9 +102,16 @@ def test_compare_policies_runs_the_same_seeds_for_each_pair() -> None:
 
 
 def test_each_run_says_whether_the_mask_was_on_and_what_phi_does() -> None:
-    on = widgets.settings_html(widgets.PanelSettings(policy="yielding", threshold=1.5), {"interventions": 3})
-    assert "mask on (TTC ≥ 1.5 s): 3 interventions" in on and "does not change what yielding does" in on
-    off = widgets.settings_html(widgets.PanelSettings(policy="blocking", threshold=0.0, phi_degrees=30), {})
+    on = widgets.settings_html(
+        widgets.PanelSettings(policy="yielding", threshold=1.5), {"interventions": 3}
+    )
+    assert (
+        "mask on (TTC ≥ 1.5 s): 3 interventions" in on
+        and "does not change what yielding does" in on
+    )
+    off = widgets.settings_html(
+        widgets.PanelSettings(policy="blocking", threshold=0.0, phi_degrees=30), {}
+    )
     assert "mask off" in off and "φ = 30° scores the reward" in off
 
 
@@ -112,8 +124,11 @@ def test_a_failed_run_says_what_went_wrong_in_the_panel(monkeypatch: pytest.Monk
 
     import IPython.display
 
-    shown: list[str] = []  # what the panel displays (outside a kernel the Output widget keeps nothing)
-    monkeypatch.setattr(IPython.display, "display", lambda item: shown.append(getattr(item, "data", str(item))))
+    # what the panel displays (outside a kernel the Output widget keeps nothing)
+    shown: list[str] = []
+    monkeypatch.setattr(
+        IPython.display, "display", lambda item: shown.append(getattr(item, "data", str(item)))
+    )
     monkeypatch.setattr(widgets, "run_panel", broken)
     assert panel.on_run() is None
     assert isinstance(panel.last_error, ValueError)

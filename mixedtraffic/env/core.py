@@ -37,24 +37,26 @@ from mixedtraffic.env.config import (
     safety_from_config,
     validate,
 )
+from mixedtraffic.gym_ids import SCENARIO_IDS
 from mixedtraffic.observations.registry import ObservationModel, observation_from_config
-from mixedtraffic.registry import SCENARIO_IDS
 from mixedtraffic.rewards.svo import RewardContext, default_reward
 from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
 from mixedtraffic.scene import AV, HV, MISSION, RoadLayout, Scene
+from mixedtraffic.sim.fast_road import FAST_CLASSES, reachable_side_lanes
 from mixedtraffic.traffic.behaviours import (
     HumanDriver,
     resolve_behaviour,
     sample_behaviours,
 )
 from mixedtraffic.traffic.scenarios import (
+    PLAIN_CLASSES,
     MissionDriver,
     MissionStatus,
     Scenario,
     scenario_from_name,
 )
 
-__all__ = ["ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "av_crashed"]
+__all__ = ["ACTIONS", "SCENARIO_IDS", "MixedTrafficEnv", "av_crashed", "multi_agent_env"]
 
 
 def av_crashed(info: Mapping[str, Any]) -> bool:
@@ -69,7 +71,9 @@ class _ObservationAdapter:
         self.env, self.model = env, model
 
     def space(self) -> spaces.Tuple:
-        return spaces.Tuple([self.model.space() for _ in range(self.env.config["controlled_vehicles"])])
+        return spaces.Tuple(
+            [self.model.space() for _ in range(self.env.config["controlled_vehicles"])]
+        )
 
     def observe(self) -> tuple[np.ndarray, ...]:
         return tuple(self.model.observe(self.env.scene()))
@@ -180,9 +184,7 @@ class MixedTrafficEnv(AbstractEnv):
 
     def _reset(self) -> None:
         config = self.config
-        from mixedtraffic.sim.road import FAST_CLASSES  # exact fast subclasses
-        from mixedtraffic.traffic.scenarios import PLAIN_CLASSES  # highway-env's own paths
-
+        # the exact fast subclasses, or highway-env's own paths
         classes = FAST_CLASSES if config["fast"] else PLAIN_CLASSES
         self.scenario: Scenario = scenario_from_name(
             config["scenario"],
@@ -193,7 +195,9 @@ class MixedTrafficEnv(AbstractEnv):
             ramp_lengths=ramp_lengths(config),
             exit_length=float(config["exit_length"]),
         )
-        self.reward_function = config["reward"] if config["reward"] is not None else default_reward()
+        self.reward_function = (
+            config["reward"] if config["reward"] is not None else default_reward()
+        )
         self.scenario.check_capacity(config)  # the worst draw of any seed, before this seed's
         self.road = self.scenario.make_road(self)
         behaviours = sample_behaviours(
@@ -228,7 +232,9 @@ class MixedTrafficEnv(AbstractEnv):
                     centrelines.append(np.array([lane.position(si, 0.0) for si in s]))
                     widths.append(float(lane.width_at(0.0)))
                     slots.append(self.scenario.lane_slot((_from, _to, _id)))
-        return RoadLayout(tuple(centrelines), tuple(widths), tuple(slots), self.config["lanes_count"])
+        return RoadLayout(
+            tuple(centrelines), tuple(widths), tuple(slots), self.config["lanes_count"]
+        )
 
     def step(
         self, action: Any
@@ -247,7 +253,9 @@ class MixedTrafficEnv(AbstractEnv):
         ctx = RewardContext(
             scene=scene,
             actions=np.asarray(actions, dtype=int),
-            mission_accomplished_at=self._mission_time if self._mission_status == "accomplished" else None,
+            mission_accomplished_at=self._mission_time
+            if self._mission_status == "accomplished"
+            else None,
             new_crashes=scene.crashed & ~previous_scene.crashed,
             dt=1 / self.config["policy_frequency"],
             previous_scene=previous_scene,
@@ -278,10 +286,16 @@ class MixedTrafficEnv(AbstractEnv):
                 f"action={action!r} must be a tuple of {n} meta-actions in 0..{len(ACTIONS) - 1}"
             ) from None
         if len(values) != n:
-            raise ValueError(f"action={action!r} has {len(values)} entries; expected {n} (one per AV)")
+            raise ValueError(
+                f"action={action!r} has {len(values)} entries; expected {n} (one per AV)"
+            )
         checked = []
         for i, value in enumerate(values):
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 0 <= value < len(ACTIONS):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | np.integer)
+                or not 0 <= value < len(ACTIONS)
+            ):
                 raise ValueError(
                     f"action[{i}]={value!r} must be an integer in 0..{len(ACTIONS) - 1} {ACTIONS}"
                 )
@@ -291,11 +305,22 @@ class MixedTrafficEnv(AbstractEnv):
     def _reward(self, ctx: RewardContext, agent: int) -> float:
         """AV ``agent``'s reward, checked: a reward must return a finite real number."""
         value = self.reward_function(ctx, agent)
-        number = np.asarray(value) if isinstance(value, np.ndarray | np.generic | int | float) else None
-        if number is None or isinstance(value, bool) or number.shape != () or number.dtype.kind not in "iuf":
-            raise TypeError(f"the reward returned {value!r} for agent {agent}; it must return a finite number")
+        number = (
+            np.asarray(value) if isinstance(value, np.ndarray | np.generic | int | float) else None
+        )
+        if (
+            number is None
+            or isinstance(value, bool)
+            or number.shape != ()
+            or number.dtype.kind not in "iuf"
+        ):
+            raise TypeError(
+                f"the reward returned {value!r} for agent {agent}; it must return a finite number"
+            )
         if not np.isfinite(number):
-            raise ValueError(f"the reward returned {value!r} for agent {agent}; it must return a finite number")
+            raise ValueError(
+                f"the reward returned {value!r} for agent {agent}; it must return a finite number"
+            )
         return float(number)
 
     def _executed(self, actions: tuple[int, ...]) -> tuple[int, ...]:
@@ -338,7 +363,9 @@ class MixedTrafficEnv(AbstractEnv):
             "agents_rewards": self._last_rewards,
             "agents_terminated": tuple(c or terminated for c in crashed_avs),
             "agents_crashed": crashed_avs,
-            "crashed": tuple(sorted(self._crash_step, key=lambda vid: (self._crash_step[vid], vid))),
+            "crashed": tuple(
+                sorted(self._crash_step, key=lambda vid: (self._crash_step[vid], vid))
+            ),
             "mission": {
                 "status": self._mission_status,
                 "step": self._mission_step,
@@ -383,8 +410,6 @@ class MixedTrafficEnv(AbstractEnv):
         network = self.road.network
         restricted: set[tuple[str, str, int]] = getattr(self.road, "restricted_lanes", set())
         slot = self.scenario.lane_slot
-        from mixedtraffic.sim.road import reachable_side_lanes  # one array test for all vehicles
-
         sides = reachable_side_lanes(self.road, restricted) if self.config["fast"] else None
         agents = {id(v) for v in self.agents_vehicles}
         kind: list[int] = []
@@ -401,7 +426,9 @@ class MixedTrafficEnv(AbstractEnv):
                 can_left = lanes[lane_index[2] - 1].is_reachable_from(v.position)
             if lane_index[2] + 1 < len(lanes):
                 target = (lane_index[0], lane_index[1], lane_index[2] + 1)
-                can_right = target not in restricted and lanes[lane_index[2] + 1].is_reachable_from(v.position)
+                can_right = target not in restricted and lanes[lane_index[2] + 1].is_reachable_from(
+                    v.position
+                )
             left.append(can_left)
             right.append(can_right)
         if sides is not None:
@@ -414,7 +441,9 @@ class MixedTrafficEnv(AbstractEnv):
         heading = np.array([v.heading for v in vehicles], dtype=float)
         speed = np.array([v.speed for v in vehicles], dtype=float)
         # v.velocity (speed * [cos, sin] of the heading, elementwise), for all vehicles at once
-        velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1).reshape(-1, 2)
+        velocity = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1).reshape(
+            -1, 2
+        )
         self._scene_cache = Scene(
             position=np.array([v.position for v in vehicles], dtype=float),
             velocity=velocity,
@@ -441,3 +470,17 @@ class MixedTrafficEnv(AbstractEnv):
     def humans(self) -> list[HumanDriver]:
         """The HVs, the mission HV included."""
         return [v for v in self.road.vehicles if isinstance(v, HumanDriver)]
+
+
+def multi_agent_env(env: gym.Env[Any, Any]) -> MixedTrafficEnv:
+    """The :class:`MixedTrafficEnv` behind gymnasium's wrappers (``gym.make`` adds a few).
+
+    :raises TypeError: if ``env`` does not wrap a mixed-traffic env (naming what it wraps)
+    """
+    unwrapped = env.unwrapped
+    if not isinstance(unwrapped, MixedTrafficEnv):
+        raise TypeError(
+            f"env={env!r} must wrap a MixedTrafficEnv (gym.make('mixedtraffic/merge-v0'), ...); "
+            f"it wraps a {type(unwrapped).__name__}"
+        )
+    return unwrapped

@@ -28,9 +28,9 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from torch import nn
 
-from mixedtraffic.env.core import MixedTrafficEnv
+from mixedtraffic.env.core import MixedTrafficEnv, multi_agent_env
 from mixedtraffic.learning.dqn import SafeDQN
-from mixedtraffic.safety.mask import select_action
+from mixedtraffic.safety.selection import select_action
 from mixedtraffic.views.training import TrainingView
 
 __all__ = ["FrozenPartners", "RotationCallback", "SemiSequentialTrainer", "StopAfterEpisodes"]
@@ -62,7 +62,7 @@ class FrozenPartners:
             executed = proposed
         else:
             rows = list(agents)
-            executed = select_action(q, assessment.mask[rows], assessment.scores[rows], mode="test")
+            executed = select_action(q, assessment.mask[rows], assessment.scores[rows])
         self.last_proposed = {int(j): int(a) for j, a in zip(agents, proposed, strict=True)}
         return [int(a) for a in executed]
 
@@ -125,8 +125,14 @@ class SemiSequentialTrainer:
         share_experience: bool = False,
         seed: int | None = None,
     ) -> None:
-        if isinstance(rotation_steps, bool) or not isinstance(rotation_steps, int) or rotation_steps < 1:
-            raise ValueError(f"rotation_steps={rotation_steps!r} must be an integer >= 1 [env steps]")
+        if (
+            isinstance(rotation_steps, bool)
+            or not isinstance(rotation_steps, int)
+            or rotation_steps < 1
+        ):
+            raise ValueError(
+                f"rotation_steps={rotation_steps!r} must be an integer >= 1 [env steps]"
+            )
         kwargs = dict(agent_kwargs or {})
         for key in ("env", "share_experience", "seed"):
             if key in kwargs:
@@ -136,7 +142,7 @@ class SemiSequentialTrainer:
         self.rotation_steps = rotation_steps
         self.share_experience = share_experience
         self.env = gym.make(env_id, config=self.config)
-        self.multi_agent: MixedTrafficEnv = self.env.unwrapped  # type: ignore[assignment]
+        self.multi_agent: MixedTrafficEnv = multi_agent_env(self.env)
         self.partners = FrozenPartners(nn.Identity(), self.multi_agent, kwargs.get("safety", True))
         self.view = TrainingView(self.env, 0, self.partners, record_partners=share_experience)
         self.model = SafeDQN(env=self.view, share_experience=share_experience, seed=seed, **kwargs)
@@ -172,7 +178,9 @@ class SemiSequentialTrainer:
 
     def rotate(self) -> None:
         """Pass the learner role to the next AV from the next episode on."""
-        current = self.view.next_learner if self.view.next_learner is not None else self.view.learner
+        current = (
+            self.view.next_learner if self.view.next_learner is not None else self.view.learner
+        )
         self.view.rotate_to((current + 1) % self.agents_count)
 
     def train(
@@ -198,7 +206,9 @@ class SemiSequentialTrainer:
             if model.episode_budget is None or model.episode_budget < target:
                 model.episode_budget = target
             chain.append(StopAfterEpisodes(target))
-            duration = self.multi_agent.config["duration"] * self.multi_agent.config["policy_frequency"]
+            duration = (
+                self.multi_agent.config["duration"] * self.multi_agent.config["policy_frequency"]
+            )
             total = (episodes + 1) * int(np.ceil(duration)) + 1
         else:
             if steps is None or steps < 1:

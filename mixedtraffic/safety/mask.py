@@ -47,9 +47,8 @@ action after which no action is safe is unsafe itself.
 The action is unsafe when its score is below ``threshold``; ``threshold = 0`` means no
 prioritizer.
 
-Algorithm 3 (which action to execute) is :func:`select_action`: in training ε-random or greedy
-among the safe actions, in test greedy among the safe actions, never "the safest action" while a
-safe greedy one exists; if every action is unsafe, the one with the highest score.
+Algorithm 3 (which action to execute, given this verdict) is in
+:mod:`mixedtraffic.safety.selection`.
 """
 
 from __future__ import annotations
@@ -61,7 +60,6 @@ import numpy as np
 from highway_env.vehicle.controller import ControlledVehicle
 
 from mixedtraffic.actions import (
-    ACTIONS,
     ACTIONS_COUNT,
     DEFAULT_TARGET_SPEEDS,
     FASTER,
@@ -70,6 +68,7 @@ from mixedtraffic.actions import (
     LANE_RIGHT,
     SLOWER,
 )
+from mixedtraffic.safety.kernel import ttc_scores
 from mixedtraffic.scene import AV, Scene
 from mixedtraffic.traffic.behaviours import EMERGENCY_BRAKING, MODERATE, DriverBehaviour
 from mixedtraffic.validation import increasing_speeds, is_finite_number
@@ -81,11 +80,8 @@ __all__ = [
     "LANE_RIGHT",
     "OTHERS",
     "SLOWER",
-    "Intervention",
     "SafetyAssessment",
     "SafetyMask",
-    "apply_safety",
-    "select_action",
 ]
 
 Others = Literal["reactive", "constant", "idm"]
@@ -109,30 +105,6 @@ class SafetyAssessment:
     def all_unsafe(self) -> np.ndarray:
         """(N,) True for agents with no safe action (Algorithm 3 falls back on the score)."""
         return np.asarray(~self.mask.any(axis=1))
-
-
-@dataclass(frozen=True)
-class Intervention:
-    """One action the mask replaced: what the learner stores as ``(s, a_unsafe, r_unsafe, done)``.
-
-    :param agent: agent index (position in ``Scene.agents``)
-    :param original: the unsafe meta-action the policy chose
-    :param original_score: its safety score [s]
-    :param replacement: the meta-action executed instead
-    :param replacement_score: the replacement's safety score [s]
-    """
-
-    agent: int
-    original: int
-    original_score: float
-    replacement: int
-    replacement_score: float
-
-    def __str__(self) -> str:
-        return (
-            f"agent {self.agent}: {ACTIONS[self.original]} (TTC {self.original_score:.2f} s)"
-            f" -> {ACTIONS[self.replacement]} (TTC {self.replacement_score:.2f} s)"
-        )
 
 
 MAX_HORIZON = 60.0  # [s] the longest prediction horizon
@@ -164,6 +136,7 @@ class SafetyMask:
         :mod:`~mixedtraffic.safety.kernel`: the same scores as the numpy path, about 4 times
         faster, compiled on first use (about 2 s, once: it is cached on disk). False: numpy only
 
+    >>> from mixedtraffic.actions import ACTIONS
     >>> from mixedtraffic.scene import AV, HV, make_scene
     >>> scene = make_scene([[0, 4], [45, 4]], [30, 20], [AV, HV])  # 40 m gap, closing at 10 m/s
     >>> verdict = SafetyMask(threshold=1.5).evaluate(scene)
@@ -190,13 +163,16 @@ class SafetyMask:
         for key in ("threshold", "horizon", "step", "speed_time_constant", "lateral_time_constant"):
             value = getattr(self, key)
             allowed = ">= 0" if key == "threshold" else "> 0"
-            if not is_finite_number(value) or not (value >= 0 and (key == "threshold" or value > 0)):
+            if not is_finite_number(value) or not (
+                value >= 0 and (key == "threshold" or value > 0)
+            ):
                 raise ValueError(f"{key}={value!r} must be a finite number {allowed} [s]")
         if self.step > self.horizon:
             raise ValueError(f"step={self.step!r} must not exceed horizon={self.horizon!r} [s]")
         if self.horizon > MAX_HORIZON or self.horizon / self.step > MAX_PLANNING_STEPS:
             raise ValueError(
-                f"horizon={self.horizon!r} and step={self.step!r} must give at most {MAX_PLANNING_STEPS} "
+                f"horizon={self.horizon!r} and step={self.step!r} must give at most "
+                f"{MAX_PLANNING_STEPS} "
                 f"planning steps over at most {MAX_HORIZON:g} s (memory and time grow with both)"
             )
         increasing_speeds("target_speeds", self.target_speeds)
@@ -206,10 +182,14 @@ class SafetyMask:
             )
         if not is_finite_number(self.look_ahead) or not self.look_ahead >= 0:
             raise ValueError(f"look_ahead={self.look_ahead!r} must be a finite number >= 0 [s]")
-        if self.look_ahead > MAX_HORIZON or (self.look_ahead + self.horizon) / self.step > MAX_PLANNING_STEPS:
+        if (
+            self.look_ahead > MAX_HORIZON
+            or (self.look_ahead + self.horizon) / self.step > MAX_PLANNING_STEPS
+        ):
             raise ValueError(
                 f"look_ahead={self.look_ahead!r} and horizon={self.horizon!r} must give at most "
-                f"{MAX_PLANNING_STEPS} planning steps of step={self.step!r} over at most {MAX_HORIZON:g} s"
+                f"{MAX_PLANNING_STEPS} planning steps of step={self.step!r} over at most "
+                f"{MAX_HORIZON:g} s"
             )
         if not is_finite_number(self.follower_delay) or not self.follower_delay >= 0:
             raise ValueError(
@@ -247,10 +227,14 @@ class SafetyMask:
         lateral = _lateral_coordinate(scene, lane_width)  # (n,) [m]
         new_lane = self._action_lanes(scene, ego)  # (N, 5) target lane slot per action
         ego_x, ego_v, ego_y = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t)
-        scores = self._plan_scores(scene, ego, lateral, new_lane, ego_x, ego_v, ego_y, t, lane_width)
+        scores = self._plan_scores(
+            scene, ego, lateral, new_lane, ego_x, ego_v, ego_y, t, lane_width
+        )
         scores[self._alongside(scene, ego, new_lane)] = 0.0
         if self.look_ahead > 0:  # no dead ends: some action must stay safe at the next decision
-            scores = np.minimum(scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width))
+            scores = np.minimum(
+                scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width)
+            )
         mask = scores >= self.threshold
         mask[scene.crashed[ego]] = True  # a crashed AV's action changes nothing
         return SafetyAssessment(scores=scores, mask=mask, threshold=self.threshold)
@@ -272,11 +256,18 @@ class SafetyMask:
         every vehicle's :func:`_lateral_coordinate`)."""
         oth_y = _first_order(lateral, scene.target_lane * lane_width, t, self.lateral_time_constant)
         if self.compiled and self.others != "idm":
-            return self._compiled_scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
+            return self._compiled_scores(
+                scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width
+            )
         return self._scores(scene, ego, new_lane, ego_x, ego_v, ego_y, oth_y, t, lane_width)
 
     def _next_decision_scores(
-        self, scene: Scene, ego: np.ndarray, lateral: np.ndarray, new_lane: np.ndarray, lane_width: float
+        self,
+        scene: Scene,
+        ego: np.ndarray,
+        lateral: np.ndarray,
+        new_lane: np.ndarray,
+        lane_width: float,
     ) -> np.ndarray:
         """(N, 5) the dead-end rule: for each action a, the best score of the next decision.
 
@@ -300,8 +291,12 @@ class SafetyMask:
         keeps = lane_a == current
         last_slot = scene.road.lanes_count if scene.road is not None else int(scene.lane.max()) + 1
         lanes_b = np.repeat(lane_a[:, :, None], ACTIONS_COUNT, axis=2)  # (N, a, b)
-        left_ok = ((keeps & scene.can_change_left[ego][:, None]) | (lane_a > current)) & (lane_a - 1 >= 0)
-        right_ok = ((keeps & scene.can_change_right[ego][:, None]) | (lane_a < current)) & (lane_a + 1 <= last_slot)
+        left_ok = ((keeps & scene.can_change_left[ego][:, None]) | (lane_a > current)) & (
+            lane_a - 1 >= 0
+        )
+        right_ok = ((keeps & scene.can_change_right[ego][:, None]) | (lane_a < current)) & (
+            lane_a + 1 <= last_slot
+        )
         lanes_b[:, :, LANE_LEFT] = np.where(left_ok, lane_a - 1, lane_a)
         lanes_b[:, :, LANE_RIGHT] = np.where(right_ok, lane_a + 1, lane_a)
         # the second part of each path, from the predicted state at the decision
@@ -309,12 +304,16 @@ class SafetyMask:
         x2, v2 = self._speed_response(  # (N, a, b, K)
             x1[:, :, -1][:, :, None, None], v_next[:, :, None, None], v_target[..., None], t2
         )
-        y2 = _first_order(y1[:, :, -1][:, :, None], lanes_b * lane_width, t2, self.lateral_time_constant)
+        y2 = _first_order(
+            y1[:, :, -1][:, :, None], lanes_b * lane_width, t2, self.lateral_time_constant
+        )
         plans = ACTIONS_COUNT * ACTIONS_COUNT
         steps = first + t2.size
 
         def joined(part1: np.ndarray, part2: np.ndarray) -> np.ndarray:
-            head = np.broadcast_to(part1[:, :, None, :], (n_agents, ACTIONS_COUNT, ACTIONS_COUNT, first))
+            head = np.broadcast_to(
+                part1[:, :, None, :], (n_agents, ACTIONS_COUNT, ACTIONS_COUNT, first)
+            )
             return np.concatenate([head, part2], axis=3).reshape(n_agents, plans, steps)
 
         t = np.concatenate([t1, t1[-1] + t2])
@@ -379,9 +378,8 @@ class SafetyMask:
         t: np.ndarray,
         lane_width: float,
     ) -> np.ndarray:
-        """:meth:`_scores` for "reactive" and "constant", by :func:`~mixedtraffic.safety.kernel.ttc_scores`."""
-        from mixedtraffic.safety.kernel import ttc_scores
-
+        """:meth:`_scores` for "reactive" and "constant", by
+        :func:`~mixedtraffic.safety.kernel.ttc_scores`."""
         x_c, v_c = _predict_constant(scene, t)
         if self.others == "reactive":
             follower = self._followers(scene, ego, new_lane)
@@ -458,7 +456,8 @@ class SafetyMask:
         target_y: np.ndarray,
         t: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Predicted x [m], speed [m/s] and lateral y [m] of each AV under each action: (N, 5, K)."""
+        """Predicted x [m], speed [m/s] and lateral y [m] of each AV under each action: (N, 5,
+        K)."""
         v0 = scene.speed[ego][:, None, None]
         v_target = self._action_speeds(scene, ego)[:, :, None]
         x, speed = self._speed_response(scene.position[ego, 0][:, None, None], v0, v_target, t)
@@ -515,11 +514,14 @@ class SafetyMask:
         return np.where(follower[..., None], xs, x_c), np.where(follower[..., None], vs, v_c)
 
     def _followers(self, scene: Scene, ego: np.ndarray, new_lane: np.ndarray) -> np.ndarray:
-        """(N, 5, n) whether vehicle j brakes for AV i under action a (see :meth:`_predict_reactive`)."""
+        """(N, 5, n) whether vehicle j brakes for AV i under action a (see
+        :meth:`_predict_reactive`)."""
         lane = scene.target_lane[ego].astype(int)  # (N,)
         keeps = new_lane == lane[:, None]  # (N, 5)
         behind = scene.position[None, :, 0] < scene.position[ego, 0][:, None]  # (N, n)
-        same_lane = (scene.lane[None, :] == lane[:, None]) | (scene.target_lane[None, :] == lane[:, None])
+        same_lane = (scene.lane[None, :] == lane[:, None]) | (
+            scene.target_lane[None, :] == lane[:, None]
+        )
         human = (scene.kind != AV) & ~scene.crashed  # (n,)
         follower: np.ndarray = keeps[:, :, None] & (behind & same_lane & human[None, :])[:, None, :]
         return follower
@@ -586,7 +588,8 @@ def _lateral_coordinate(scene: Scene, lane_width: float) -> np.ndarray:
 
 
 def _first_order(y0: np.ndarray, y_target: np.ndarray, t: np.ndarray, tau: float) -> np.ndarray:
-    """First-order response ``y_T + (y_0 - y_T) exp(-t / τ)``, broadcast with t on a new last axis."""
+    """First-order response ``y_T + (y_0 - y_T) exp(-t / τ)``, broadcast with t on a new last
+    axis."""
     y0, y_target = np.broadcast_arrays(np.asarray(y0, float), np.asarray(y_target, float))
     return y_target[..., None] + (y0 - y_target)[..., None] * np.exp(-t / tau)
 
@@ -601,96 +604,3 @@ def _predict_constant(scene: Scene, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
     x = scene.position[:, 0][:, None] + np.where(crashed, v0 * (1 - np.exp(-t)), v0 * t)
     v = np.where(crashed, v0 * np.exp(-t), v0 * np.ones_like(t))
     return x, v
-
-
-# -- Algorithm 3 -------------------------------------------------------------------------------
-
-
-def select_action(
-    q_values: np.ndarray,
-    mask: np.ndarray,
-    scores: np.ndarray,
-    *,
-    mode: Literal["train", "test"],
-    epsilon: float = 0.0,
-    rng: np.random.Generator | None = None,
-) -> np.ndarray:
-    """Algorithm 3: the meta-action to execute for each agent.
-
-    * ``mode="train"``: with probability ε a uniformly random safe action, otherwise the safe
-      action with the highest Q-value;
-    * ``mode="test"``: the safe action with the highest Q-value (ε is ignored);
-    * an agent with no safe action takes the one with the highest score (ties: highest Q).
-
-    The safest action is never preferred to a safe greedy one.
-
-    :param q_values: (N, 5) or (5,) action values (any preference, higher is better)
-    :param mask: same shape, True = safe
-    :param scores: same shape, safety scores [s]
-    :param mode: "train" or "test"
-    :param epsilon: exploration probability ε in [0, 1], used in training
-    :param rng: random generator for ε-exploration (required when ``mode="train"`` and ε > 0)
-    :return: (N,) actions, or a 0-d array for 1-d input
-    """
-    if mode not in ("train", "test"):
-        raise ValueError(f"mode={mode!r} must be 'train' or 'test'")
-    if not 0.0 <= epsilon <= 1.0:
-        raise ValueError(f"epsilon={epsilon!r} must lie in [0, 1]")
-    q = np.atleast_2d(np.asarray(q_values, dtype=float))
-    safe = np.atleast_2d(np.asarray(mask, dtype=bool))
-    score = np.atleast_2d(np.asarray(scores, dtype=float))
-    if not q.shape == safe.shape == score.shape:
-        raise ValueError(
-            f"q_values {q.shape}, mask {safe.shape} and scores {score.shape} must have one shape"
-        )
-    greedy = np.where(safe, q, -np.inf).argmax(axis=1)
-    if mode == "train" and epsilon > 0:
-        if rng is None:
-            raise ValueError("rng must be a numpy Generator when mode='train' and epsilon > 0")
-        noise = np.where(safe, rng.random(safe.shape), -1.0)
-        explore = rng.random(q.shape[0]) < epsilon
-        greedy = np.where(explore, noise.argmax(axis=1), greedy)
-    best_score = score.max(axis=1, keepdims=True)
-    fallback = np.where(score == best_score, q, -np.inf).argmax(axis=1)
-    chosen = np.where(safe.any(axis=1), greedy, fallback)
-    return chosen.reshape(np.shape(q_values)[:-1])
-
-
-def apply_safety(
-    actions: np.ndarray | tuple[int, ...] | list[int],
-    assessment: SafetyAssessment,
-    preference: tuple[int, ...] = (IDLE, SLOWER, FASTER, LANE_LEFT, LANE_RIGHT),
-) -> tuple[np.ndarray, tuple[Intervention, ...]]:
-    """Keep each agent's action if safe, else replace it by Algorithm 3 in test mode.
-
-    With no Q-values at hand (a hand-written or random policy), the chosen action ranks first
-    and the others follow ``preference``.
-
-    :param actions: (N,) meta-actions chosen by the policy
-    :param assessment: the mask's verdict on the current scene
-    :param preference: order in which replacements are preferred
-    :return: the executed actions (N,) and one :class:`Intervention` per replaced action
-    """
-    chosen = np.asarray(actions, dtype=int).reshape(-1)
-    if chosen.shape[0] != assessment.mask.shape[0]:
-        raise ValueError(
-            f"actions has {chosen.shape[0]} entries, expected {assessment.mask.shape[0]}"
-        )
-    if sorted(preference) != list(range(ACTIONS_COUNT)):
-        raise ValueError(f"preference={preference!r} must order all of 0..{ACTIONS_COUNT - 1}")
-    rank = np.empty(ACTIONS_COUNT)
-    rank[list(preference)] = -np.arange(ACTIONS_COUNT, dtype=float)
-    q = np.repeat(rank[None, :], chosen.size, axis=0)
-    q[np.arange(chosen.size), chosen] = 1.0
-    executed = select_action(q, assessment.mask, assessment.scores, mode="test")
-    interventions = tuple(
-        Intervention(
-            agent=int(i),
-            original=int(chosen[i]),
-            original_score=float(assessment.scores[i, chosen[i]]),
-            replacement=int(executed[i]),
-            replacement_score=float(assessment.scores[i, executed[i]]),
-        )
-        for i in np.flatnonzero(executed != chosen)
-    )
-    return executed, interventions

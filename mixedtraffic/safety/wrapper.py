@@ -2,28 +2,22 @@
 
 Before each step the wrapper reads the env's scene (``env.unwrapped.scene()``), scores every
 agent's meta-actions with a :class:`~mixedtraffic.safety.SafetyMask` (minimum predicted
-time-to-collision, ``TTC = gap / closing speed``), and replaces each unsafe action as Algorithm 3
-does in test mode. What it replaced is returned in ``info["safety_interventions"]``.
+time-to-collision, ``TTC = gap / closing speed``), and replaces each unsafe action
+(:func:`~mixedtraffic.safety.selection.replace_unsafe`, the rule for actions without Q-values). What
+it replaced is returned in ``info["safety_interventions"]``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
 
-from mixedtraffic.safety.mask import (
-    FASTER,
-    IDLE,
-    LANE_LEFT,
-    LANE_RIGHT,
-    SLOWER,
-    Intervention,
-    SafetyAssessment,
-    SafetyMask,
-    apply_safety,
-)
+from mixedtraffic.safety.mask import SafetyAssessment, SafetyMask
+from mixedtraffic.safety.selection import REPLACEMENT_ORDER, Intervention, replace_unsafe
+from mixedtraffic.scene import Scene
 
 __all__ = ["SafeActions"]
 
@@ -48,11 +42,13 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
         self,
         env: gym.Env[Any, Any],
         mask: SafetyMask | None = None,
-        preference: tuple[int, ...] = (IDLE, SLOWER, FASTER, LANE_LEFT, LANE_RIGHT),
+        preference: tuple[int, ...] = REPLACEMENT_ORDER,
     ) -> None:
         super().__init__(env)
-        if not callable(getattr(env.unwrapped, "scene", None)):
+        scene = getattr(env.unwrapped, "scene", None)
+        if not callable(scene):
             raise TypeError(f"env={env!r} must provide scene() on its unwrapped env")
+        self._scene: Callable[[], Scene] = scene
         self.mask = mask if mask is not None else SafetyMask()
         self.preference = preference
         self.last_assessment: SafetyAssessment | None = None
@@ -62,7 +58,7 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
 
     def assess(self) -> SafetyAssessment:
         """Score the env's current scene."""
-        return self.mask.evaluate(self.env.unwrapped.scene())  # type: ignore[attr-defined]
+        return self.mask.evaluate(self._scene())
 
     def action_masks(self) -> np.ndarray:
         """(N, 5) True = safe, sb3-contrib's convention."""
@@ -73,7 +69,7 @@ class SafeActions(gym.Wrapper[Any, tuple[int, ...], Any, tuple[int, ...]]):
     ) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Replace the unsafe actions, then step the env with the executed ones."""
         assessment = self.assess()
-        executed, interventions = apply_safety(action, assessment, self.preference)
+        executed, interventions = replace_unsafe(action, assessment, self.preference)
         self.last_assessment, self.last_interventions = assessment, interventions
         self.interventions_count += len(interventions)
         self.decisions_count += executed.size

@@ -22,7 +22,8 @@ from typing import Any
 import gymnasium as gym
 
 import mixedtraffic  # noqa: F401  (registers the gymnasium ids)
-from mixedtraffic.viz.traffic import RandomPolicy
+from mixedtraffic.env import multi_agent_env
+from mixedtraffic.viz.human_driving import RandomPolicy
 
 
 @dataclass(frozen=True)
@@ -44,24 +45,27 @@ class CrashLog:
 
 
 def crash_log(seed: int, config: dict[str, Any] | None = None, policy: Any = None) -> CrashLog:
-    """Play one merge episode (random AVs, no mask, aggressive HVs by default) and read its crashes."""
+    """Play one merge episode (random AVs, no mask, aggressive HVs by default) and read its
+    crashes."""
     env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive", **(config or {})})
     policy = policy if policy is not None else RandomPolicy(seed)
     try:
         _, info = env.reset(seed=seed)
-        scene = env.unwrapped.scene()  # type: ignore[attr-defined]
+        scene = multi_agent_env(env).scene()
         agent_ids = tuple(scene.ids[int(slot)] for slot in scene.agents)
         crash_step: dict[str, int] = {}
         step, done = 0, False
         while not done:
-            _, _, terminated, truncated, info = env.step(policy(env.unwrapped.scene()))  # type: ignore[attr-defined]
+            _, _, terminated, truncated, info = env.step(policy(multi_agent_env(env).scene()))
             step += 1
             for vid in info["crashed"]:
                 crash_step.setdefault(vid, step)
             done = bool(terminated or truncated)
     finally:
         env.close()
-    return CrashLog(agent_ids, tuple(info["agents_crashed"]), tuple(info["crashed"]), crash_step, step)
+    return CrashLog(
+        agent_ids, tuple(info["agents_crashed"]), tuple(info["crashed"]), crash_step, step
+    )
 
 
 def describe(log: CrashLog) -> list[str]:
@@ -76,7 +80,9 @@ def main() -> None:
     for seed, config in ((0, {}), (1, {}), (0, {"terminate_on": "never"})):
         log = crash_log(seed, config)
         crashed_avs = [av for av, c in zip(log.agent_ids, log.agents_crashed, strict=True) if c]
-        print(f"seed {seed} {config or '(defaults)'}: {log.steps} steps, AVs crashed: {crashed_avs}")
+        print(
+            f"seed {seed} {config or '(defaults)'}: {log.steps} steps, AVs crashed: {crashed_avs}"
+        )
         print(f"  info['crashed'] = {log.crashed}")
         for line in describe(log):
             print("  " + line)

@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 from _notebook05 import notebook_config  # the solutions' folder is on the path when they run
 
-from mixedtraffic.learning.config import TrainingConfig
-from mixedtraffic.learning.training import run_training
+from mixedtraffic.learning.training_config import TrainingConfig
+from mixedtraffic.learning.training_run import run_training
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,10 @@ def quarter_means(returns: np.ndarray) -> list[float]:
 
 def rises_sooner(runs: dict[bool, Run]) -> bool:
     """Whether the shared run's mean return over the first half of training is the higher."""
-    half = {share: float(np.mean(run.returns[: max(1, run.returns.size // 2)])) for share, run in runs.items()}
+    half = {
+        share: float(np.mean(run.returns[: max(1, run.returns.size // 2)]))
+        for share, run in runs.items()
+    }
     return half[True] > half[False]
 
 

@@ -1,5 +1,5 @@
-"""What both scenarios share (paper §2): the AV vehicle class, the mission driver, and the interleaved,
-jittered spawning of traffic around the mission vehicle.
+"""What both scenarios share (paper §2): the AV vehicle class, the mission driver, and the
+interleaved, jittered spawning of traffic around the mission vehicle.
 
 Spawning (both scenarios). Traffic is placed in one platoon per highway lane, centred on the
 mission vehicle's starting abscissa ``x_m`` so that the platoons reach the conflict zone
@@ -30,7 +30,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from highway_env.road.road import LaneIndex, Road
@@ -40,9 +40,6 @@ from highway_env.vehicle.kinematics import Vehicle
 from mixedtraffic.traffic.behaviours import DriverBehaviour, HumanDriver
 from mixedtraffic.traffic.road import MixedRoad
 
-if TYPE_CHECKING:
-    from mixedtraffic.env.core import MixedTrafficEnv
-
 __all__ = [
     "MISSION_LANE_ENDS",
     "AutonomousVehicle",
@@ -51,6 +48,7 @@ __all__ = [
     "MissionLaneEnd",
     "MissionStatus",
     "Scenario",
+    "ScenarioHost",
     "SimulationClasses",
     "SpawnPlan",
     "plan_avs_ahead",
@@ -108,8 +106,10 @@ class MissionDriver(HumanDriver):
     AVs did not let it in):
 
     - ``"wait"`` (the default): a driver who waits. MOBIL's safety test is taken on gaps too
-      (``GAP_CHECK``, :meth:`gap_accepted`: no car alongside in the target lane), and it is not only passed
-      once, when the lane change starts, but holds until the driver is over the line: while its centre
+      (``GAP_CHECK``, :meth:`gap_accepted`: no car alongside in the target lane), and it is not only
+      passed
+      once, when the lane change starts, but holds until the driver is over the line: while its
+      centre
       is still in its own lane, it aborts the change (steers back) as soon as the new follower
       would have to brake harder than b_safe behind it, or it would have to brake harder than
       b_safe behind the new leader (a car that accelerated into the gap, or one that moved into
@@ -121,7 +121,8 @@ class MissionDriver(HumanDriver):
       and once it has started to change lane it no longer brakes for that lane's end.
     - ``"force"``: highway-env's MOBIL as it is. The safety test is passed once, when the lane
       change starts, and the change is never aborted for the follower that then closes in; the
-      driver never changes lane below 1 m/s, so once halted on the merge lane it is stuck. Near the end of the merge lane it forces its way into slow, tailgating traffic
+      driver never changes lane below 1 m/s, so once halted on the merge lane it is stuck. Near the
+      end of the merge lane it forces its way into slow, tailgating traffic
       (environment.md, "The mission driver at the end of its lane").
     """
 
@@ -142,12 +143,15 @@ class MissionDriver(HumanDriver):
     @lane_end.setter
     def lane_end(self, value: MissionLaneEnd) -> None:
         if value not in MISSION_LANE_ENDS:
-            raise ValueError(f"lane_end={value!r} is unknown; choose one of {list(MISSION_LANE_ENDS)}")
+            raise ValueError(
+                f"lane_end={value!r} is unknown; choose one of {list(MISSION_LANE_ENDS)}"
+            )
         self._lane_end: MissionLaneEnd = value
         waits = value == "wait"
         # a waiting driver stands still; highway-env's IDM would back it away from the lane's end
         self.MIN_SPEED = 0.0 if waits else Vehicle.MIN_SPEED
-        # ... room enough before the lane's end to steer out of it from standstill, then it turns out
+        # ... room enough before the lane's end to steer out of it from standstill, then it turns
+        # out
         self.OBJECT_GAP = self.STOP_ROOM if waits else 0.0
         self.TURN_IN = 1.0 if waits else 0.0
         # ... and MOBIL's gap test (HumanDriver.gaps_clear); the forcing driver is highway-env's
@@ -194,16 +198,25 @@ class MissionDriver(HumanDriver):
                 me.target_lane_index = side
         return True
 
-    def desired_gap(self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True) -> Any:
+    def desired_gap(
+        self, ego_vehicle: Any, front_vehicle: Any = None, projected: bool = True
+    ) -> Any:
         """IDM's desired gap; ``OBJECT_GAP`` more for itself behind a road object (a lane's end)."""
         gap = super().desired_gap(ego_vehicle, front_vehicle, projected)
-        if ego_vehicle is self and front_vehicle is not None and not isinstance(front_vehicle, Vehicle):
+        if (
+            ego_vehicle is self
+            and front_vehicle is not None
+            and not isinstance(front_vehicle, Vehicle)
+        ):
             gap += self.OBJECT_GAP
         return gap
 
-    def acceleration(self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None) -> Any:
+    def acceleration(
+        self, ego_vehicle: Any = None, front_vehicle: Any = None, rear_vehicle: Any = None
+    ) -> Any:
         """IDM's acceleration; with ``TURN_IN``, while it changes lane, the object ending its
-        current lane is not followed (it steers out past it; only the target lane's leader counts)."""
+        current lane is not followed (it steers out past it; only the target lane's leader
+        counts)."""
         if (
             self.TURN_IN
             and ego_vehicle is self
@@ -245,7 +258,7 @@ class MissionDriver(HumanDriver):
 class SimulationClasses:
     """The highway-env classes a scenario builds its road and traffic from.
 
-    The defaults are the plain classes; :data:`mixedtraffic.sim.road.FAST_CLASSES` holds their
+    The defaults are the plain classes; :data:`mixedtraffic.sim.fast_road.FAST_CLASSES` holds their
     fast subclasses (the env's ``fast`` switch picks one or the other).
 
     :param road: the Road class (:class:`~mixedtraffic.traffic.road.MixedRoad` or a subclass)
@@ -344,7 +357,9 @@ def _lane_shares(avs: int, humans: int, lanes: int) -> tuple[int, list[int]]:
     right_humans = min(humans, max(avs + 1, -(-total // lanes) - avs))
     others = humans - right_humans
     side_lanes = lanes - 1  # with one lane, every HV is in it (others == 0)
-    return right_humans, [others // side_lanes + (k < others % side_lanes) for k in range(side_lanes)]
+    return right_humans, [
+        others // side_lanes + (k < others % side_lanes) for k in range(side_lanes)
+    ]
 
 
 def _platoon_room(centre: float, x_min: float) -> float:
@@ -361,8 +376,11 @@ def _too_many(lane: int, count: int, available: float, spacing: float) -> ValueE
     )
 
 
-def check_platoon_capacity(avs: int, humans: int, lanes: int, centre: float, spacing: float, x_min: float) -> None:
-    """Raise :func:`plan_platoons`' error if its platoons cannot fit around ``centre`` whatever the draws.
+def check_platoon_capacity(
+    avs: int, humans: int, lanes: int, centre: float, spacing: float, x_min: float
+) -> None:
+    """Raise :func:`plan_platoons`' error if its platoons cannot fit around ``centre`` whatever the
+    draws.
 
     Squeezed, a platoon of c vehicles needs (c − 1) · ``SQUEEZE`` · ``spacing`` of room; the draws
     only decide how much more it takes when there is room to spare.
@@ -456,8 +474,8 @@ def check_avs_ahead_capacity(
     rear = front - (avs - 1) * av_spacing  # the last AV
     if rear < x_min:
         raise ValueError(
-            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would start "
-            f"at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
+            f"the AVs do not fit on the road: the last of {avs} AVs {av_spacing} m apart would "
+            f"start at x={rear:.0f} m; lower controlled_vehicles or av_spacing"
         )
     counts = [humans // lanes + (k < humans % lanes) for k in range(lanes)]
     counts = counts[::-1]  # the rightmost lane gets the extra HVs
@@ -519,7 +537,8 @@ def plan_avs_ahead(
         gaps = platoon_gaps(rng, lane_behaviours, np.full(count, float(speed)), spacing, available)
         if gaps is None:  # only at the edge of the capacity check, by rounding
             raise ValueError(
-                f"too many vehicles for the road: lane {lane} cannot hold its {count} HVs behind the AVs "
+                f"too many vehicles for the road: lane {lane} cannot hold its {count} HVs behind "
+                "the AVs "
                 f"at spawn_spacing={spacing} m; lower humans_count, raise lanes_count, or lower "
                 "spawn_spacing or av_spacing"
             )
@@ -536,6 +555,27 @@ def plan_avs_ahead(
     )
 
 
+class ScenarioHost(Protocol):
+    """What a scenario reads from the env that hosts it (:class:`~mixedtraffic.env.MixedTrafficEnv`
+    is one): its config, its seeded random generator (every draw of the spawning) and, once
+    :meth:`Scenario.make_road` has built it, its road."""
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The env config (``controlled_vehicles``, ``spawn``, ``initial_speed``, ...)."""
+        ...
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's seeded generator."""
+        ...
+
+    @property
+    def road(self) -> Road:
+        """The road the vehicles are placed on."""
+        ...
+
+
 class Scenario(Protocol):
     """What :class:`~mixedtraffic.env.MixedTrafficEnv` needs from a scenario."""
 
@@ -545,12 +585,12 @@ class Scenario(Protocol):
         """Raise a ValueError naming the keys to change if some seed's traffic would not fit."""
         ...
 
-    def make_road(self, env: MixedTrafficEnv) -> Road:
+    def make_road(self, env: ScenarioHost) -> Road:
         """Build the road network, with ``road.restricted_lanes`` set."""
         ...
 
     def make_vehicles(
-        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+        self, env: ScenarioHost, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         """Place the AVs, the HVs (one behaviour each, the last for the mission HV)."""
         ...
@@ -589,7 +629,7 @@ class HighwayScenario:
         self.mission_behaviour = mission_behaviour
         self.mission_start = self.MISSION_START  # [m] mean starting abscissa of the mission HV
 
-    def make_road_of(self, env: MixedTrafficEnv, network: Any) -> MixedRoad:
+    def make_road_of(self, env: ScenarioHost, network: Any) -> MixedRoad:
         """The road on ``network``, with the env's ``neighbour_search`` and trajectory recording."""
         return self.classes.road(
             network=network,
@@ -598,7 +638,7 @@ class HighwayScenario:
             neighbour_search=env.config["neighbour_search"],
         )
 
-    def mission_start_x(self, env: MixedTrafficEnv) -> float:
+    def mission_start_x(self, env: ScenarioHost) -> float:
         """The mission HV's jittered starting abscissa [m]: ``mission_start + U(-10, 10)``."""
         return float(self.mission_start + env.np_random.uniform(-MISSION_JITTER, MISSION_JITTER))
 
@@ -616,16 +656,21 @@ class HighwayScenario:
         fits for every seed.
         """
         if config["spawn"] == "avs_ahead":
-            view = SimpleNamespace(config=config)
+            view = SimpleNamespace(config=config)  # avs_ahead_front reads only the host's config
             fronts = [
-                self.avs_ahead_front(view, x, v)  # type: ignore[arg-type]
+                self.avs_ahead_front(view, x, v)
                 for x in (self.mission_start - MISSION_JITTER, self.mission_start + MISSION_JITTER)
                 for v in self.mission_speed_range(config)
             ]
             check_avs_ahead_capacity(
-                config["controlled_vehicles"], self.platoon_humans(config["humans_count"]), self.lanes_count,
-                min(fronts), config["av_spacing"], config["spawn_spacing"], 0.0,
-            )  # fmt: skip
+                config["controlled_vehicles"],
+                self.platoon_humans(config["humans_count"]),
+                self.lanes_count,
+                min(fronts),
+                config["av_spacing"],
+                config["spawn_spacing"],
+                0.0,
+            )
             return
         if config["spawn"] != "interleaved":
             return
@@ -642,7 +687,7 @@ class HighwayScenario:
         """The mission HV's lowest and highest initial speed [m/s] (here: ``initial_speed``)."""
         return (float(config["initial_speed"]),)
 
-    def avs_ahead_front(self, env: MixedTrafficEnv, x_mission: float, mission_speed: float) -> float:
+    def avs_ahead_front(self, env: ScenarioHost, x_mission: float, mission_speed: float) -> float:
         """Abscissa of the leading AV with ``spawn="avs_ahead"`` [m].
 
         By default the AV block is centred on the mission HV (exit: it drives alongside the AVs
@@ -652,7 +697,7 @@ class HighwayScenario:
 
     def plan(
         self,
-        env: MixedTrafficEnv,
+        env: ScenarioHost,
         humans: list[DriverBehaviour],
         x_mission: float | None = None,
         mission_speed: float | None = None,
@@ -702,7 +747,7 @@ def colour_for(behaviour: DriverBehaviour) -> tuple[int, int, int]:
 
 
 def place_traffic(
-    env: MixedTrafficEnv,
+    env: ScenarioHost,
     road: Road,
     plan: SpawnPlan,
     lane_of: Any,
@@ -718,7 +763,9 @@ def place_traffic(
     avs: list[AutonomousVehicle] = []
     humans: list[HumanDriver] = []
     target_speeds = np.asarray(env.config["av_target_speeds"], dtype=float)
-    for lane_id, x, speed, behaviour in zip(plan.lane, plan.x, plan.speed, plan.behaviour, strict=True):
+    for lane_id, x, speed, behaviour in zip(
+        plan.lane, plan.x, plan.speed, plan.behaviour, strict=True
+    ):
         lane_index = lane_of(int(lane_id), float(x))
         lane = road.network.get_lane(lane_index)
         position = lane.position(float(x) - lane.start[0], 0.0)

@@ -28,7 +28,7 @@ highway), or if the episode ends first.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from highway_env.road.lane import CircularLane, LineType, StraightLane
@@ -41,11 +41,9 @@ from mixedtraffic.traffic.scenarios.base import (
     HighwayScenario,
     MissionDriver,
     MissionStatus,
+    ScenarioHost,
     place_traffic,
 )
-
-if TYPE_CHECKING:
-    from mixedtraffic.env.core import MixedTrafficEnv
 
 __all__ = ["ExitScenario"]
 
@@ -69,7 +67,9 @@ class ExitScenario(HighwayScenario):
 
     def __init__(self, *args: Any, exit_length: float | None = None, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self.exit_length = float(exit_length if exit_length is not None else self.DEFAULT_EXIT_LENGTH)
+        self.exit_length = float(
+            exit_length if exit_length is not None else self.DEFAULT_EXIT_LENGTH
+        )
         self.exit_start = self.EXIT_START  # [m] node 1
         self.exit_end = self.exit_start + self.exit_length  # [m] node 2, where the off-ramp leaves
 
@@ -77,7 +77,7 @@ class ExitScenario(HighwayScenario):
     def exit_lane(self) -> LaneIndex:
         return ("1", "2", self.lanes_count)
 
-    def make_road(self, env: MixedTrafficEnv) -> Road:
+    def make_road(self, env: ScenarioHost) -> Road:
         n, limit = self.lanes_count, self.speed_limit
         x1, x2 = self.exit_start, self.exit_end
         solid, striped, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
@@ -91,7 +91,9 @@ class ExitScenario(HighwayScenario):
                 y = k * LANE_WIDTH
                 lines = (solid if k == 0 else striped, solid if k == count - 1 else none)
                 net.add_lane(
-                    _from, _to, StraightLane([x0, y], [x_end, y], line_types=lines, speed_limit=limit)
+                    _from,
+                    _to,
+                    StraightLane([x0, y], [x_end, y], line_types=lines, speed_limit=limit),
                 )
         start = np.array([x2, n * LANE_WIDTH])
         net.add_lane(
@@ -118,7 +120,7 @@ class ExitScenario(HighwayScenario):
         return ("2", "3", lane_id)
 
     def make_vehicles(
-        self, env: MixedTrafficEnv, behaviours: list[DriverBehaviour]
+        self, env: ScenarioHost, behaviours: list[DriverBehaviour]
     ) -> tuple[list[AutonomousVehicle], list[HumanDriver], MissionDriver]:
         road, n = env.road, self.lanes_count
         if env.config["spawn"] == "avs_ahead":  # the mission HV drives alongside the AV block
