@@ -50,7 +50,7 @@ from mixedtraffic.rewards import (
     default_reward,
 )
 from mixedtraffic.viz import plots, run_rollout
-from mixedtraffic.viz.widgets import PanelSettings, RolloutPanel
+from mixedtraffic.viz.widgets import PHI_POLICY, PanelSettings, RolloutPanel
 
 # %%
 print(default_reward())
@@ -135,6 +135,23 @@ plots.reward_decomposition(rollout, agent=0);
 
 # %%
 RolloutPanel(PanelSettings(phi_degrees=0), controls=("policy", "phi", "seed"), animate=False)
+
+# %% [markdown]
+# ## A φ that changes behaviour
+#
+# The policy **trained at φ** is one of twelve small policies trained with the same command at
+# φ = 0°, 15°, 30°, 45°, 60° and 90° (`mixedtraffic/checkpoints/phi-family/README.md`): each run
+# drives the one trained nearest to the slider's φ and says which. Tested on 200 aggressive
+# merges each, the egoistic one (0°) lets the mission car in in none (MF 100 %), the one
+# trained at 15° fails about half (48 and 56 % on two seed blocks), those at 30° and 45° 7–19 %,
+# and those at 60° and 90° 0–4 %. Each is one training seed, so 30° and 45° swap places on
+# another seed; the contrast between 0° and the rest is what holds.
+
+# %%
+RolloutPanel(
+    PanelSettings(policy=PHI_POLICY, phi_degrees=45, behaviour="aggressive"),
+    controls=("phi", "seed"),
+)
 
 # %% [markdown]
 # ## Exercises

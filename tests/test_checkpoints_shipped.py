@@ -15,7 +15,7 @@ import mixedtraffic
 from mixedtraffic import checkpoints
 from mixedtraffic.cli import build_parser, main
 from mixedtraffic.cli.learning import training_config
-from mixedtraffic.learning.checkpoint_io import IncompatibleCheckpointError
+from mixedtraffic.learning.checkpoint_io import IncompatibleCheckpointError, read_card
 from mixedtraffic.learning.training_config import TrainingConfig
 from mixedtraffic.observations import env_config_for
 from mixedtraffic.policies import GapOpening
@@ -133,3 +133,32 @@ def test_demo_prints_the_table_and_writes_two_recordings(
     recordings = sorted(tmp_path.glob("*.rrd"))
     assert [p.name.split("-seed")[0] for p in recordings] == ["merge-egoistic", "merge-social"]
     assert f"mixedtraffic replay {recordings[0]}" in printed
+
+
+@pytest.mark.parametrize("scenario", ["merge", "exit"])
+def test_the_phi_family_is_trained_at_its_angles_with_one_command(scenario: str) -> None:
+    family = checkpoints.phi_family(scenario)
+    assert set(family) == {0.0, 15.0, 30.0, 45.0, 60.0, 90.0}
+    commands = set()
+    for degrees, folder in family.items():
+        config = TrainingConfig.from_json(read_card(folder)["config"])
+        assert config.scenario == scenario and config.phi_degrees == degrees
+        assert config.observation == "kinematics"
+        words = shlex.split((folder / "COMMAND.txt").read_text().splitlines()[0])
+        phi = words.index("--phi")
+        assert float(words[phi + 1]) == degrees and "--out" in words
+        commands.add(shlex.join(words[:phi] + words[phi + 2 : words.index("--out")]))
+    assert len(commands) == 1, f"the family differs in more than φ: {commands}"
+
+
+def test_nearest_phi_picks_the_closest_trained_angle() -> None:
+    family = sorted(checkpoints.phi_family("merge"))
+    for low, high in zip(family, family[1:], strict=False):
+        assert checkpoints.nearest_phi("merge", low + 0.4 * (high - low)) == low
+        assert checkpoints.nearest_phi("merge", low + 0.6 * (high - low)) == high
+        assert checkpoints.nearest_phi("merge", (low + high) / 2) == low  # a tie: the smaller
+    assert checkpoints.nearest_phi("merge", 90.0) == family[-1]
+    model, trained = checkpoints.pretrained_phi("merge", family[-1] + 1)
+    assert trained == family[-1] and checkpoints.pretrained_phi("merge", family[-1])[0] is model
+    with pytest.raises(ValueError, match="scenario='roundabout' has no φ family; the family"):
+        checkpoints.phi_family("roundabout")

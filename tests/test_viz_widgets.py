@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import matplotlib
 import pytest
@@ -137,3 +138,24 @@ def test_a_failed_run_says_what_went_wrong_in_the_panel(monkeypatch: pytest.Monk
     assert not panel.run_button.disabled
     with pytest.raises(ValueError, match="seed=-1 must be an integer >= 0"):
         widgets.PanelSettings(seed=-1)
+
+
+def test_phi_drives_the_policy_trained_nearest_to_it() -> None:
+    from mixedtraffic import checkpoints
+
+    settings = widgets.PanelSettings(
+        policy=widgets.PHI_POLICY, phi_degrees=40, behaviour="aggressive"
+    )
+    trained = checkpoints.nearest_phi("merge", 40)
+    line = widgets.settings_html(settings, {"interventions": 0})
+    assert f"policy trained at φ = {trained:g}° (nearest to 40°, merge)" in line
+    egoistic = widgets._phi_member("merge", 0)
+    assert widgets._phi_member("merge", 40) is checkpoints.pretrained_phi("merge", trained)[0]
+    assert widgets._phi_member("merge", 40) is not egoistic
+    config = {"duration": 3}  # the family's own traffic (4 AVs), a short episode
+    for phi in (0.0, 40.0):
+        result = widgets.run_panel(replace(settings, phi_degrees=phi, config=config), animate=False)
+        assert result.metrics["steps"] == 3
+    exit_line = widgets.settings_html(replace(settings, scenario="exit", phi_degrees=80), {})
+    nearest = checkpoints.nearest_phi("exit", 80)
+    assert f"trained at φ = {nearest:g}° (nearest to 80°, exit)" in exit_line

@@ -13,6 +13,12 @@ that made it and how long it took). ``README.md`` gives the budgets and the test
     model = checkpoints.pretrained("merge-social")  # a SafeDQN, ready to predict
     config = checkpoints.training_config("merge-social")  # the run's TrainingConfig
 
+The φ family (``phi-family/<scenario>-phi<NN>``) holds small policies trained at several SVO
+angles with the same command but ``--phi`` (kinematics observation, course budget, the
+validation-chosen ``best`` of each run): ``phi_family("merge")`` maps each trained φ [°] to its
+folder and ``pretrained_phi("merge", 35)`` loads the one trained nearest to 35° (the panels'
+"trained at φ" policy). ``phi-family/README.md`` gives the command and what each one does.
+
 Loading checks nothing about the env unless one is given: ``pretrained(name, env)`` raises
 :class:`~mixedtraffic.learning.checkpoint_io.IncompatibleCheckpointError` when the env's
 observation shape or action count differs from the checkpoint's. Torch is imported only when a
@@ -30,10 +36,24 @@ if TYPE_CHECKING:
     from mixedtraffic.learning.dqn import SafeDQN
     from mixedtraffic.learning.training_config import TrainingConfig
 
-__all__ = ["FOLDER", "card", "list_pretrained", "pretrained", "pretrained_path", "training_config"]
+__all__ = [
+    "FOLDER",
+    "PHI_FOLDER",
+    "card",
+    "list_pretrained",
+    "nearest_phi",
+    "phi_family",
+    "pretrained",
+    "pretrained_path",
+    "pretrained_phi",
+    "training_config",
+]
 
 FOLDER = Path(__file__).parent
 """Where the shipped checkpoints live."""
+
+PHI_FOLDER = FOLDER / "phi-family"
+"""Where the φ family lives: ``<scenario>-phi<degrees>`` folders."""
 
 
 def list_pretrained() -> list[str]:
@@ -78,3 +98,41 @@ def pretrained(name: str, env: gym.Env[Any, Any] | None = None) -> SafeDQN:
 
     model, _ = load_policy(pretrained_path(name), env)
     return model
+
+
+def phi_family(scenario: str) -> dict[float, Path]:
+    """The φ family of a scenario: trained SVO angle [°] -> checkpoint folder, by angle.
+
+    :raises ValueError: if no policy of the family was trained in ``scenario``
+    """
+    family: dict[float, Path] = {}
+    for folder in PHI_FOLDER.glob(f"{scenario}-phi*"):
+        degrees = folder.name.removeprefix(f"{scenario}-phi")
+        if degrees.isdigit() and (folder / "model.zip").is_file():
+            family[float(degrees)] = folder
+    if not family:
+        shipped = sorted({p.name.split("-phi")[0] for p in PHI_FOLDER.glob("*-phi*")})
+        raise ValueError(f"scenario={scenario!r} has no φ family; the family covers {shipped}")
+    return dict(sorted(family.items()))
+
+
+def nearest_phi(scenario: str, phi_degrees: float) -> float:
+    """The trained φ [°] of the family member nearest to ``phi_degrees`` (ties: the smaller)."""
+    return min(phi_family(scenario), key=lambda trained: (abs(trained - phi_degrees), trained))
+
+
+_PHI_MODELS: dict[Path, Any] = {}
+
+
+def pretrained_phi(scenario: str, phi_degrees: float) -> tuple[SafeDQN, float]:
+    """Load the family member trained nearest to ``phi_degrees`` (each loaded once).
+
+    :return: the model and the φ [°] it was trained at
+    """
+    from mixedtraffic.learning.checkpoint_io import load_policy
+
+    trained = nearest_phi(scenario, phi_degrees)
+    folder = phi_family(scenario)[trained]
+    if folder not in _PHI_MODELS:
+        _PHI_MODELS[folder] = load_policy(folder)[0]
+    return _PHI_MODELS[folder], trained

@@ -19,6 +19,10 @@ are the shipped checkpoints of :mod:`mixedtraffic.checkpoints` as "social (merge
 joins with ``register_policy("mine", lambda: load_my_checkpoint())``, where the factory returns
 anything :func:`~mixedtraffic.policies.as_policy` accepts (an SB3 model with ``predict``
 included).
+
+:data:`PHI_POLICY` ("trained at φ") is the one policy that φ drives: each run loads the member
+of the φ family (:func:`mixedtraffic.checkpoints.pretrained_phi`) trained in the panel's
+scenario nearest to its φ, and says which one; with any other policy φ only rescores the run.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ __all__ = [
     "CONTROLS",
     "DEFAULT_LEARNED",
     "LEARNED_POLICIES",
+    "PHI_POLICY",
     "POLICIES",
     "PanelResult",
     "PanelSettings",
@@ -114,6 +119,19 @@ LEARNED_POLICIES: dict[str, str] = _register_shipped()
 
 DEFAULT_LEARNED = "social (merge)" if "social (merge)" in LEARNED_POLICIES else "yielding"
 """The policy a panel about learned AVs starts with."""
+
+PHI_POLICY = "trained at φ"
+"""The chooser label of the φ family: the policy trained nearest to the panel's φ, in its
+scenario."""
+
+
+def _phi_member(scenario: str = "merge", phi_degrees: float = 45.0) -> Any:
+    from mixedtraffic import checkpoints
+
+    return checkpoints.pretrained_phi(scenario, phi_degrees)[0]
+
+
+register_policy(PHI_POLICY, _phi_member)
 
 
 @dataclass(frozen=True)
@@ -210,7 +228,10 @@ def run_panel(settings: PanelSettings, animate: bool = True, every: int = 8) -> 
     :param animate: also build the animation (a few seconds)
     :param every: animation keeps one simulation frame in ``every``
     """
-    policy = POLICIES[settings.policy]()
+    if settings.policy == PHI_POLICY:
+        policy = _phi_member(settings.scenario, settings.phi_degrees)
+    else:
+        policy = POLICIES[settings.policy]()
     env = settings.make_env(policy)
     try:
         rollout = run_rollout(env, policy, settings.seed, mask=settings.mask())
@@ -233,10 +254,20 @@ def settings_html(settings: PanelSettings, metrics: dict[str, Any]) -> str:
         if settings.threshold > 0
         else "mask off: unsafe actions are executed"
     )
-    phi = (
-        f"φ = {settings.phi_degrees:g}° scores the reward below; it does not change what "
-        f"{escape(settings.policy)!s} does"
-    )
+    if settings.policy == PHI_POLICY:
+        from mixedtraffic import checkpoints
+
+        trained = checkpoints.nearest_phi(settings.scenario, settings.phi_degrees)
+        phi = (
+            f"the AVs drive the policy trained at φ = {trained:g}° (nearest to "
+            f"{settings.phi_degrees:g}°, {escape(settings.scenario)}); "
+            "φ also scores the reward below"
+        )
+    else:
+        phi = (
+            f"φ = {settings.phi_degrees:g}° scores the reward below; it does not change what "
+            f"{escape(settings.policy)!s} does"
+        )
     return f"<p><b>{escape(settings.policy)}</b> · {escape(mask)} · {phi}</p>"
 
 
