@@ -67,6 +67,15 @@ yielding = run_rollout(env, Yielding(), seed=SEED, substeps=False)
 plots.reward_decomposition(yielding, agent=0);
 
 # %% [markdown]
+# On the left, av_0 (yielding AVs, aggressive HVs, seed 0) earns almost nothing for its own
+# speed (0.55 over the episode, in 3 of its 20 steps) and a steady 0.07–0.13 per step of
+# sympathy. At t = 13 s the mission is accomplished and av_0, the merging car's AV follower, is
+# credited the mission bonus of 200: one step of 141.5 in R
+# (200 · sin 45°), which is why the axis is logarithmic beyond the small terms. On the right,
+# averaged over the four AVs, the bonus (50, all of it av_0's) dwarfs sympathy (1.39) and speed
+# (0.21): the other three AVs' returns are 0.7–1.2 against av_0's 143.
+
+# %% [markdown]
 # ## What φ rewards
 #
 # A scripted policy does not read its reward, so the same two episodes can be scored at every φ:
