@@ -27,6 +27,7 @@ model is loaded.
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -116,12 +117,20 @@ def phi_family(scenario: str) -> dict[float, Path]:
     return dict(sorted(family.items()))
 
 
+def _nearest(family: dict[float, Path], phi_degrees: float) -> float:
+    return min(family, key=lambda trained: (abs(trained - phi_degrees), trained))
+
+
 def nearest_phi(scenario: str, phi_degrees: float) -> float:
     """The trained φ [°] of the family member nearest to ``phi_degrees`` (ties: the smaller)."""
-    return min(phi_family(scenario), key=lambda trained: (abs(trained - phi_degrees), trained))
+    return _nearest(phi_family(scenario), phi_degrees)
 
 
-_PHI_MODELS: dict[Path, Any] = {}
+@cache
+def _phi_model(folder: Path) -> SafeDQN:
+    from mixedtraffic.learning.checkpoint_io import load_policy
+
+    return load_policy(folder)[0]
 
 
 def pretrained_phi(scenario: str, phi_degrees: float) -> tuple[SafeDQN, float]:
@@ -129,10 +138,6 @@ def pretrained_phi(scenario: str, phi_degrees: float) -> tuple[SafeDQN, float]:
 
     :return: the model and the φ [°] it was trained at
     """
-    from mixedtraffic.learning.checkpoint_io import load_policy
-
-    trained = nearest_phi(scenario, phi_degrees)
-    folder = phi_family(scenario)[trained]
-    if folder not in _PHI_MODELS:
-        _PHI_MODELS[folder] = load_policy(folder)[0]
-    return _PHI_MODELS[folder], trained
+    family = phi_family(scenario)
+    trained = _nearest(family, phi_degrees)
+    return _phi_model(family[trained]), trained

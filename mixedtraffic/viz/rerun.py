@@ -133,13 +133,6 @@ def _road_y_range(rollout: Rollout, margin: float = 2.0) -> tuple[float, float] 
     return float(y.min() - margin), float(y.max() + margin)
 
 
-def _followed_slot(rollout: Rollout) -> int | None:
-    """The slot of the car the road view follows: the mission car, else the first AV."""
-    if "mission" in rollout.classes:
-        return rollout.classes.index("mission")
-    return int(rollout.agents[0]) if len(rollout.agents) else None
-
-
 def _lane_edges(rollout: Rollout) -> list[np.ndarray]:
     edges: list[np.ndarray] = []
     if rollout.road is None:
@@ -194,10 +187,10 @@ def _log_frames(rec: rr.RecordingStream, rollout: Rollout, arrow_time: float) ->
     velocities."""
     half_sizes = np.stack([rollout.length, rollout.width], axis=1) / 2
     colours = rollout.colours
-    followed = _followed_slot(rollout)
-    named = [int(slot) for slot in rollout.agents] + [
-        k for k, kind in enumerate(rollout.classes) if kind == "mission"
-    ]
+    avs = [int(slot) for slot in rollout.agents]
+    missions = [k for k, kind in enumerate(rollout.classes) if kind == "mission"]
+    named = avs + missions  # the ids always drawn
+    followed = (missions or avs)[0] if missions or avs else None  # the mission car, else an AV
     for frame in rollout.frames:
         _set_time(rec, frame.time, frame.step)
         if followed is not None:  # the frame the road view follows: along the road only

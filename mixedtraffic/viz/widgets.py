@@ -126,8 +126,6 @@ scenario."""
 
 
 def _phi_member(scenario: str = "merge", phi_degrees: float = 45.0) -> Any:
-    from mixedtraffic import checkpoints
-
     return checkpoints.pretrained_phi(scenario, phi_degrees)[0]
 
 
@@ -255,8 +253,6 @@ def settings_html(settings: PanelSettings, metrics: dict[str, Any]) -> str:
         else "mask off: unsafe actions are executed"
     )
     if settings.policy == PHI_POLICY:
-        from mixedtraffic import checkpoints
-
         trained = checkpoints.nearest_phi(settings.scenario, settings.phi_degrees)
         phi = (
             f"the AVs drive the policy trained at φ = {trained:g}° (nearest to "
