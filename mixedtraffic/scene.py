@@ -13,8 +13,12 @@ exit lane is lane ``lanes_count`` (to the right of the rightmost highway lane).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mixedtraffic.traffic.behaviours import DriverBehaviour
 
 __all__ = ["AV", "HV", "MISSION", "KIND_NAMES", "RoadLayout", "Scene", "make_scene"]
 
@@ -62,6 +66,8 @@ class Scene:
     :param time: simulation time [s]
     :param road: the lane geometry
     :param mission_status: "pending", "accomplished" or "failed"
+    :param mission_behaviour: the mission driver's IDM + MOBIL parameters, on which the gaps it
+        accepts depend (None where unknown, e.g. in a scene built by hand)
     """
 
     position: np.ndarray
@@ -82,6 +88,7 @@ class Scene:
     time: float = 0.0
     road: RoadLayout | None = field(default=None)
     mission_status: str = "pending"
+    mission_behaviour: DriverBehaviour | None = None
 
     @property
     def count(self) -> int:
@@ -108,6 +115,7 @@ def make_scene(
     target_lane: np.ndarray | list[int] | None = None,
     target_speed: np.ndarray | list[float] | None = None,
     road_length: float = 1000.0,
+    mission_behaviour: DriverBehaviour | None = None,
 ) -> Scene:
     """Build a small scene by hand (for tests and notebooks).
 
@@ -160,4 +168,5 @@ def make_scene(
         can_change_left=lanes > 0,
         can_change_right=lanes < lanes_count - 1,
         road=road,
+        mission_behaviour=mission_behaviour,
     )

@@ -103,10 +103,10 @@ for name in (*rollout.agent_ids, "mission"):
 plots.plot_frame(rollout, index=index);
 
 # %% [markdown]
-# At t = 11 s the mission car (x = 560 m, 22.9 m/s) crosses into the right lane in the gap that
-# av_1 opened: av_1 dropped back to 14.3 m/s and is 33 m behind it (centre to centre), with an
-# aggressive HV, av_2 (10.9 m/s) and another HV queued behind; av_0 went ahead (644 m, 30 m/s) to
-# clear the way, and av_3 (391 m) is out of the window, 169 m back. The last frame (t = 20 s)
+# At t = 10 s the mission car (x = 539 m, 23.6 m/s) crosses into the right lane in the gap that
+# av_1 opened: av_1 dropped back to 10.2 m/s and is 34 m behind it (centre to centre), with an
+# aggressive HV, av_2 (15.0 m/s) and another HV queued behind; av_0 went ahead (614 m, 30 m/s) to
+# clear the way, and av_3 (396 m) is out of the window, 143 m back. The last frame (t = 20 s)
 # would show almost no AV: the window follows the mission car, which has driven on ahead of them.
 
 # %% [markdown]
@@ -117,8 +117,8 @@ HTML(plots.animation_html(plots.animate_rollout(rollout)))
 
 # %% [markdown]
 # In the animation av_1 lets the mission car pass on the merge lane before it crosses, and
-# av_0 speeds away ahead of it; the car reaches the highway at t = 11 s and drives on ahead of
-# the AVs. The episode runs its 20 steps with no crash, and the mask replaced 6 of the 80 AV
+# av_0 speeds away ahead of it; the car reaches the highway at t = 10 s and drives on ahead of
+# the AVs. The episode runs its 20 steps with no crash, and the mask replaced 5 of the 80 AV
 # decisions (`interventions` in the metrics above).
 
 # %% [markdown]

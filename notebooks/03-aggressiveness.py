@@ -75,7 +75,7 @@ plots.metric_bars(
 # whiskers do not overlap, the social AVs make room. With moderate HVs the order is the same but
 # not yet shown (social 20 % [6, 51], egoistic 60 % [31, 83]); with conservative HVs, who yield
 # by themselves, the two are alike (20 % against 30 %). Gap-opening AVs (the scripted reference)
-# fail 0–10 %, blocking ones 100 % with moderate and aggressive HVs, and no bar has a crash: the
+# fail none, blocking ones 100 % with moderate and aggressive HVs, and no bar has a crash: the
 # mask keeps them at zero here. On 300 test episodes per cell (`mixedtraffic/checkpoints/README.md`)
 # the same checkpoints fail 21.7 % [17.4, 26.7] (social) against 98.7 % [96.6, 99.5] (egoistic)
 # of the aggressive merges, 18.0 against 51.7 % with moderate HVs and 17.0 against 26.0 % with

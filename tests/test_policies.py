@@ -89,6 +89,22 @@ def test_gap_opening_exit_av_beside_lets_it_cross() -> None:
     assert GapOpening()(slow)[0] == SLOWER
 
 
+def test_gap_opening_exit_av_ahead_of_an_hv_beside_pulls_it_through() -> None:
+    # 15 m ahead, 5 m/s slower than the mission car: alone it drops back (as above), but with an
+    # HV of its lane beside the mission car, between them, dropping back would hold that HV
+    # alongside; it clears the way instead, and the HV can pull ahead
+    def scene(hv_x: float) -> Scene:
+        return make_scene(
+            [[315.0, 4.0], [300.0, 0.0], [hv_x, 4.0]], [20.0, 25.0, 25.0], [AV, MISSION, HV],
+            lane=[1, 0, 1], lanes_count=2,
+        )
+
+    assert GapOpening()(scene(302.0))[0] == FASTER
+    assert GapOpening(pull_through=False)(scene(302.0))[0] == SLOWER
+    assert GapOpening()(scene(900.0))[0] == SLOWER  # the HV is far ahead of the AV
+    assert GapOpening()(scene(280.0))[0] == SLOWER  # the HV is behind the mission car
+
+
 def blocked_merge_scene(av_x: float, mission_y: float) -> Scene:
     """Merge: an AV at ``av_x`` in the rightmost lane with an HV 31 m ahead of it (the guard
     forbids FASTER); the mission car at x = 300 m, ``mission_y`` (8 m: on the merge lane)."""
@@ -123,6 +139,70 @@ def test_gap_opening_stops_behind_a_mission_car_that_waits() -> None:
     assert GapOpening()(waiting_mission_scene(290.0, 0.0))[0] == IDLE
     # standing 40 m behind it (bumper gap 35 m, beyond twice the wanted 5 m): it closes in
     assert GapOpening()(waiting_mission_scene(260.0, 0.0))[0] == FASTER
+
+
+def test_gap_opening_passes_a_mission_car_too_slow_to_drop_back_behind() -> None:
+    # the mission car at 8 m/s, slowing for its lane's end; the AV 4 m behind it at 10 m/s, its
+    # lowest set-point: dropping back cannot open the gap, so it passes and leaves it behind
+    scene = make_scene(
+        [[296.0, 4.0], [300.0, 8.0], [900.0, 4.0]], [10.0, 8.0, 25.0], [AV, MISSION, HV],
+        lane=[1, 2, 1], lanes_count=2,
+    )
+    assert GapOpening()(scene)[0] == FASTER
+    assert GapOpening(pass_below=None)(scene)[0] == SLOWER
+    # the same AV behind a mission car at 22 m/s drops back as before
+    assert GapOpening()(merge_scene([296.0], [25.0]))[0] == SLOWER
+
+
+def test_gap_opening_opens_the_gap_behind_an_hv_beside_the_mission_car() -> None:
+    # the AV 38 m behind the mission car (bumper gap 33 m, above the wanted 27 m) would hold
+    # its pace; with an HV of its lane beside the car (3 m behind it), the car must fall in
+    # behind that HV: the AV's gap to the HV (30 m) is short of 27 + 5 + 5 m, so it drops back
+    scene = make_scene(
+        [[262.0, 4.0], [300.0, 8.0], [297.0, 4.0]], [22.0, 22.0, 22.0], [AV, MISSION, HV],
+        lane=[1, 2, 1], lanes_count=2,
+    )
+    assert GapOpening()(scene)[0] == SLOWER
+    assert GapOpening(behind_hv_beside=False)(scene)[0] == IDLE
+
+
+def test_accepted_gap_is_where_mobil_predicts_the_follower_to_brake_at_the_margin() -> None:
+    from highway_env.road.lane import StraightLane
+    from highway_env.road.road import Road, RoadNetwork
+
+    from mixedtraffic.policies import accepted_gap
+    from mixedtraffic.traffic.behaviours import PRESETS, HumanDriver
+
+    network = RoadNetwork()
+    network.add_lane("a", "b", StraightLane([0.0, 0.0], [1000.0, 0.0], speed_limit=40.0))
+    road = Road(network=network)
+    for behaviour in PRESETS.values():
+        for v_f in (25.0, 28.0, 22.0):  # the follower as fast as the driver, faster, slower
+            gap = accepted_gap(behaviour, 25.0, margin=0.8, follower_speed=v_f)
+            driver = HumanDriver(road, [500.0, 0.0], speed=25.0, behaviour=behaviour)
+            follower = HumanDriver(road, [500.0 - gap - 5.0, 0.0], speed=v_f)
+            follower.target_speed = v_f  # at its set-point, as an AV holding its speed
+            braking = driver.acceleration(ego_vehicle=follower, front_vehicle=driver)
+            assert braking == pytest.approx(-0.8 * behaviour.max_braking_imposed, rel=1e-6)
+    moderate = PRESETS["moderate"]
+    assert accepted_gap(moderate, 15.0, follower_speed=19.0) > accepted_gap(moderate, 15.0)
+    assert accepted_gap(PRESETS["conservative"], 25.0) > 3 * accepted_gap(PRESETS["moderate"], 25.0)
+
+
+def test_gap_opening_opens_the_gap_the_mission_driver_accepts() -> None:
+    from mixedtraffic.traffic.behaviours import PRESETS
+
+    # 40 m behind a mission car at 22 m/s (bumper gap 35 m): enough for the default wanted gap
+    # (22 m/s · 1 s + 5 m = 27 m) and a moderate driver (about 18 m), not for a conservative one
+    # (about 56 m at 22 m/s): that AV drops back
+    def scene(behaviour: str | None) -> Scene:
+        driver = None if behaviour is None else PRESETS[behaviour]
+        return merge_scene([260.0], [22.0], mission_behaviour=driver)
+
+    assert GapOpening()(scene(None))[0] == IDLE
+    assert GapOpening()(scene("moderate"))[0] == IDLE
+    assert GapOpening()(scene("conservative"))[0] == SLOWER
+    assert GapOpening(accept_margin=None)(scene("conservative"))[0] == IDLE
 
 
 def test_escorting_matches_the_mission_cars_position() -> None:

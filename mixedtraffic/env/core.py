@@ -463,6 +463,7 @@ class MixedTrafficEnv(AbstractEnv):
             time=float(self.time),
             road=self._layout,
             mission_status=self._mission_status,
+            mission_behaviour=getattr(self.mission_vehicle, "behaviour", None),
         )
         return self._scene_cache
 

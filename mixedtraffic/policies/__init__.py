@@ -23,6 +23,7 @@ from mixedtraffic.policies.scripted import (
     GapOpening,
     KeepHeadway,
     Yielding,
+    accepted_gap,
     leader_gaps,
 )
 
@@ -38,6 +39,7 @@ __all__ = [
     "PredictPolicy",
     "ScenePolicy",
     "Yielding",
+    "accepted_gap",
     "as_policy",
     "is_learned",
     "leader_gaps",

@@ -26,11 +26,15 @@ with ``gap`` the bumper-to-bumper distance [m] and ``v`` the AV's speed [m/s].
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mixedtraffic.actions import FASTER, IDLE, SLOWER
-from mixedtraffic.scene import Scene
+from mixedtraffic.scene import HV, Scene
+
+if TYPE_CHECKING:
+    from mixedtraffic.traffic.behaviours import DriverBehaviour
 
 __all__ = [
     "BY_NAME",
@@ -40,6 +44,7 @@ __all__ = [
     "GapOpening",
     "KeepHeadway",
     "Yielding",
+    "accepted_gap",
     "leader_gaps",
 ]
 
@@ -60,6 +65,42 @@ def leader_gaps(scene: Scene) -> np.ndarray:
     gaps = np.where(ahead, dx - half_lengths, np.inf)
     result: np.ndarray = gaps.min(axis=1) if gaps.size else np.full(ego.size, np.inf)
     return result
+
+
+def accepted_gap(
+    behaviour: DriverBehaviour,
+    speed: float,
+    length: float = 5.0,
+    margin: float = 0.8,
+    follower_speed: float | None = None,
+) -> float:
+    """The bumper gap [m] a driver with ``behaviour`` at ``speed`` [m/s] needs behind it to change
+    lane in front of a follower at ``follower_speed`` (default: the same speed): the gap at which
+    its MOBIL safety test predicts that follower to brake at ``margin`` times its limit b_safe
+    (``max_braking_imposed``).
+
+    MOBIL predicts the follower with the driver's own IDM (highway-env's
+    ``self.acceleration(ego_vehicle=new_following, front_vehicle=self)``); for a follower at its
+    set-point, ``a = -a_max (s* / d)²`` with ``s* = d0 + v_f T + v_f (v_f - v) / (2 sqrt(a_max
+    b))`` (centre distances, d0 including a car length), so ``d = s* / sqrt(margin · b_safe /
+    a_max)``. At equal speeds of 25 m/s a conservative driver (T = 3 s, b_safe = 2 m/s², a_max = 1
+    m/s²) needs about 63 m, a moderate one 20 m, an aggressive one 11 m; a follower faster than
+    the driver needs more.
+
+    :param behaviour: the changing driver's IDM + MOBIL parameters
+    :param speed: the changing driver's speed [m/s]
+    :param length: vehicle length [m]
+    :param margin: the share of b_safe the follower is to brake at, in (0, 1]
+    :param follower_speed: the follower's speed [m/s]; None: ``speed``
+    """
+    if behaviour.max_braking_imposed <= 0:
+        return float("inf")
+    v = max(speed, 0.0)
+    v_f = v if follower_speed is None else max(follower_speed, 0.0)
+    closing = v_f * (v_f - v) / (2 * np.sqrt(behaviour.acc_max * behaviour.comfort_decel))
+    s_star = max(behaviour.min_gap + length + v_f * behaviour.time_gap + closing, 0.0)
+    centre = s_star / np.sqrt(margin * behaviour.max_braking_imposed / behaviour.acc_max)
+    return float(max(centre - length, 0.0))
 
 
 def _gaps_and_speeds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +147,21 @@ class Yielding:
 
     headway: float = 1.5  # [s]
     window: float = 60.0  # [m]
+
+    @staticmethod
+    def _hv_beside(scene: Scene, slot: int, lane: int, av: int) -> int | None:
+        """The rearmost HV of ``lane`` beside the mission vehicle (from two car lengths behind
+        it to one ahead) and ahead of the AV in slot ``av``; None if there is none."""
+        s_hv = scene.position[:, 0] - scene.position[slot, 0]
+        length = scene.length[slot]
+        beside = np.flatnonzero(
+            (scene.kind == HV)
+            & (scene.lane == lane)
+            & (s_hv >= -2 * length)
+            & (s_hv <= length)
+            & (scene.position[:, 0] > scene.position[av, 0])
+        )
+        return int(beside[np.argmin(s_hv[beside])]) if beside.size else None
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = _headway_actions(scene, self.headway)
@@ -158,14 +214,23 @@ class GapOpening:
 
     - the AV nearest behind it (largest ``s < 0``) opens the gap and holds it: with
       ``gap = -s - length`` its bumper gap to the mission vehicle and ``wanted = v_m ·
-      open_headway + open_margin`` (v_m the mission vehicle's speed), it steers its speed to
+      open_headway + open_margin`` (v_m the mission vehicle's speed), or, where the scene
+      knows the mission driver's behaviour and it needs more, the gap its MOBIL safety test
+      accepts with this AV at its speed as the follower (:func:`accepted_gap` with
+      ``accept_margin``), it steers its speed to
       ``v_want = clip(v_m + (gap - wanted) / time_constant, 0, max_speed)``, at most v_m while
       ``gap < catch_up · wanted``: SLOWER when more than ``speed_band`` above it, FASTER when
       more than ``speed_band`` below, else IDLE. It
       drops back while the gap is short, keeps pace once it is open (an HV that pulls into a gap
       left too wide is the commonest way the gap is lost), and behind a mission car that waits
       at the end of its lane it stops ``open_margin`` behind it, as far as its lowest set-point
-      allows;
+      allows. Where an HV of that lane is beside the mission vehicle (from two car lengths
+      behind it to one ahead), ahead of the AV, the car must fall in behind that HV (with
+      ``behind_hv_beside``): the AV then measures its gap to that HV and wants a car length and
+      ``open_margin`` more. Behind a mission car slower than ``pass_below`` (braking for the
+      end of its lane) while the gap is still short, it passes instead (FASTER): an AV cannot
+      drop back behind a car slower than its lowest set-point, and the car it passes can merge
+      behind it;
     - the AVs ahead of it (``0 <= s < window``) clear the way: FASTER, except those that let it
       in behind them instead (SLOWER):
 
@@ -176,6 +241,9 @@ class GapOpening:
       - merge: an AV ahead by less than ``merge_beside`` that cannot clear the way, once the
         mission vehicle is beside its lane (lateral offset below ``adjacent``: the merge lane,
         not the ramp further out);
+      - with ``pull_through``, neither where an HV of that lane is between it and the mission
+        vehicle (from a car length behind the mission vehicle): dropping back would hold that
+        HV alongside the mission vehicle, clearing the way lets it pull ahead;
     - every other AV, and every AV while no mission is pending, keeps the time headway
       ``headway`` (as :class:`KeepHeadway`).
 
@@ -201,6 +269,13 @@ class GapOpening:
     :param adjacent: merge: lateral offset [m] of the mission vehicle to the AV below which it
         is beside the AV's lane
     :param guard_headway: the headway guard's time headway [s]
+    :param pass_below: the mission vehicle's speed [m/s] below which the AV nearest behind it
+        passes while the gap is short; None: it never does
+    :param pull_through: AVs ahead with an HV between them and the mission vehicle clear the
+        way rather than drop back
+    :param behind_hv_beside: open the gap behind an HV beside the mission vehicle
+    :param accept_margin: the share of the mission driver's b_safe at which the gap is wide
+        enough for it (:func:`accepted_gap`); None: ignore the mission driver's behaviour
     """
 
     headway: float = 1.5  # [s]
@@ -216,6 +291,48 @@ class GapOpening:
     merge_beside: float = 15.0  # [m]
     adjacent: float = 6.0  # [m]
     guard_headway: float = 0.8  # [s]
+    accept_margin: float | None = 0.8  # [-]
+    pass_below: float | None = 14.0  # [m/s]
+    pull_through: bool = True
+    behind_hv_beside: bool = True
+
+    def _wanted_gap(self, scene: Scene, slot: int, follower: int) -> float:
+        """The bumper gap [m] to open in front of ``follower`` (a vehicle slot), the follower-to-be
+        of the mission vehicle."""
+        v_m = max(float(scene.speed[slot]), 0.0)
+        wanted = v_m * self.open_headway + self.open_margin
+        behaviour = scene.mission_behaviour
+        if behaviour is not None and self.accept_margin is not None:
+            length = float(scene.length[slot])
+            v_f = float(scene.speed[follower])
+            wanted = max(wanted, accepted_gap(behaviour, v_m, length, self.accept_margin, v_f))
+        return wanted
+
+    @staticmethod
+    def _hv_between(scene: Scene, slot: int, lane: int, s: np.ndarray) -> np.ndarray:
+        """(N,) whether an HV in ``lane`` lies between the mission vehicle (from a car length
+        behind it) and each AV (``s`` the AVs' positions relative to the mission vehicle)."""
+        hvs = np.flatnonzero((scene.kind == HV) & (scene.lane == lane))
+        if not hvs.size:
+            return np.zeros(s.size, dtype=bool)
+        s_hv = scene.position[hvs, 0] - scene.position[slot, 0]
+        s_hv = s_hv[s_hv >= -scene.length[slot]]
+        return (s_hv[None, :] < s[:, None]).any(axis=1)
+
+    @staticmethod
+    def _hv_beside(scene: Scene, slot: int, lane: int, av: int) -> int | None:
+        """The rearmost HV of ``lane`` beside the mission vehicle (from two car lengths behind
+        it to one ahead) and ahead of the AV in slot ``av``; None if there is none."""
+        s_hv = scene.position[:, 0] - scene.position[slot, 0]
+        length = scene.length[slot]
+        beside = np.flatnonzero(
+            (scene.kind == HV)
+            & (scene.lane == lane)
+            & (s_hv >= -2 * length)
+            & (s_hv <= length)
+            & (scene.position[:, 0] > scene.position[av, 0])
+        )
+        return int(beside[np.argmin(s_hv[beside])]) if beside.size else None
 
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = _headway_actions(scene, self.headway)
@@ -237,12 +354,21 @@ class GapOpening:
                 in_lane = lanes == lane
                 ahead = in_lane & (s >= 0) & (s < self.window)
                 actions[ahead] = FASTER
-                actions[ahead & drop] = SLOWER
+                keep_dropping = drop
+                if self.pull_through:  # an HV beside it, behind this AV: pull it forward
+                    keep_dropping = drop & ~self._hv_between(scene, slot, lane, s)
+                actions[ahead & keep_dropping] = SLOWER
                 behind = np.flatnonzero(in_lane & (s < 0))
                 if behind.size:
                     i = behind[np.argmax(s[behind])]
                     gap = -s[i] - (scene.length[slot] + scene.length[scene.agents[i]]) / 2
-                    wanted = max(v_m, 0.0) * self.open_headway + self.open_margin
+                    wanted = self._wanted_gap(scene, slot, int(scene.agents[i]))
+                    if self.behind_hv_beside:  # the car must fall behind an HV beside it
+                        hv = self._hv_beside(scene, slot, lane, scene.agents[i])
+                        if hv is not None:
+                            gap = float(scene.position[hv, 0] - scene.position[scene.agents[i], 0])
+                            gap -= (scene.length[hv] + scene.length[scene.agents[i]]) / 2
+                            wanted += float(scene.length[slot]) + self.open_margin
                     v_want = v_m + (gap - wanted) / self.time_constant
                     if gap < self.catch_up * wanted:  # never close in on it while the gap is short
                         v_want = min(v_want, v_m)
@@ -255,6 +381,8 @@ class GapOpening:
                         if error < -self.speed_band
                         else IDLE
                     )
+                    if self.pass_below is not None and v_m < self.pass_below and gap < wanted:
+                        actions[i] = FASTER  # it cannot drop back behind a car this slow: pass
         return tuple(int(a) for a in _guard(actions, gaps, speed, self.guard_headway))
 
 
