@@ -83,8 +83,9 @@ plots.reward_decomposition(yielding, agent=0);
 # around them, including the merging driver.
 
 # %%
-gap_opening = run_rollout(env, GapOpening(), seed=SEED, substeps=False)
-blocking = run_rollout(env, Blocking(), seed=SEED, substeps=False)
+# behind the env's safety mask, as the scripted references are measured
+gap_opening = run_rollout(env, GapOpening(), seed=SEED, mask=True, substeps=False)
+blocking = run_rollout(env, Blocking(), seed=SEED, mask=True, substeps=False)
 phis = np.radians(np.arange(0, 91, 5))
 fig, ax = plt.subplots(figsize=(6, 3.5))
 for name, rollout in (("gap-opening", gap_opening), ("yielding", yielding), ("blocking", blocking)):

@@ -7,12 +7,11 @@ reward, so the episodes are the same at every w and each return is linear in w (
 a count when ``mission_exponent = 0``). Two weights give the line; the break-even weight is where
 the two lines meet, checked by rerunning just below and just above it.
 
-Aggressive merge, seed 0: gap opening earns more from w = 38.3 on (below it blocking's speed
-wins). With ``mission_credit="nearby"`` the break-even is the same on this seed: one AV is near
-the merging car when it merges, the follower. On seed 1 the nearby credit pays two AVs and the
-break-even halves, 25.0 against 49.9 with the follower credit (seed 2: 33.9 with both); on seeds
-3 and 4 the gap-opening AVs do not get the car in, no bonus is paid, and no w makes gap opening
-earn more.
+Aggressive merge, seed 0, behind the env's safety mask: gap opening earns more from w = 33.1 on
+(below it blocking's speed wins). With ``mission_credit="nearby"`` the break-even falls to 11.0:
+the bonus is paid to every AV near the merging car when it merges, here three of the four, not
+only to the follower. On seeds 0–4 the gap-opening AVs get the car in every time; the break-even
+is 32.8–46.0 with the follower credit and 10.9–15.3 with the nearby one.
 """
 
 from __future__ import annotations
@@ -51,7 +50,7 @@ def mean_returns(
     try:
         for name, policy in (("gap-opening", GapOpening()), ("blocking", Blocking())):
             returns = [
-                run_rollout(env, policy, seed, substeps=False).metrics()["av_return"]
+                run_rollout(env, policy, seed, mask=True, substeps=False).metrics()["av_return"]
                 for seed in seeds
             ]
             result[name] = float(np.mean(returns))

@@ -4,12 +4,12 @@ The notebook scores each episode at every φ: R(φ) = cos φ · Σ ego + sin φ 
 over the AVs of the episode sums). Compare the two decompositions term by term: the difference
 of each term's episode sum, gap-opening minus blocking.
 
-Aggressive merge, seed 0 (the notebook's episodes): the gap-opening AVs lose 8.2 on
-``ego/speed`` (they slow down to open the gap) and win 50.0 on ``social/mission_bonus`` (w = 200
-paid once to the AV follower, divided by the 4 AVs of the mean); the utility terms
-(``social/cooperation`` −0.9, ``social/sympathy`` −0.5) hardly differ, and no one crashes. So
-blocking earns more at φ = 0, and the curves cross where cos φ · Δego + sin φ · Δsocial = 0, at
-φ = 9.5°: from there on the mission bonus makes the gap (28.6 at φ = 45°).
+Aggressive merge, seed 0 (the notebook's episodes, behind the env's safety mask): the gap-opening
+AVs lose 7.1 on ``ego/speed`` (they slow down to open the gap) and win 50.0 on
+``social/mission_bonus`` (w = 200 paid once to the AV follower, divided by the 4 AVs of the mean);
+the utility terms (``social/cooperation`` −0.8, ``social/sympathy`` −0.4) hardly differ, and no
+one crashes. So blocking earns more at φ = 0, and the curves cross where cos φ · Δego + sin φ ·
+Δsocial = 0, at φ = 8.2°: from there on the mission bonus makes the gap (29.5 at φ = 45°).
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ def term_gaps(
     largest differences first."""
     env = gym.make("mixedtraffic/merge-v0", config={"behaviour": "aggressive", **(config or {})})
     try:
-        a = term_totals(run_rollout(env, first or GapOpening(), seed, substeps=False))
-        b = term_totals(run_rollout(env, second or Blocking(), seed, substeps=False))
+        a = term_totals(run_rollout(env, first or GapOpening(), seed, mask=True, substeps=False))
+        b = term_totals(run_rollout(env, second or Blocking(), seed, mask=True, substeps=False))
     finally:
         env.close()
     gaps = {name: a[name] - b[name] for name in a}
