@@ -17,14 +17,15 @@ RESULTS = HERE.parent
 SEEDS = (7, 8, 9, 10, 11)
 BLOCKS = (100000, 500000)
 PHIS = {"merge": (0, 45, 60, 90), "exit": (0, 45, 60, 90)}
-T975_4 = 2.7764451051977987  # Student t, 97.5 % quantile, 4 degrees of freedom (5 seeds)
+FRESH = (12, 13, 14, 15, 16)  # training seeds of the check of φ = 90° against φ = 0°
+T975 = {4: 2.7764451051977987, 9: 2.2621571627409915}  # Student t, 97.5 % quantile, by dof
 
 
 def run_dir(scenario: str, phi: int, seed: int) -> Path:
     """Where the run's records are."""
     if seed == 7:
         return RESULTS / f"phi-family/runs/{scenario}-phi{phi}"
-    if scenario == "exit" and phi in (0, 45):
+    if scenario == "exit" and phi in (0, 45) and seed in SEEDS:
         return RESULTS / f"exit-course-budget/runs/exit-phi{phi}-s{seed}"
     return HERE / f"runs/{scenario}-phi{phi}-s{seed}"
 
@@ -32,7 +33,7 @@ def run_dir(scenario: str, phi: int, seed: int) -> Path:
 def test(scenario: str, phi: int, seed: int, block: int) -> dict:
     if seed == 7:
         path = RESULTS / f"phi-family/tests/{scenario}-phi{phi}-aggressive-{block}"
-    elif scenario == "exit" and phi in (0, 45):
+    elif scenario == "exit" and phi in (0, 45) and seed in SEEDS:
         path = RESULTS / f"exit-course-budget/tests/exit-phi{phi}-s{seed}-aggressive-{block}"
     else:
         path = HERE / f"tests/{scenario}-phi{phi}-s{seed}-aggressive-{block}"
@@ -70,10 +71,9 @@ def wall_minutes(scenario: str, phi: int, seed: int) -> float:
 def interval(values: list[float]) -> tuple[float, float, float, float]:
     """Mean, its 95 % t interval over the seeds, and the standard deviation."""
     n = len(values)
-    assert n == len(SEEDS)
     mean = sum(values) / n
     sd = (sum((v - mean) ** 2 for v in values) / (n - 1)) ** 0.5
-    half = T975_4 * sd / n**0.5
+    half = T975[n - 1] * sd / n**0.5
     return mean, mean - half, mean + half, sd
 
 
@@ -107,5 +107,63 @@ def main() -> None:
             )
 
 
+EXTRA = (  # (scenario, φ, what, behaviour, mask): 100 episodes from seed 100000 per seed
+    ("merge", 90, "MF", "moderate", True),
+    ("merge", 0, "MF", "moderate", True),
+    ("merge", 90, "MF", "conservative", True),
+    ("merge", 0, "MF", "conservative", True),
+    ("merge", 90, "C", "aggressive", False),
+    ("merge", 45, "C", "aggressive", False),
+    ("exit", 90, "MF", "moderate", True),
+    ("exit", 90, "MF", "conservative", True),
+    ("exit", 90, "C", "aggressive", False),
+)
+
+
+def extra_cells() -> None:
+    """Other behaviours, and the mask off at test (``extra/``)."""
+    print("\nother behaviours and the mask off at test: 100 episodes from seed 100000 per seed\n")
+    print("| scenario | φ | HVs | mask | measure | " + " | ".join(f"seed {s}" for s in SEEDS)
+          + " | mean [95 % t] |")
+    print("|---" * (len(SEEDS) + 6) + "|")
+    for scenario, phi, what, behaviour, mask in EXTRA:
+        values = []
+        for seed in SEEDS:
+            name = f"{scenario}-phi{phi}-s{seed}-{behaviour}{'' if mask else '-nomask'}-100000"
+            values.append(json.loads((HERE / "extra" / name / "summary.json").read_text())[what])
+        mean, low, high, _ = interval(values)
+        shown = " | ".join(f"{v:.0f}" for v in values)
+        print(f"| {scenario} | {phi}° | {behaviour} | {'on' if mask else 'off'} | {what} % "
+              f"| {shown} | {mean:.1f} [{low:.1f}, {high:.1f}] |")
+
+
+def fresh_seeds() -> None:
+    """φ = 90° against φ = 0° on the training seeds ``FRESH`` (after φ was chosen on 7-11)."""
+    print("\nfresh training seeds 12-16: test MF % (blocks 100000 / 500000), aggressive HVs\n")
+    print("| scenario | φ | " + " | ".join(f"seed {s}" for s in FRESH)
+          + " | mean [95 % t] | sd | C % mean | seeds 7-16: mean [95 % t], sd | gap to φ=0, 7-16 |")
+    print("|---" * (len(FRESH) + 7) + "|")
+    for scenario in PHIS:
+        both = {phi: [pooled(scenario, phi, s) for s in FRESH] for phi in (0, 90)}
+        every = {phi: [pooled(scenario, phi, s)[0] for s in SEEDS + FRESH] for phi in (0, 90)}
+        for phi, cells in both.items():
+            mfs = [c[0] for c in cells]
+            mean, low, high, sd = interval(mfs)
+            m10, l10, h10, sd10 = interval(every[phi])
+            gap = "–"
+            if phi:
+                g = [a - b for a, b in zip(every[90], every[0], strict=True)]
+                g_mean, g_low, g_high, _ = interval(g)
+                gap = f"{g_mean:+.1f} [{g_low:+.1f}, {g_high:+.1f}], min {-max(g):.0f} pp"
+            shown = " | ".join(f"{c[0]:.1f} ({c[2][0]:.0f} / {c[2][1]:.0f})" for c in cells)
+            print(f"| {scenario} | {phi}° | {shown} | {mean:.1f} [{low:.1f}, {high:.1f}] "
+                  f"| {sd:.1f} | {sum(c[1] for c in cells) / len(cells):.1f} "
+                  f"| {m10:.1f} [{l10:.1f}, {h10:.1f}], sd {sd10:.1f} | {gap} |")
+
+
 if __name__ == "__main__":
     main()
+    if (HERE / "extra").is_dir():
+        extra_cells()
+    if all((HERE / f"runs/{sc}-phi90-s{s}").is_dir() for sc in PHIS for s in FRESH):
+        fresh_seeds()
