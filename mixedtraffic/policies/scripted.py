@@ -148,21 +148,6 @@ class Yielding:
     headway: float = 1.5  # [s]
     window: float = 60.0  # [m]
 
-    @staticmethod
-    def _hv_beside(scene: Scene, slot: int, lane: int, av: int) -> int | None:
-        """The rearmost HV of ``lane`` beside the mission vehicle (from two car lengths behind
-        it to one ahead) and ahead of the AV in slot ``av``; None if there is none."""
-        s_hv = scene.position[:, 0] - scene.position[slot, 0]
-        length = scene.length[slot]
-        beside = np.flatnonzero(
-            (scene.kind == HV)
-            & (scene.lane == lane)
-            & (s_hv >= -2 * length)
-            & (s_hv <= length)
-            & (scene.position[:, 0] > scene.position[av, 0])
-        )
-        return int(beside[np.argmin(s_hv[beside])]) if beside.size else None
-
     def __call__(self, scene: Scene) -> tuple[int, ...]:
         actions = _headway_actions(scene, self.headway)
         slot = _mission_pending(scene)
