@@ -62,10 +62,14 @@ for action, score, safe in zip(ACTIONS, assessment.scores[0], assessment.mask[0]
     print(f"{action:10} TTC {score:6.2f} s  {'safe' if safe else 'REMOVED'}")
 
 # %% [markdown]
-# The lane change into the car alongside scores 0, and so does speeding up. Keeping the speed,
-# the 20 m gap shrinks by 5 m/s to 5 m at the end of the 3 s horizon: TTC = 5 m / 5 m/s = 1 s,
-# below the threshold. There is no lane to the left, so
-# LANE_LEFT acts as IDLE. Braking is the safe way out.
+# A predicted overlap scores below 0, the sooner the lower: `t − 4 s` for an overlap predicted
+# at time t (4 s is the longest plan the mask predicts, the 3 s horizon after the 1 s to the
+# next decision). The lane change into the car alongside scores −4 s (an overlap now), and
+# speeding up −1.5 s (it would touch the slow car 2.5 s from now). When no action is safe, the
+# mask takes the highest score, so it puts the overlap off longest. Keeping the speed, the 20 m
+# gap shrinks by 5 m/s to 5 m at the end of the 3 s horizon: TTC = 5 m / 5 m/s = 1 s, below the
+# threshold. There is no lane to the left, so LANE_LEFT acts as IDLE. Braking is the safe way
+# out.
 #
 # ## Interventions during an episode
 #
@@ -97,10 +101,11 @@ print(f"interventions per AV: {counts}; plotted: av_{busiest}")
 plots.safety_scores(rollout, agent=busiest);
 
 # %% [markdown]
-# The two grey marks are the two printed interventions: at t = 2 s av_2's SLOWER scores 0 s and
-# at t = 3 s 1.03 s, below the dashed 1.5 s threshold, so the mask replaced it by IDLE (2.21 and
-# 3.82 s); at t = 4 s SLOWER scores 2.02 s and av_2 brakes after all. LANE_LEFT scores 0 from
-# t = 1 to 16 s but for one step (the left lane's platoon leaves no room), and FASTER drops below
+# The two grey marks are the two printed interventions: at t = 2 s av_2's SLOWER scores −1.75 s
+# (an overlap 2.25 s ahead) and at t = 3 s 1.03 s, below the dashed 1.5 s threshold, so the mask
+# replaced it by IDLE (2.21 and 3.82 s); at t = 4 s SLOWER scores 2.02 s and av_2 brakes after
+# all. LANE_LEFT scores below 0 from t = 0 to 16 s (the left lane's platoon leaves no room: a
+# lane change needs 1 s of headway in the lane it enters), and FASTER drops below
 # the line from t = 6 to 9 s as av_2 closes up behind the car ahead. IDLE's curve is hidden under
 # LANE_RIGHT's: there is no lane to the right, so LANE_RIGHT acts as IDLE. Scores above the 3 s
 # horizon are drawn at 3 s.
@@ -164,7 +169,7 @@ plots.metric_bars(crashes, ylabel="episodes with an AV crash [%]",
 # Move the threshold: 0 turns the mask off; a large threshold removes more actions. To see a
 # crash the mask prevents, choose **random** AVs and aggressive drivers: with the threshold at 0
 # they crash within the first 2–3 s on seeds 0–4; at 1.5 s none of those five episodes crashes
-# (about 20 interventions each).
+# (20–25 interventions each).
 
 # %%
 RolloutPanel(

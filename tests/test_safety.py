@@ -102,10 +102,10 @@ def test_front_and_side_conflicts_keep_the_ttc_test_by_default() -> None:
     constant = SafetyMask(others="constant").evaluate(closing_on_slow_leader())
     assert not verdict.mask[0, FASTER] and not verdict.mask[0, IDLE]
     np.testing.assert_allclose(verdict.scores, constant.scores)
-    # a lane change into a car alongside still scores 0, even with a tailgater behind
+    # a lane change into a car alongside still scores an overlap now, even with a tailgater
     scene = make_scene([[0.0, 4.0], [1.0, 0.0], [-15.0, 4.0]], [25.0, 25.0, 25.0], [AV, HV, HV])
     alongside = SafetyMask().evaluate(scene)
-    assert alongside.scores[0, LANE_LEFT] == 0.0
+    assert alongside.scores[0, LANE_LEFT] == -SafetyMask().overlap_reference
     assert alongside.mask[0, SLOWER]
 
 
@@ -113,7 +113,7 @@ def test_car_alongside_makes_lane_change_unsafe_immediately() -> None:
     # HV in the left lane, 1 m ahead: overlapping lengthwise
     scene = make_scene([[0.0, 4.0], [1.0, 0.0]], [25.0, 25.0], [AV, HV])
     verdict = SafetyMask().evaluate(scene)
-    assert verdict.scores[0, LANE_LEFT] == 0.0
+    assert verdict.scores[0, LANE_LEFT] == -SafetyMask().overlap_reference  # overlap now: lowest
     assert not verdict.mask[0, LANE_LEFT]
     assert verdict.mask[0, [IDLE, LANE_RIGHT, FASTER, SLOWER]].all()
 
@@ -249,6 +249,60 @@ def test_all_unsafe_scene_falls_back_to_highest_score() -> None:
     assert verdict.all_unsafe[0]
     chosen = select_action(np.zeros((1, 5)), verdict.mask, verdict.scores)
     assert verdict.scores[0, chosen[0]] == verdict.scores[0].max()
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_where_every_action_overlaps_the_fallback_puts_the_overlap_off_longest(
+    compiled: bool,
+) -> None:
+    # one lane, a car stopped 55 m ahead of an AV at 25 m/s: every action runs into it within
+    # the horizon (SLOWER sheds 5 m/s per decision). The paper's score, 0 for every overlap,
+    # left the choice to the policy's preference; the overlap's time ranks them: braking puts
+    # it off longest, FASTER brings it soonest
+    scene = make_scene(
+        [[0.0, 0.0], [60.0, 0.0]], [25.0, 0.0], [AV, HV], lanes_count=1, target_speed=[25.0, 0.0]
+    )
+    mask = SafetyMask(compiled=compiled)
+    verdict = mask.evaluate(scene)
+    assert verdict.all_unsafe[0]
+    scores = verdict.scores[0]
+    assert (scores < 0).all() and (scores >= -mask.overlap_reference).all()
+    assert scores[SLOWER] > scores[IDLE] > scores[FASTER]
+    # whatever the preference, the fallback brakes (IDLE preferred here, FASTER most)
+    preference = np.array([[0.0, 1.0, 0.0, 2.0, -1.0]])
+    assert select_action(preference, verdict.mask, verdict.scores)[0] == SLOWER
+    # and the scripted rule's replacement too
+    executed, _ = replace_unsafe((FASTER,), verdict)
+    assert executed[0] == SLOWER
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_lane_change_needs_room_in_the_lane_it_enters(compiled: bool) -> None:
+    # as seen before random AVs crashed: a car 0.1 m ahead of the AV's bumper in the lane to
+    # its left, at the AV's speed. Nothing closes, so the TTC test alone passes LANE_LEFT
+    # (score inf), but the AV would enter that lane with no room at all
+    ahead = make_scene([[0.0, 4.0], [5.1, 0.0]], [25.0, 25.0], [AV, HV])
+    paper = SafetyMask(lane_change_headway=0.0, compiled=compiled).evaluate(ahead)
+    roomy = SafetyMask(compiled=compiled).evaluate(ahead)
+    assert paper.mask[0, LANE_LEFT] and not roomy.mask[0, LANE_LEFT]
+    assert roomy.scores[0, LANE_LEFT] < 0  # scored as an overlap
+    # the lanes it keeps are scored as before
+    keep = [IDLE, LANE_RIGHT, FASTER, SLOWER]
+    np.testing.assert_allclose(roomy.scores[0, keep], paper.scores[0, keep])
+    # behind: a car 12 m back in the left lane at 25 m/s (0.5 s of headway after the change)
+    behind = make_scene([[0.0, 4.0], [-17.0, 0.0]], [25.0, 25.0], [AV, HV])
+    paper = SafetyMask(lane_change_headway=0.0, compiled=compiled).evaluate(behind)
+    assert paper.mask[0, LANE_LEFT]
+    assert not SafetyMask(compiled=compiled).evaluate(behind).mask[0, LANE_LEFT]
+    # with 1.2 s of room both ways the change is safe again
+    room = make_scene([[0.0, 4.0], [35.0, 0.0], [-35.0, 0.0]], [25.0, 25.0, 25.0], [AV, HV, HV])
+    assert SafetyMask(compiled=compiled).evaluate(room).mask[0, LANE_LEFT]
+
+
+def test_lane_change_headway_must_be_a_number_at_least_zero() -> None:
+    for bad in (-0.5, float("nan"), "1"):
+        with pytest.raises(ValueError, match="lane_change_headway"):
+            SafetyMask(lane_change_headway=bad)  # type: ignore[arg-type]
 
 
 def test_select_action_is_vectorised_over_agents() -> None:

@@ -33,12 +33,16 @@ def ttc_scores(
     length: np.ndarray,
     width: np.ndarray,
     follower: np.ndarray,
+    entered: np.ndarray,
     t: np.ndarray,
     follower_delay: float,
     follower_braking: float,
     lane_width: float,
+    overlap_reference: float,
+    lane_change_headway: float,
 ) -> np.ndarray:  # pragma: no cover  (compiled; tests compare it with the numpy path)
-    """(N, 5) smallest TTC [s] of each AV and action over all vehicles and planning steps.
+    """(N, 5) smallest TTC [s] of each AV and action over all vehicles and planning steps
+    (``t_k - overlap_reference`` at a step where they overlap).
 
     :param ego: (N,) vehicle slots of the AVs
     :param ego_x: (N, 5, K) planned x of each AV under each action [m]
@@ -52,10 +56,14 @@ def ttc_scores(
     :param length: (n,) vehicle lengths [m]
     :param width: (n,) vehicle widths [m]
     :param follower: (N, 5, n) whether vehicle j brakes for AV i under action a
+    :param entered: (N, 5, n) whether action a changes AV i's lane into vehicle j's
     :param t: (K,) planning times [s]
     :param follower_delay: reaction delay of a follower [s]
     :param follower_braking: the most a follower brakes [m/s²]
     :param lane_width: lane width [m]
+    :param overlap_reference: T [s]: a step t_k at which the two overlap scores t_k - T
+    :param lane_change_headway: h [s]: with ``entered``, a gap below h times the follower's
+        speed counts as an overlap
     """
     agents, actions, steps = ego_x.shape
     count = position_x.size
@@ -70,6 +78,7 @@ def ttc_scores(
                 band = 0.5 * (lane_width + 0.5 * (width[e] + width[j]))
                 half_lengths = 0.5 * (length[e] + length[j])
                 brakes = follower[i, a, j]
+                room = lane_change_headway if entered[i, a, j] else 0.0
                 x, v, previous_t = position_x[j], speed_x[j], 0.0
                 for k in range(steps):
                     if brakes:  # trapezoid integration of the braking follower
@@ -87,8 +96,9 @@ def ttc_scores(
                         continue
                     dx = x_k - ego_x[i, a, k]
                     gap = abs(dx) - half_lengths
-                    if gap <= 0:
-                        ttc = 0.0
+                    margin = room * (ego_v[i, a, k] if dx > 0 else v_k)
+                    if gap <= margin:  # an overlap: negative, lower the sooner
+                        ttc = t[k] - overlap_reference
                     else:
                         closing = np.sign(dx) * (ego_v[i, a, k] - v_k)
                         ttc = gap / closing if closing > 0 else np.inf

@@ -35,10 +35,16 @@ other: ``|y_i(t_k) - y_j(t_k)| < (lane_width + (w_i + w_j) / 2) / 2``. For such 
 
     gap_k  = |x_j(t_k) - x_i(t_k)| - (l_i + l_j) / 2          bumper-to-bumper gap [m]
     Δv_k   = closing speed (follower speed - leader speed)    [m/s]
-    TTC_k  = 0 if gap_k <= 0;  gap_k / Δv_k if Δv_k > 0;  inf otherwise
+    TTC_k  = t_k - T if gap_k <= 0;  gap_k / Δv_k if Δv_k > 0;  inf otherwise
 
 and the safety score of (i, a) is ``min over k and j of TTC_k`` [s], inf when nothing conflicts.
-A lane change into a car alongside (longitudinal overlap now, in the target lane) scores 0.
+A predicted overlap scores below 0, the lower the sooner it comes: ``t_k - T`` with T the
+longest plan predicted (``look_ahead + horizon``, :attr:`SafetyMask.overlap_reference`). The
+mask is the same as with the paper's 0 for an overlap (every negative score is below any
+threshold); what changes is the all-unsafe fallback of Algorithm 3, which picks the highest
+score: where every action leads into an overlap (all scored 0 before), it now takes the one
+that puts the overlap off longest instead of an arbitrary one. A lane change into a car
+alongside (longitudinal overlap now, in the target lane) scores -T.
 
 No dead ends (``look_ahead`` > 0): the AV holds a for ``look_ahead`` (the time to its next
 decision), then each action b from the state predicted there, for ``horizon``; with s(a, b) the
@@ -132,6 +138,9 @@ class SafetyMask:
         (the env's ``1 / policy_frequency``): an action is also unsafe when, after it has been
         held that long, no action scores ``threshold`` over the next ``horizon``; 0 turns the
         rule off (the paper's one-step test)
+    :param lane_change_headway: h, the room a lane change needs [s]: in the lane it enters, a
+        gap below h times the follower's speed (the AV's to a car ahead, the car's to one
+        behind) counts as an overlap along the whole plan; 0 = the TTC test alone
     :param compiled: score the "reactive" and "constant" predictions with the compiled kernel of
         :mod:`~mixedtraffic.safety.kernel`: the same scores as the numpy path, about 4 times
         faster, compiled on first use (about 2 s, once: it is cached on disk). False: numpy only
@@ -155,6 +164,7 @@ class SafetyMask:
     speed_time_constant: float = ControlledVehicle.TAU_ACC
     lateral_time_constant: float = ControlledVehicle.TAU_LATERAL
     look_ahead: float = 1.0
+    lane_change_headway: float = 1.0
     compiled: bool = True
 
     def __post_init__(self) -> None:
@@ -199,11 +209,22 @@ class SafetyMask:
             raise ValueError(
                 f"follower_braking={self.follower_braking!r} must be a finite number > 0 [m/s²]"
             )
+        if not is_finite_number(self.lane_change_headway) or not self.lane_change_headway >= 0:
+            raise ValueError(
+                f"lane_change_headway={self.lane_change_headway!r} must be a finite number >= 0 [s]"
+            )
 
     @property
     def steps(self) -> int:
         """N_steps of Algorithm 2: how many planning steps are predicted."""
         return max(1, int(round(self.horizon / self.step)))
+
+    @property
+    def overlap_reference(self) -> float:
+        """T [s], the longest plan predicted (the dead-end rule's first step, rounded to planning
+        steps, plus ``horizon``): an overlap predicted at t_k scores ``t_k - T`` < 0."""
+        first = max(1, int(round(self.look_ahead / self.step))) if self.look_ahead > 0 else 0
+        return float(self.step * (first + self.steps))
 
     @property
     def enabled(self) -> bool:
@@ -230,12 +251,13 @@ class SafetyMask:
         scores = self._plan_scores(
             scene, ego, lateral, new_lane, ego_x, ego_v, ego_y, t, lane_width
         )
-        scores[self._alongside(scene, ego, new_lane)] = 0.0
+        scores[self._alongside(scene, ego, new_lane)] = -self.overlap_reference  # overlap now
         if self.look_ahead > 0:  # no dead ends: some action must stay safe at the next decision
             scores = np.minimum(
                 scores, self._next_decision_scores(scene, ego, lateral, new_lane, lane_width)
             )
-        mask = scores >= self.threshold
+        # threshold 0: no prioritizer, every action safe (an overlap scores below 0)
+        mask = scores >= self.threshold if self.enabled else np.ones_like(scores, dtype=bool)
         mask[scene.crashed[ego]] = True  # a crashed AV's action changes nothing
         return SafetyAssessment(scores=scores, mask=mask, threshold=self.threshold)
 
@@ -356,13 +378,20 @@ class SafetyMask:
             scene.length[ego][:, None, None, None] + scene.length[None, None, :, None]
         )
         gap = np.abs(dx) - half_lengths
+        # room a lane change needs in the lane it enters: h times the follower's speed
+        follower_speed = np.where(dx > 0, ego_v[:, :, None, :], oth_v)
+        margin = np.where(
+            self._entered(scene, ego, new_lane)[..., None],
+            self.lane_change_headway * follower_speed,
+            0.0,
+        )
         closing = np.sign(dx) * (ego_v[:, :, None, :] - oth_v)
         band = 0.5 * (lane_width + 0.5 * (scene.width[ego][:, None] + scene.width[None, :]))
         in_path = np.abs(oth_y[None, None] - ego_y[:, :, None, :]) < band[:, None, :, None]
         in_path &= (np.arange(scene.count)[None, :] != ego[:, None])[:, None, :, None]
         with np.errstate(divide="ignore", invalid="ignore"):
             ttc = np.where(closing > 0, gap / closing, np.inf)
-        ttc = np.where(gap <= 0, 0.0, ttc)
+        ttc = np.where(gap <= margin, t - self.overlap_reference, ttc)  # overlap: the sooner, lower
         scores: np.ndarray = np.where(in_path, ttc, np.inf).min(axis=(2, 3))
         return scores
 
@@ -402,10 +431,13 @@ class SafetyMask:
             floats(scene.length),
             floats(scene.width),
             np.ascontiguousarray(follower),
+            np.ascontiguousarray(self._entered(scene, ego, new_lane)),
             floats(t),
             float(self.follower_delay),
             float(self.follower_braking),
             float(lane_width),
+            float(self.overlap_reference),
+            float(self.lane_change_headway),
         )
         return scores
 
@@ -512,6 +544,20 @@ class SafetyMask:
             xs[..., k], vs[..., k] = x, v
             previous_t = t[k]
         return np.where(follower[..., None], xs, x_c), np.where(follower[..., None], vs, v_c)
+
+    def _entered(self, scene: Scene, ego: np.ndarray, new_lane: np.ndarray) -> np.ndarray:
+        """(N, A, n) whether plan a of AV i changes its lane into vehicle j's (j's lane or target
+        lane is the plan's lane and neither is the AV's own target lane now)."""
+        lane = scene.target_lane[ego].astype(int)[:, None, None]  # (N, 1, 1)
+        plan = new_lane[:, :, None]  # (N, A, 1)
+        j_lane, j_target = scene.lane[None, None, :], scene.target_lane[None, None, :]
+        entered: np.ndarray = (
+            (plan != lane)
+            & ((j_lane == plan) | (j_target == plan))
+            & (j_lane != lane)
+            & (j_target != lane)
+        )
+        return entered
 
     def _followers(self, scene: Scene, ego: np.ndarray, new_lane: np.ndarray) -> np.ndarray:
         """(N, 5, n) whether vehicle j brakes for AV i under action a (see

@@ -10,6 +10,9 @@ at or above the threshold). What to execute follows one of two rules:
       a = argmax_{a safe} Q(s, a)        if some action is safe
       a = argmax_{a: score(a) = max score} Q(s, a)   otherwise
 
+  Since an overlap scores below 0, the sooner the lower (:mod:`~mixedtraffic.safety.mask`),
+  the fallback takes the action that puts a predicted overlap off longest.
+
   It applies wherever a policy has action values: a Q-network policy in the rollout loop
   (:class:`~mixedtraffic.policies.PredictPolicy`), :class:`~mixedtraffic.learning.SafeDQN`'s
   ``predict`` and its training steps (its preference then being the ε-greedy draw: random

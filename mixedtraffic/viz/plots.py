@@ -385,7 +385,8 @@ def safety_scores(
 ) -> Figure:
     """One AV's TTC safety score per meta-action over the episode, with the mask's threshold.
 
-    Scores above ``cap`` (default: the mask's horizon), inf included, are drawn at ``cap``.
+    Scores above ``cap`` (default: the mask's horizon), inf included, are drawn at ``cap``;
+    scores below 0 are predicted overlaps (the sooner, the lower), drawn below the grey 0 line.
     """
     fig, ax = _axes(ax, (8, 3))
     records = [r for r in rollout.steps if r.safety_scores is not None]
@@ -403,9 +404,11 @@ def safety_scores(
         for intervention in record.interventions:
             if intervention.agent == agent:
                 ax.axvline(record.time, color="0.7", lw=3, alpha=0.5, zorder=0)
+    ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("TTC score [s]")
-    ax.set_ylim(-0.2, top + 0.5)
+    lowest = float(scores.min()) if scores.size else 0.0
+    ax.set_ylim(min(-0.2, lowest - 0.2), top + 0.5)
     ax.set_title(
         f"{rollout.agent_ids[agent]}: safety score per action (grey: mask intervened)", fontsize=9
     )

@@ -8,12 +8,13 @@ speed v_T is the smallest TTC over the planning steps t_k = k · step up to the 
     v(t)   = v_T + (v_0 − v_T) e^(−t/τ)                          AV speed, τ = 0.6 s
     gap(t) = ahead − l − [v_T t + (v_0 − v_T) τ (1 − e^(−t/τ)) − v_lead t]     [m]
     TTC(t) = gap(t) / (v(t) − v_lead)    while the AV closes in
+    TTC(t) = t − T                        once they overlap (T = look_ahead + horizon = 4 s)
 
 At 35 m, keeping the speed (IDLE, and LANE_LEFT) ends the 3 s horizon with a 15 m gap closing
 at 5 m/s: TTC = 3 s, safe again at the 1.5 s threshold (from 27.5 m on). FASTER stays unsafe:
 its set-point is 30 m/s, so the closing speed grows to 10 m/s and the gap shrinks to 3 m,
 TTC = 0.3 s; it needs the slow car about 47 m ahead. LANE_RIGHT still meets the car alongside
-(score 0), and SLOWER stays safe.
+(score −4 s, an overlap now), and SLOWER stays safe.
 """
 
 from __future__ import annotations
@@ -69,7 +70,8 @@ def ttc_behind_slow_car(ahead: float, v_target: float, mask: SafetyMask | None =
     gap = ahead - CAR_LENGTH - (travelled - SLOW_CAR_SPEED * t)
     closing = speed - SLOW_CAR_SPEED
     with np.errstate(divide="ignore"):
-        ttc = np.where(gap <= 0, 0.0, np.where(closing > 0, gap / closing, np.inf))
+        ttc = np.where(closing > 0, gap / closing, np.inf)
+    ttc = np.where(gap <= 0, t - mask.overlap_reference, ttc)  # an overlap: below 0
     return float(ttc.min())
 
 
