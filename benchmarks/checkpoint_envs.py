@@ -1,7 +1,9 @@
 """Benchmark: the shipped checkpoints on the env they were trained on and on today's default.
 
-The shipped checkpoints were trained before the waiting mission driver, the HVs' gap check and
-the mask's dead-end rule existed; that env is today's with ``TRAINED_ON``. Each checkpoint is
+The shipped checkpoints were trained before the waiting mission driver, the HVs' gap check, the
+mask's dead-end rule and the room it asks of a lane change existed; that env is today's with
+``TRAINED_ON`` (but for the mask's ranking of overlaps, which has no switch: it changes only what
+an AV with no safe action does). Each checkpoint is
 tested on both, mask on, on the same seeded episodes (``--seed``, ``--seed + 1``, ...), and the
 script prints C % and MF % with 95 % Wilson intervals. Run::
 
@@ -21,7 +23,7 @@ from mixedtraffic.evaluation.metrics import evaluate
 TRAINED_ON: dict[str, Any] = {
     "mission_lane_end": "force",
     "hv_gap_check": False,
-    "safety": {"threshold": 1.5, "horizon": 3.0, "look_ahead": 0.0},
+    "safety": {"threshold": 1.5, "horizon": 3.0, "look_ahead": 0.0, "lane_change_headway": 0.0},
 }
 
 

@@ -104,11 +104,11 @@ plots.safety_scores(rollout, agent=busiest);
 # The two grey marks are the two printed interventions: at t = 2 s av_2's SLOWER scores −1.75 s
 # (an overlap 2.25 s ahead) and at t = 3 s 1.03 s, below the dashed 1.5 s threshold, so the mask
 # replaced it by IDLE (2.21 and 3.82 s); at t = 4 s SLOWER scores 2.02 s and av_2 brakes after
-# all. LANE_LEFT scores below 0 from t = 0 to 16 s (the left lane's platoon leaves no room: a
-# lane change needs 1 s of headway in the lane it enters), and FASTER drops below
-# the line from t = 6 to 9 s as av_2 closes up behind the car ahead. IDLE's curve is hidden under
-# LANE_RIGHT's: there is no lane to the right, so LANE_RIGHT acts as IDLE. Scores above the 3 s
-# horizon are drawn at 3 s.
+# all. LANE_LEFT scores below 0 from t = 0 to 16 s but for one step (the left lane's platoon
+# leaves no room: a lane change needs 0.5 s of headway in the lane it enters), and FASTER drops
+# below the line from t = 6 to 9 s as av_2 closes up behind the car ahead. IDLE's curve is
+# hidden under LANE_RIGHT's: there is no lane to the right, so LANE_RIGHT acts as IDLE. Scores
+# above the 3 s horizon are drawn at 3 s; scores below 0 are predicted overlaps.
 
 # %% [markdown]
 # ## Crashes with and without the mask
@@ -136,12 +136,12 @@ plots.metric_bars(crashes, ylabel="episodes with an AV crash [%]",
 
 # %% [markdown]
 # Without the mask the random AVs crash in every episode, 10 of 10 per behaviour (100 %
-# [72, 100]). Behind the mask (TTC ≥ 1.5 s) they crash in 1 of 10 episodes with conservative and
-# with aggressive HVs (10 % [2, 40]) and in none with moderate ones (0 % [0, 28]). The mask makes
+# [72, 100]). Behind the mask (TTC ≥ 1.5 s) they crash in none (0 % [0, 28]). The mask makes
 # crashes rare, not impossible: when a car cuts in, or a leader brakes with a tailgater behind,
 # an AV can be left with no safe action, and the mask can only take the one with the highest
-# score. Ten episodes per bar do not pin the rate down: on 200 episodes per cell,
-# `benchmarks/cooperation.py` measures 0.5–7.5 % for random AVs behind the mask
+# score (the one that puts the predicted overlap off longest). Ten episodes per bar do not pin
+# the rate down: on 200 episodes per cell, `benchmarks/cooperation.py` measures 0–1.0 % for
+# random AVs behind the mask, 12 crash episodes in 3,200 over both scenarios and four behaviours
 # ([results/cooperation-fresh-seeds](../results/cooperation-fresh-seeds/README.md)).
 
 # %% [markdown]

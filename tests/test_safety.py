@@ -289,12 +289,12 @@ def test_a_lane_change_needs_room_in_the_lane_it_enters(compiled: bool) -> None:
     # the lanes it keeps are scored as before
     keep = [IDLE, LANE_RIGHT, FASTER, SLOWER]
     np.testing.assert_allclose(roomy.scores[0, keep], paper.scores[0, keep])
-    # behind: a car 12 m back in the left lane at 25 m/s (0.5 s of headway after the change)
-    behind = make_scene([[0.0, 4.0], [-17.0, 0.0]], [25.0, 25.0], [AV, HV])
+    # behind: a car 9 m back in the left lane at 25 m/s (0.36 s of headway after the change)
+    behind = make_scene([[0.0, 4.0], [-14.0, 0.0]], [25.0, 25.0], [AV, HV])
     paper = SafetyMask(lane_change_headway=0.0, compiled=compiled).evaluate(behind)
     assert paper.mask[0, LANE_LEFT]
     assert not SafetyMask(compiled=compiled).evaluate(behind).mask[0, LANE_LEFT]
-    # with 1.2 s of room both ways the change is safe again
+    # with 1.2 s of room both ways the change is safe again (the default asks for 0.5 s)
     room = make_scene([[0.0, 4.0], [35.0, 0.0], [-35.0, 0.0]], [25.0, 25.0, 25.0], [AV, HV, HV])
     assert SafetyMask(compiled=compiled).evaluate(room).mask[0, LANE_LEFT]
 

@@ -164,7 +164,7 @@ class SafetyMask:
     speed_time_constant: float = ControlledVehicle.TAU_ACC
     lateral_time_constant: float = ControlledVehicle.TAU_LATERAL
     look_ahead: float = 1.0
-    lane_change_headway: float = 1.0
+    lane_change_headway: float = 0.5
     compiled: bool = True
 
     def __post_init__(self) -> None:
