@@ -28,7 +28,8 @@ from mixedtraffic.safety import SafetyMask
 from mixedtraffic.viz.rerun import event_log, record_rollout
 
 AV_SPEEDS = (10.0, 15.0, 20.0, 25.0, 30.0)  # [m/s] the env's av_target_speeds, as in the notebook
-_MASK_LINE = re.compile(r"mask: (\S+) (\w+) \(TTC ([\d.]+|inf) s\) → (\w+) \(TTC ([\d.]+|inf) s\)")
+_TTC = r"(-?[\d.]+|inf)"  # a predicted overlap scores below 0
+_MASK_LINE = re.compile(rf"mask: (\S+) (\w+) \(TTC {_TTC} s\) → (\w+) \(TTC {_TTC} s\)")
 
 
 @dataclass(frozen=True)
