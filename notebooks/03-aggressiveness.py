@@ -72,12 +72,13 @@ plots.metric_bars(
 # Reading the bars: with aggressive HVs nobody leaves a gap, so the mission depends on what the
 # AVs do. At the default parameters (10 episodes per bar, seeds 100000–100009, mask on) the
 # egoistic AVs fail every aggressive merge, 100 % [72, 100], the social ones 40 % [17, 69]: the
-# whiskers do not overlap, the social AVs make room. With moderate HVs the order is the same but
-# not yet shown (social 20 % [6, 51], egoistic 60 % [31, 83]); with conservative HVs, who yield
-# by themselves, the two are alike (20 % against 30 %). Gap-opening AVs (the scripted reference)
-# fail none, blocking ones 100 % with moderate and aggressive HVs, and no bar has a crash: the
-# mask keeps them at zero here. On 300 test episodes per cell (`mixedtraffic/checkpoints/README.md`)
-# the same checkpoints fail 21.7 % [17.4, 26.7] (social) against 98.7 % [96.6, 99.5] (egoistic)
+# whiskers do not overlap, the social AVs make room. With moderate HVs the order is the same
+# (social 30 % [11, 60], egoistic 100 % [72, 100]); with conservative HVs, who yield by
+# themselves, ten episodes do not tell the two apart (social 20 % [6, 51], egoistic 0 % [0, 28]).
+# Gap-opening AVs (the scripted reference) fail none, blocking ones 100 % with moderate and
+# aggressive HVs (50 % with conservative ones), and no bar has a crash: the mask keeps them at
+# zero here. On 300 test episodes per cell (`mixedtraffic/checkpoints/README.md`, measured on the
+# env the checkpoints were trained on) the same checkpoints fail 21.7 % [17.4, 26.7] (social) against 98.7 % [96.6, 99.5] (egoistic)
 # of the aggressive merges, 18.0 against 51.7 % with moderate HVs and 17.0 against 26.0 % with
 # conservative ones.
 #
@@ -91,8 +92,8 @@ plots.metric_bars(
 # axes at once. Level 0 is the conservative preset and level 1 the aggressive one, parameter for
 # parameter (`behaviours.graded`), so their bars reuse the episodes above and only level 0.5
 # runs here. At the default parameters only the aggressive end separates them (social 40 %,
-# egoistic 100 %); at 0 and 0.5 both fail 0–30 % and ten episodes do not tell them apart (at
-# 0.5 the egoistic AVs failed none, the social ones 2 of 10). On 300 episodes per level the same
+# egoistic 100 %); at 0 and 0.5 both fail 0–40 % and ten episodes do not tell them apart (at
+# 0.5 the social AVs failed 4 of 10, the egoistic ones 3). On 300 episodes per level the same
 # pair fails 18.7 % [14.7, 23.5] (social) against 3.3 % [1.8, 6.0] (egoistic) at level 0.5: in
 # the middle of the scale the merging human gets in by itself, and the social AVs' room-making
 # gets in its way. Over four training seeds per arm, the social AVs' mission gain (egoistic MF

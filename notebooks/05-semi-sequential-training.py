@@ -160,8 +160,8 @@ plots.metric_bars(table, ylabel="% of test episodes",
                   title=f"aggressive HVs, {TEST_EPISODES} test episodes per bar (95 % Wilson CI)");
 
 # %% [markdown]
-# On these 20 aggressive merges (seeds 100000–100019, mask on) the shipped social AVs fail 30 %
-# [14.5, 51.9] of the missions and the shipped egoistic ones 100 % [83.9, 100], with no crash:
+# On these 20 aggressive merges (seeds 100000–100019, mask on) the shipped social AVs fail 35 %
+# [18.1, 56.7] of the missions and the shipped egoistic ones 95 % [76.4, 99.1], with no crash:
 # their whiskers do not overlap, the social network learned to make room. The shipped pair is
 # the paper's full method (VelocityMap + Conv3D, 10,000 episodes, about an hour each on 2 cores);
 # yours is a kinematics network after 120 episodes, so expect its bar nearer the egoistic one.
