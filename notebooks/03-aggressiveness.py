@@ -78,9 +78,9 @@ plots.metric_bars(
 # Gap-opening AVs (the scripted reference) fail none, blocking ones 100 % with moderate and
 # aggressive HVs (50 % with conservative ones), and no bar has a crash: the mask keeps them at
 # zero here. On 300 test episodes per cell (`mixedtraffic/checkpoints/README.md`, measured on the
-# env the checkpoints were trained on) the same checkpoints fail 21.7 % [17.4, 26.7] (social) against 98.7 % [96.6, 99.5] (egoistic)
-# of the aggressive merges, 18.0 against 51.7 % with moderate HVs and 17.0 against 26.0 % with
-# conservative ones.
+# env the checkpoints were trained on) the same checkpoints fail 21.7 % [17.4, 26.7] (social)
+# against 98.7 % [96.6, 99.5] (egoistic) of the aggressive merges, 18.0 against 51.7 % with
+# moderate HVs and 17.0 against 26.0 % with conservative ones.
 #
 # The whiskers are 95 % intervals: with few episodes per bar, overlapping whiskers mean "not yet
 # shown". Raise `EPISODES` in the parameters cell to narrow them.
