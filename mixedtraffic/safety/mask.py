@@ -35,7 +35,8 @@ other: ``|y_i(t_k) - y_j(t_k)| < (lane_width + (w_i + w_j) / 2) / 2``. For such 
 
     gap_k  = |x_j(t_k) - x_i(t_k)| - (l_i + l_j) / 2          bumper-to-bumper gap [m]
     Δv_k   = closing speed (follower speed - leader speed)    [m/s]
-    TTC_k  = t_k - T if gap_k <= 0;  gap_k / Δv_k if Δv_k > 0;  inf otherwise
+    m_k    = h · (follower speed) in the lane a lane change enters, 0 elsewhere   [m]
+    TTC_k  = t_k - T if gap_k <= m_k;  gap_k / Δv_k if Δv_k > 0;  inf otherwise
 
 and the safety score of (i, a) is ``min over k and j of TTC_k`` [s], inf when nothing conflicts.
 A predicted overlap scores below 0, the lower the sooner it comes: ``t_k - T`` with T the
@@ -220,11 +221,15 @@ class SafetyMask:
         return max(1, int(round(self.horizon / self.step)))
 
     @property
+    def look_ahead_steps(self) -> int:
+        """The dead-end rule's first step in planning steps (at least 1; 0 when it is off)."""
+        return max(1, int(round(self.look_ahead / self.step))) if self.look_ahead > 0 else 0
+
+    @property
     def overlap_reference(self) -> float:
         """T [s], the longest plan predicted (the dead-end rule's first step, rounded to planning
         steps, plus ``horizon``): an overlap predicted at t_k scores ``t_k - T`` < 0."""
-        first = max(1, int(round(self.look_ahead / self.step))) if self.look_ahead > 0 else 0
-        return float(self.step * (first + self.steps))
+        return float(self.step * (self.look_ahead_steps + self.steps))
 
     @property
     def enabled(self) -> bool:
@@ -299,7 +304,7 @@ class SafetyMask:
         where a kept the lane and the scene allows it) and holds b for ``horizon``. The result
         for a is the largest, over b, of the smallest TTC over that second part of the path.
         """
-        first = max(1, int(round(self.look_ahead / self.step)))
+        first = self.look_ahead_steps  # called only when look_ahead > 0
         t1 = self.step * np.arange(1, first + 1)
         x1, v1, y1 = self._plan_agents(scene, ego, lateral, new_lane * lane_width, t1)  # (N, 5, k1)
         n_agents = ego.size
